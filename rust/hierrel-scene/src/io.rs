@@ -1,0 +1,266 @@
+//! Versioned JSON files for scenes and scene sets, and atomic writes.
+//!
+//! A scene file is the [`Scene`] object with two more keys, `"format":
+//! "hierrel.scene"` and `"version": 1`; a scene-set file is the [`SceneSet`] with
+//! `"format": "hierrel.scene_set"`. Every error names the file, and where it can
+//! the room and the field.
+
+use crate::scene::{FieldError, Scene, SceneSet, FORMAT_VERSION};
+use serde::de::DeserializeOwned;
+use serde_json::Value;
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+pub const SCENE_FORMAT: &str = "hierrel.scene";
+pub const SCENE_SET_FORMAT: &str = "hierrel.scene_set";
+/// File name of the scene set inside a data-set folder.
+pub const SCENE_SET_FILE: &str = "scenes.json";
+
+#[derive(Debug, thiserror::Error)]
+pub enum IoError {
+    #[error("{}: {source}", path.display())]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("{}: not valid JSON: {msg}", path.display())]
+    Syntax { path: PathBuf, msg: String },
+    #[error("{}: field '{field}': {msg}", path.display())]
+    Field { path: PathBuf, field: String, msg: String },
+    #[error("{}: field 'format': expected {expected}, found {found}", path.display())]
+    Format { path: PathBuf, expected: String, found: String },
+    #[error("{}: field 'version': this hierrel reads version {FORMAT_VERSION}, the file has {found}", path.display())]
+    Version { path: PathBuf, found: String },
+    #[error("{}: {source}", path.display())]
+    Invalid { path: PathBuf, source: FieldError },
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> IoError + '_ {
+    move |source| IoError::Io { path: path.to_path_buf(), source }
+}
+
+/// Writes `bytes` to `path` atomically: a temporary file in the same folder, synced,
+/// then renamed over the target, so readers never see a partial file.
+pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    fs::create_dir_all(dir).map_err(io_err(dir))?;
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    let result = (|| {
+        let mut f = fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = fs::remove_file(&tmp);
+    }
+    result.map_err(io_err(path))
+}
+
+#[derive(serde::Serialize)]
+struct Envelope<'a, T> {
+    format: &'a str,
+    version: u32,
+    #[serde(flatten)]
+    inner: &'a T,
+}
+
+fn with_envelope<'a, T: serde::Serialize>(inner: &'a T, format: &'a str) -> Envelope<'a, T> {
+    Envelope { format, version: FORMAT_VERSION, inner }
+}
+
+/// Serialises a scene to its JSON file text.
+pub fn scene_to_json(scene: &Scene) -> String {
+    serde_json::to_string_pretty(&with_envelope(scene, SCENE_FORMAT)).unwrap_or_default()
+}
+
+pub fn save_scene(path: &Path, scene: &Scene) -> Result<(), IoError> {
+    atomic_write(path, scene_to_json(scene).as_bytes())
+}
+
+pub fn save_scene_set(path: &Path, set: &SceneSet) -> Result<(), IoError> {
+    let text = serde_json::to_string(&with_envelope(set, SCENE_SET_FORMAT)).unwrap_or_default();
+    atomic_write(path, text.as_bytes())
+}
+
+/// Parses JSON text; `path` only names the source in errors.
+fn parse_value(path: &Path, text: &str) -> Result<Value, IoError> {
+    serde_json::from_str(text).map_err(|e| IoError::Syntax { path: path.into(), msg: e.to_string() })
+}
+
+fn check_envelope(path: &Path, v: &mut Value, expected: &str) -> Result<(), IoError> {
+    let Value::Object(map) = v else {
+        return Err(IoError::Syntax { path: path.into(), msg: "expected a JSON object".into() });
+    };
+    let found = map.remove("format").map(|f| f.to_string()).unwrap_or_else(|| "nothing".into());
+    if found.trim_matches('"') != expected {
+        return Err(IoError::Format { path: path.into(), expected: expected.into(), found });
+    }
+    match map.remove("version") {
+        Some(Value::Number(n)) if n.as_u64() == Some(FORMAT_VERSION as u64) => Ok(()),
+        other => Err(IoError::Version {
+            path: path.into(),
+            found: other.map(|o| o.to_string()).unwrap_or_else(|| "no version".into()),
+        }),
+    }
+}
+
+fn from_value<T: DeserializeOwned>(path: &Path, v: Value) -> Result<T, IoError> {
+    serde_path_to_error::deserialize(v).map_err(|e| IoError::Field {
+        path: path.into(),
+        field: e.path().to_string(),
+        msg: e.into_inner().to_string(),
+    })
+}
+
+/// Parses and validates a scene file's text.
+pub fn scene_from_json(path: &Path, text: &str) -> Result<Scene, IoError> {
+    let mut v = parse_value(path, text)?;
+    check_envelope(path, &mut v, SCENE_FORMAT)?;
+    let scene: Scene = from_value(path, v)?;
+    scene.validate().map_err(|source| IoError::Invalid { path: path.into(), source })?;
+    Ok(scene)
+}
+
+/// Parses and validates a scene-set file's text; every scene must be of the set's
+/// room type.
+pub fn scene_set_from_json(path: &Path, text: &str) -> Result<SceneSet, IoError> {
+    let mut v = parse_value(path, text)?;
+    check_envelope(path, &mut v, SCENE_SET_FORMAT)?;
+    let set: SceneSet = from_value(path, v)?;
+    for (i, s) in set.scenes.iter().enumerate() {
+        s.validate().map_err(|source| IoError::Invalid { path: path.into(), source })?;
+        if s.room_type != set.room_type {
+            return Err(IoError::Field {
+                path: path.into(),
+                field: format!("scenes[{i}].room_type"),
+                msg: format!("expected {} like the set, found {}", set.room_type, s.room_type),
+            });
+        }
+    }
+    Ok(set)
+}
+
+fn read(path: &Path) -> Result<String, IoError> {
+    fs::read_to_string(path).map_err(io_err(path))
+}
+
+pub fn load_scene(path: &Path) -> Result<Scene, IoError> {
+    scene_from_json(path, &read(path)?)
+}
+
+pub fn load_scene_set(path: &Path) -> Result<SceneSet, IoError> {
+    scene_set_from_json(path, &read(path)?)
+}
+
+/// Loads rooms from a scene file, a scene-set file, or a folder (its `scenes.json`
+/// if present, else every `*.json` scene or scene-set file in it, sorted by name).
+pub fn load_scenes(path: &Path) -> Result<Vec<Scene>, IoError> {
+    if path.is_dir() {
+        let set = path.join(SCENE_SET_FILE);
+        if set.is_file() {
+            return Ok(load_scene_set(&set)?.scenes);
+        }
+        let mut files: Vec<PathBuf> = fs::read_dir(path)
+            .map_err(io_err(path))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|e| e == "json"))
+            .collect();
+        files.sort();
+        let mut out = Vec::new();
+        for f in files {
+            out.extend(load_scenes(&f)?);
+        }
+        return Ok(out);
+    }
+    let text = read(path)?;
+    let is_set = parse_value(path, &text)?
+        .get("format")
+        .and_then(Value::as_str)
+        .is_some_and(|f| f == SCENE_SET_FORMAT);
+    if is_set {
+        Ok(scene_set_from_json(path, &text)?.scenes)
+    } else {
+        Ok(vec![scene_from_json(path, &text)?])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::classes::RoomType;
+    use crate::scene::{FeatureSource, FloorPlan, SceneObject};
+    use glam::DVec2;
+
+    fn sample() -> Scene {
+        Scene {
+            id: "r1".into(),
+            room_type: RoomType::Bedroom,
+            floor: FloorPlan::from_polygon(&[
+                DVec2::new(-2.0, -2.0),
+                DVec2::new(2.0, -2.0),
+                DVec2::new(2.0, 2.0),
+                DVec2::new(-2.0, 2.0),
+            ]),
+            doors: vec![],
+            ceiling_height: 2.8,
+            objects: vec![SceneObject {
+                class: "double_bed".into(),
+                size: [0.9, 0.5, 1.05],
+                position: [0.0, 0.5, -0.9],
+                yaw: 0.0,
+                feature: [0.0; 32],
+                model_id: None,
+            }],
+            feature_source: FeatureSource::Zero,
+            split: None,
+        }
+    }
+
+    fn p() -> &'static Path {
+        Path::new("room.json")
+    }
+
+    #[test]
+    fn round_trip() {
+        let s = sample();
+        let text = scene_to_json(&s);
+        assert_eq!(scene_from_json(p(), &text).expect("parse"), s);
+    }
+
+    #[test]
+    fn errors_name_file_and_field() {
+        let text = scene_to_json(&sample());
+        let e = scene_from_json(p(), &text[..text.len() / 2]).unwrap_err().to_string();
+        assert!(e.starts_with("room.json: not valid JSON"), "{e}");
+        let bad = text.replace("double_bed", "spaceship");
+        let e = scene_from_json(p(), &bad).unwrap_err().to_string();
+        assert!(e.contains("objects[0].class") && e.contains("spaceship") && e.contains("'r1'"), "{e}");
+        let mut zero = sample();
+        zero.objects[0].size[0] = 0.0;
+        let e = scene_from_json(p(), &scene_to_json(&zero)).unwrap_err().to_string();
+        assert!(e.contains("objects[0].size"), "{e}");
+        let bad = text.replace("\"yaw\": 0.0", "\"yaw\": \"north\"");
+        let e = scene_from_json(p(), &bad).unwrap_err().to_string();
+        assert!(e.contains("field 'objects[0].yaw'"), "{e}");
+        let bad = text.replace("\"version\": 1", "\"version\": 7");
+        let e = scene_from_json(p(), &bad).unwrap_err().to_string();
+        assert!(e.contains("version"), "{e}");
+        let bad = text.replace("hierrel.scene", "something.else");
+        assert!(matches!(scene_from_json(p(), &bad), Err(IoError::Format { .. })));
+        // NaN cannot be written in JSON; a huge number parses to inf and is rejected.
+        let bad = text.replacen("2.8", "1e999", 1);
+        assert!(scene_from_json(p(), &bad).is_err());
+    }
+
+    #[test]
+    fn atomic_write_replaces_file() {
+        let dir = std::env::temp_dir().join(format!("hierrel-io-{}", std::process::id()));
+        let f = dir.join("a/b.json");
+        atomic_write(&f, b"one").expect("write");
+        atomic_write(&f, b"two").expect("write");
+        assert_eq!(fs::read(&f).expect("read"), b"two");
+        let left: Vec<_> = fs::read_dir(f.parent().expect("dir")).expect("ls").collect();
+        assert_eq!(left.len(), 1);
+        let _ = fs::remove_dir_all(dir);
+    }
+}

@@ -1,0 +1,243 @@
+//! Top-down renders of scenes.
+//!
+//! * [`render_fid`]: the FID/KID/SCA protocol image — 256², orthographic from above,
+//!   ±3.1 m (bedroom) or ±6.2 m (living/dining) around the floor centre, white
+//!   background, no floor, every object filled with its class colour
+//!   ([`crate::classes::class_color`]), higher tops drawn over lower ones.
+//! * [`render_view`]: a picture for people — floor, outline, doors, objects with
+//!   their fronts marked, optional highlights, and a legend of the classes present.
+//!
+//! Image axes: right is +x, down is +z (the scene's ground plane seen from above).
+
+use crate::classes::class_color;
+use crate::geometry::OrientedBox;
+use crate::scene::Scene;
+use glam::DVec2;
+use image::{Rgb, RgbImage};
+
+/// Maps ground-plane metres to pixel coordinates.
+#[derive(Debug, Clone, Copy)]
+pub struct Viewport {
+    /// World point drawn at pixel (0, 0).
+    pub origin: DVec2,
+    /// Pixels per metre.
+    pub scale: f64,
+}
+
+impl Viewport {
+    pub fn to_px(&self, p: DVec2) -> DVec2 {
+        (p - self.origin) * self.scale
+    }
+}
+
+/// Fills a polygon given in pixel coordinates (even-odd rule, pixel centres).
+pub fn fill_polygon(img: &mut RgbImage, poly: &[DVec2], color: [u8; 3]) {
+    if poly.len() < 3 || poly.iter().any(|p| !p.is_finite()) {
+        return;
+    }
+    let (w, h) = (img.width() as i64, img.height() as i64);
+    let ymin = poly.iter().map(|p| p.y).fold(f64::INFINITY, f64::min).floor().max(0.0) as i64;
+    let ymax = poly.iter().map(|p| p.y).fold(f64::NEG_INFINITY, f64::max).ceil().min(h as f64) as i64;
+    let mut xs: Vec<f64> = Vec::new();
+    for row in ymin..ymax {
+        let yc = row as f64 + 0.5;
+        xs.clear();
+        for i in 0..poly.len() {
+            let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+            if (a.y > yc) != (b.y > yc) {
+                xs.push(a.x + (yc - a.y) * (b.x - a.x) / (b.y - a.y));
+            }
+        }
+        xs.sort_by(f64::total_cmp);
+        for pair in xs.chunks_exact(2) {
+            let x0 = (pair[0] - 0.5).ceil().max(0.0) as i64;
+            let x1 = ((pair[1] - 0.5).floor() as i64).min(w - 1);
+            for x in x0..=x1 {
+                img.put_pixel(x as u32, row as u32, Rgb(color));
+            }
+        }
+    }
+}
+
+/// Draws a line of the given width (pixels) between two pixel positions.
+pub fn draw_line(img: &mut RgbImage, a: DVec2, b: DVec2, width: f64, color: [u8; 3]) {
+    let d = b - a;
+    let len = d.length();
+    if len < 1e-9 || !len.is_finite() {
+        return;
+    }
+    let n = DVec2::new(-d.y, d.x) / len * (width * 0.5);
+    fill_polygon(img, &[a + n, b + n, b - n, a - n], color);
+}
+
+/// Writes `text` with the 8×8 bitmap font at pixel `(x, y)`, scaled by `scale`.
+pub fn draw_text(img: &mut RgbImage, x: i64, y: i64, text: &str, scale: u32, color: [u8; 3]) {
+    use font8x8::UnicodeFonts;
+    let s = scale.max(1) as i64;
+    for (k, ch) in text.chars().enumerate() {
+        let Some(glyph) = font8x8::BASIC_FONTS.get(ch) else { continue };
+        for (gy, bits) in glyph.iter().enumerate() {
+            for gx in 0..8 {
+                if bits >> gx & 1 == 0 {
+                    continue;
+                }
+                for dy in 0..s {
+                    for dx in 0..s {
+                        let px = x + (k as i64 * 8 + gx) * s + dx;
+                        let py = y + gy as i64 * s + dy;
+                        if px >= 0 && py >= 0 && px < img.width() as i64 && py < img.height() as i64 {
+                            img.put_pixel(px as u32, py as u32, Rgb(color));
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn floor_center(scene: &Scene) -> DVec2 {
+    let (lo, hi) = scene.floor.bounds();
+    (lo + hi) * 0.5
+}
+
+/// Objects in drawing order: lowest top first, so the view from above is right.
+fn draw_order(scene: &Scene) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..scene.objects.len()).collect();
+    order.sort_by(|&a, &b| {
+        let ta = scene.objects[a].vertical_range().1;
+        let tb = scene.objects[b].vertical_range().1;
+        ta.total_cmp(&tb).then(a.cmp(&b))
+    });
+    order
+}
+
+fn box_px(vp: &Viewport, b: &OrientedBox) -> Vec<DVec2> {
+    b.corners().iter().map(|c| vp.to_px(*c)).collect()
+}
+
+/// The FID-protocol render (see the module docs). `size` is 256 in the protocol.
+pub fn render_fid(scene: &Scene, size: u32) -> RgbImage {
+    let half = scene.room_type.render_half_extent();
+    let vp = Viewport { origin: floor_center(scene) - DVec2::splat(half), scale: size as f64 / (2.0 * half) };
+    let mut img = RgbImage::from_pixel(size, size, Rgb([255, 255, 255]));
+    for i in draw_order(scene) {
+        let o = &scene.objects[i];
+        fill_polygon(&mut img, &box_px(&vp, &o.footprint()), class_color(&o.class));
+    }
+    img
+}
+
+/// Options of [`render_view`].
+#[derive(Debug, Clone)]
+pub struct ViewOptions {
+    /// Side of the square drawing area, pixels (the legend is added on the right).
+    pub size: u32,
+    /// Objects to outline in a colour (e.g. collisions in red), by index.
+    pub highlight: Vec<(usize, [u8; 3])>,
+    /// A title line drawn at the top left.
+    pub title: Option<String>,
+    pub legend: bool,
+}
+
+impl Default for ViewOptions {
+    fn default() -> Self {
+        Self { size: 512, highlight: Vec::new(), title: None, legend: true }
+    }
+}
+
+fn darker(c: [u8; 3]) -> [u8; 3] {
+    [c[0] / 2, c[1] / 2, c[2] / 2]
+}
+
+/// The human view (see the module docs).
+pub fn render_view(scene: &Scene, opts: &ViewOptions) -> RgbImage {
+    let size = opts.size.max(64);
+    let (lo, hi) = scene.floor.bounds();
+    let extent = (hi - lo).max_element().max(1.0) * 1.12;
+    let center = (lo + hi) * 0.5;
+    let vp = Viewport { origin: center - DVec2::splat(extent * 0.5), scale: size as f64 / extent };
+    let mut classes: Vec<&str> = scene.objects.iter().map(|o| o.class.as_str()).collect();
+    classes.sort();
+    classes.dedup();
+    let legend_w = if opts.legend { 12 * 8 + 200 } else { 0 };
+    let mut img = RgbImage::from_pixel(size + legend_w, size, Rgb([250, 250, 250]));
+    for poly in scene.floor.polygons_f64() {
+        let px: Vec<DVec2> = poly.iter().map(|p| vp.to_px(*p)).collect();
+        fill_polygon(&mut img, &px, [222, 214, 200]);
+    }
+    let wall = (0.12 * vp.scale).max(2.0);
+    for (a, b) in scene.floor.boundary_edges() {
+        draw_line(&mut img, vp.to_px(a), vp.to_px(b), wall, [40, 40, 40]);
+    }
+    for d in &scene.doors {
+        let c = DVec2::new(d.center[0] as f64, d.center[1] as f64);
+        let n = DVec2::new(d.inward[0] as f64, d.inward[1] as f64).normalize_or_zero();
+        let t = DVec2::new(-n.y, n.x) * (d.width as f64 * 0.5);
+        draw_line(&mut img, vp.to_px(c - t), vp.to_px(c + t), wall + 2.0, [250, 250, 250]);
+        // The door leaf, opened into the room, and its clearance outline.
+        draw_line(&mut img, vp.to_px(c - t), vp.to_px(c - t + n * d.width as f64), 2.0, [150, 90, 40]);
+        let cl = box_px(&vp, &d.clearance(1.0, 0.1));
+        for i in 0..4 {
+            draw_line(&mut img, cl[i], cl[(i + 1) % 4], 1.0, [190, 160, 130]);
+        }
+    }
+    for i in draw_order(scene) {
+        let o = &scene.objects[i];
+        let fp = o.footprint();
+        let px = box_px(&vp, &fp);
+        let col = class_color(&o.class);
+        fill_polygon(&mut img, &px, col);
+        let edge = opts.highlight.iter().find(|(k, _)| *k == i).map(|(_, c)| *c);
+        let (ew, ec) = match edge {
+            Some(c) => (4.0, c),
+            None => (1.5, darker(col)),
+        };
+        for k in 0..4 {
+            draw_line(&mut img, px[k], px[(k + 1) % 4], ew, ec);
+        }
+        // Front marker: a short bar inside the front edge (local +z side).
+        let f0 = vp.to_px(fp.to_world(DVec2::new(-fp.half.x * 0.6, fp.half.y * 0.8)));
+        let f1 = vp.to_px(fp.to_world(DVec2::new(fp.half.x * 0.6, fp.half.y * 0.8)));
+        draw_line(&mut img, f0, f1, 2.0, darker(col));
+    }
+    if let Some(t) = &opts.title {
+        draw_text(&mut img, 6, 6, t, 1, [0, 0, 0]);
+    }
+    if opts.legend {
+        let x = size as i64 + 10;
+        draw_text(&mut img, x, 10, scene.room_type.name(), 2, [0, 0, 0]);
+        for (k, c) in classes.iter().enumerate() {
+            let y = 40 + k as i64 * 20;
+            let col = class_color(c);
+            for dy in 0..14 {
+                for dx in 0..14 {
+                    let (px, py) = ((x + dx) as u32, (y + dy) as u32);
+                    if py < img.height() {
+                        img.put_pixel(px, py, Rgb(col));
+                    }
+                }
+            }
+            let n = scene.objects.iter().filter(|o| o.class == *c).count();
+            draw_text(&mut img, x + 20, y + 3, &format!("{c} x{n}"), 1, [0, 0, 0]);
+        }
+    }
+    img
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fill_covers_expected_pixels() {
+        let mut img = RgbImage::from_pixel(10, 10, Rgb([255, 255, 255]));
+        let sq = [DVec2::new(2.0, 2.0), DVec2::new(6.0, 2.0), DVec2::new(6.0, 5.0), DVec2::new(2.0, 5.0)];
+        fill_polygon(&mut img, &sq, [0, 0, 0]);
+        let n = img.pixels().filter(|p| p.0 == [0, 0, 0]).count();
+        assert_eq!(n, 12);
+        // Off-image and non-finite polygons are ignored without panicking.
+        fill_polygon(&mut img, &[DVec2::splat(-50.0), DVec2::new(-40.0, -50.0), DVec2::splat(-40.0)], [1, 1, 1]);
+        fill_polygon(&mut img, &[DVec2::splat(f64::NAN); 3], [1, 1, 1]);
+        draw_text(&mut img, 8, 8, "abc", 3, [0, 0, 0]);
+    }
+}

@@ -1,0 +1,383 @@
+//! The scene model shared by every part of hierrel.
+//!
+//! A [`Scene`] is one room: its type, its floor plan (one or more simple polygons on
+//! the ground plane, metres, centred on the floor's bounding-box centre as in
+//! DiffuScene), its doors, and its objects. Each [`SceneObject`] has a class from
+//! the room type's fixed list, half-extents, a centroid (y up), a yaw about the up
+//! axis and a 32-d shape feature.
+
+use crate::classes::RoomType;
+use crate::geometry::{self, OrientedBox};
+use glam::DVec2;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::fmt;
+
+/// Dimension of the per-object shape feature.
+pub const FEATURE_DIM: usize = 32;
+
+/// Current version of the JSON formats written by [`crate::io`].
+pub const FORMAT_VERSION: u32 = 1;
+
+/// Where the objects' 32-d features come from.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum FeatureSource {
+    /// No shape features yet: every feature is zero.
+    #[default]
+    Zero,
+    /// Computed from the procedural mesh library's variant meshes.
+    MeshLibrary { library: String },
+    /// DiffuScene's per-model latents (`raw_model_norm_pc_lat32.npz`).
+    DiffusceneLatent,
+    /// Read from a preprocessed data set that did not say.
+    External,
+}
+
+/// A data-set split.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Split {
+    Train,
+    Val,
+    Test,
+}
+
+/// One furniture object.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SceneObject {
+    /// Class name from the room type's list ([`RoomType::classes`]).
+    pub class: String,
+    /// Half-extents (x, y, z) in the object's local frame, metres.
+    pub size: [f32; 3],
+    /// Box centroid (x, y, z), y up, metres, relative to the floor-plan centre.
+    pub position: [f32; 3],
+    /// Rotation about the up axis, radians (ATISS convention).
+    pub yaw: f32,
+    /// Shape feature (see [`FeatureSource`]).
+    #[serde(default = "zero_feature")]
+    pub feature: [f32; FEATURE_DIM],
+    /// The mesh it was built from or retrieved as, when known.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model_id: Option<String>,
+}
+
+fn zero_feature() -> [f32; FEATURE_DIM] {
+    [0.0; FEATURE_DIM]
+}
+
+impl SceneObject {
+    /// Ground-plane footprint as an oriented box.
+    pub fn footprint(&self) -> OrientedBox {
+        OrientedBox::new(
+            DVec2::new(self.position[0] as f64, self.position[2] as f64),
+            DVec2::new(self.size[0] as f64, self.size[2] as f64),
+            self.yaw as f64,
+        )
+    }
+
+    /// Vertical extent `(bottom, top)`.
+    pub fn vertical_range(&self) -> (f64, f64) {
+        let y = self.position[1] as f64;
+        let h = self.size[1] as f64;
+        (y - h, y + h)
+    }
+
+    /// The eight box corners (x, y, z): the footprint's corners at the bottom, then
+    /// at the top.
+    pub fn corners_3d(&self) -> [[f64; 3]; 8] {
+        let (lo, hi) = self.vertical_range();
+        let c = self.footprint().corners();
+        let mut out = [[0.0; 3]; 8];
+        for (i, p) in c.iter().enumerate() {
+            out[i] = [p.x, lo, p.y];
+            out[i + 4] = [p.x, hi, p.y];
+        }
+        out
+    }
+
+    /// True when the two boxes interpenetrate: ground-plane overlap (rotated IoU > 0)
+    /// and vertical overlap, each beyond `tol` (metres of overlap / square metres).
+    pub fn collides(&self, other: &SceneObject, tol: f64) -> bool {
+        let (a0, a1) = self.vertical_range();
+        let (b0, b1) = other.vertical_range();
+        if a1.min(b1) - a0.max(b0) <= tol {
+            return false;
+        }
+        geometry::box_intersection_area(&self.footprint(), &other.footprint()) > tol
+    }
+}
+
+/// A door: the centre of its opening on the floor-plan boundary, its width, and
+/// the unit normal pointing into the room (ground plane).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Door {
+    pub center: [f32; 2],
+    pub width: f32,
+    pub inward: [f32; 2],
+}
+
+impl Door {
+    /// The clearance that must stay free of furniture: a rectangle inside the room,
+    /// as wide as the door plus `side` on each side and `depth` deep.
+    pub fn clearance(&self, depth: f64, side: f64) -> OrientedBox {
+        let c = DVec2::new(self.center[0] as f64, self.center[1] as f64);
+        let n = DVec2::new(self.inward[0] as f64, self.inward[1] as f64).normalize_or_zero();
+        let yaw = n.x.atan2(n.y);
+        OrientedBox::new(
+            c + n * (depth * 0.5),
+            DVec2::new(self.width as f64 * 0.5 + side, depth * 0.5),
+            yaw,
+        )
+    }
+}
+
+/// The floor plan: one or more simple, non-overlapping polygons whose union is the
+/// floor (a synthetic room has one; a 3D-FRONT room has its floor mesh's triangles).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FloorPlan {
+    pub polygons: Vec<Vec<[f32; 2]>>,
+}
+
+impl FloorPlan {
+    pub fn from_polygon(poly: &[DVec2]) -> Self {
+        Self { polygons: vec![poly.iter().map(|p| [p.x as f32, p.y as f32]).collect()] }
+    }
+
+    /// The polygons in `f64`.
+    pub fn polygons_f64(&self) -> Vec<Vec<DVec2>> {
+        self.polygons
+            .iter()
+            .map(|p| p.iter().map(|v| DVec2::new(v[0] as f64, v[1] as f64)).collect())
+            .collect()
+    }
+
+    /// Floor area, square metres.
+    pub fn area(&self) -> f64 {
+        self.polygons_f64().iter().map(|p| geometry::area(p)).sum()
+    }
+
+    /// Bounding box `(min, max)` of all vertices.
+    pub fn bounds(&self) -> (DVec2, DVec2) {
+        let all: Vec<DVec2> = self.polygons_f64().into_iter().flatten().collect();
+        geometry::bounds(&all)
+    }
+
+    /// True when `p` lies inside one of the polygons.
+    pub fn contains(&self, p: DVec2) -> bool {
+        self.polygons_f64().iter().any(|poly| geometry::point_in_polygon(p, poly))
+    }
+
+    /// Share of the box's area that lies on the floor, in `[0, 1]`.
+    pub fn inside_fraction(&self, b: &OrientedBox) -> f64 {
+        let a = b.area();
+        if a <= geometry::EPS {
+            return if self.contains(b.center) { 1.0 } else { 0.0 };
+        }
+        let corners = b.corners();
+        let inside: f64 = self
+            .polygons_f64()
+            .iter()
+            .map(|poly| geometry::area(&geometry::clip_by_convex(poly, &corners)))
+            .sum();
+        (inside / a).clamp(0.0, 1.0)
+    }
+
+    /// The outline: edges used by exactly one polygon (shared edges between the
+    /// triangles of a floor mesh cancel out), as segments.
+    pub fn boundary_edges(&self) -> Vec<(DVec2, DVec2)> {
+        let key = |p: DVec2| ((p.x * 1e4).round() as i64, (p.y * 1e4).round() as i64);
+        let mut count: HashMap<((i64, i64), (i64, i64)), usize> = HashMap::new();
+        let polys = self.polygons_f64();
+        for poly in &polys {
+            for i in 0..poly.len() {
+                let (a, b) = (key(poly[i]), key(poly[(i + 1) % poly.len()]));
+                *count.entry(if a < b { (a, b) } else { (b, a) }).or_default() += 1;
+            }
+        }
+        let mut out = Vec::new();
+        for poly in &polys {
+            for i in 0..poly.len() {
+                let (pa, pb) = (poly[i], poly[(i + 1) % poly.len()]);
+                let (a, b) = (key(pa), key(pb));
+                if a != b && count[&if a < b { (a, b) } else { (b, a) }] == 1 {
+                    out.push((pa, pb));
+                }
+            }
+        }
+        out
+    }
+
+    /// Triangles covering the floor: vertices (x, z) and index triples.
+    pub fn triangulate(&self) -> (Vec<DVec2>, Vec<[usize; 3]>) {
+        let mut verts = Vec::new();
+        let mut faces = Vec::new();
+        for poly in self.polygons_f64() {
+            let base = verts.len();
+            for t in geometry::triangulate_polygon(&poly) {
+                faces.push([t[0] + base, t[1] + base, t[2] + base]);
+            }
+            verts.extend(poly);
+        }
+        (verts, faces)
+    }
+}
+
+/// One room.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Scene {
+    pub id: String,
+    pub room_type: RoomType,
+    pub floor: FloorPlan,
+    #[serde(default)]
+    pub doors: Vec<Door>,
+    /// Ceiling height, metres.
+    #[serde(default = "default_ceiling")]
+    pub ceiling_height: f32,
+    pub objects: Vec<SceneObject>,
+    #[serde(default)]
+    pub feature_source: FeatureSource,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub split: Option<Split>,
+}
+
+fn default_ceiling() -> f32 {
+    2.8
+}
+
+/// A problem with one field of one room.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FieldError {
+    pub room: String,
+    pub field: String,
+    pub expected: String,
+}
+
+impl fmt::Display for FieldError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "room '{}', field '{}': {}", self.room, self.field, self.expected)
+    }
+}
+
+impl std::error::Error for FieldError {}
+
+impl Scene {
+    fn field_err(&self, field: impl Into<String>, expected: impl Into<String>) -> FieldError {
+        FieldError { room: self.id.clone(), field: field.into(), expected: expected.into() }
+    }
+
+    /// Checks every field: classes from the room type's list, finite numbers,
+    /// positive sizes, a floor of at least one polygon with positive area.
+    pub fn validate(&self) -> Result<(), FieldError> {
+        if self.id.trim().is_empty() {
+            return Err(self.field_err("id", "a non-empty room id"));
+        }
+        if self.floor.polygons.is_empty() {
+            return Err(self.field_err("floor.polygons", "at least one polygon"));
+        }
+        for (i, poly) in self.floor.polygons.iter().enumerate() {
+            if poly.len() < 3 {
+                return Err(self.field_err(
+                    format!("floor.polygons[{i}]"),
+                    format!("at least 3 vertices, found {}", poly.len()),
+                ));
+            }
+            if poly.iter().flatten().any(|v| !v.is_finite()) {
+                return Err(
+                    self.field_err(format!("floor.polygons[{i}]"), "finite coordinates")
+                );
+            }
+        }
+        if self.floor.area() <= 1e-9 {
+            return Err(self.field_err("floor.polygons", "a floor of positive area"));
+        }
+        if !(self.ceiling_height.is_finite() && self.ceiling_height > 0.0) {
+            return Err(self.field_err("ceiling_height", "a positive finite height"));
+        }
+        for (i, d) in self.doors.iter().enumerate() {
+            let ok = d.center.iter().chain(&d.inward).all(|v| v.is_finite())
+                && d.width.is_finite()
+                && d.width > 0.0;
+            if !ok {
+                return Err(self.field_err(
+                    format!("doors[{i}]"),
+                    "finite centre and normal and a positive width",
+                ));
+            }
+        }
+        for (i, o) in self.objects.iter().enumerate() {
+            if self.room_type.class_index(&o.class).is_none() {
+                return Err(self.field_err(
+                    format!("objects[{i}].class"),
+                    format!(
+                        "one of the {} classes of {} ({}), found '{}'",
+                        self.room_type.classes().len(),
+                        self.room_type,
+                        self.room_type.classes().join(", "),
+                        o.class
+                    ),
+                ));
+            }
+            if o.size.iter().any(|s| !s.is_finite() || *s <= 0.0) {
+                return Err(self.field_err(
+                    format!("objects[{i}].size"),
+                    format!("three positive finite half-extents, found {:?}", o.size),
+                ));
+            }
+            if o.position.iter().any(|s| !s.is_finite()) {
+                return Err(self.field_err(
+                    format!("objects[{i}].position"),
+                    format!("three finite coordinates, found {:?}", o.position),
+                ));
+            }
+            if !o.yaw.is_finite() {
+                return Err(self.field_err(format!("objects[{i}].yaw"), "a finite angle"));
+            }
+            if o.feature.iter().any(|s| !s.is_finite()) {
+                return Err(self.field_err(format!("objects[{i}].feature"), "finite values"));
+            }
+        }
+        Ok(())
+    }
+
+    /// Number of objects of each class.
+    pub fn class_counts(&self) -> HashMap<&str, usize> {
+        let mut m = HashMap::new();
+        for o in &self.objects {
+            *m.entry(o.class.as_str()).or_default() += 1;
+        }
+        m
+    }
+
+    /// Index pairs of colliding objects (see [`SceneObject::collides`]).
+    pub fn collisions(&self, tol: f64) -> Vec<(usize, usize)> {
+        let mut out = Vec::new();
+        for i in 0..self.objects.len() {
+            for j in i + 1..self.objects.len() {
+                if self.objects[i].collides(&self.objects[j], tol) {
+                    out.push((i, j));
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Many rooms of one type, as written by `hierrel data synth` and importers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SceneSet {
+    pub room_type: RoomType,
+    #[serde(default)]
+    pub feature_source: FeatureSource,
+    /// How the set was made (generator and seed, import source...), free text.
+    #[serde(default)]
+    pub provenance: String,
+    pub scenes: Vec<Scene>,
+}
+
+impl SceneSet {
+    /// The scenes of one split.
+    pub fn split(&self, split: Split) -> impl Iterator<Item = &Scene> {
+        self.scenes.iter().filter(move |s| s.split == Some(split))
+    }
+}
