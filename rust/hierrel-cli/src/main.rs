@@ -1,1 +1,175 @@
-fn main() {}
+//! The `hierrel` command line.
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand};
+use hierrel_data::{future, synth};
+use hierrel_scene::io as sio;
+use hierrel_scene::render::{self, ViewOptions};
+use hierrel_scene::RoomType;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::{Path, PathBuf};
+
+#[derive(Parser)]
+#[command(name = "hierrel", version, about = "Furnished indoor rooms from a layout diffusion model with hierarchical relationship triplets")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Data sets: synthesise, import, export, statistics.
+    #[command(subcommand)]
+    Data(DataCmd),
+    /// Top-down renders of scenes.
+    #[command(subcommand)]
+    Render(RenderCmd),
+}
+
+#[derive(Subcommand)]
+enum DataCmd {
+    /// Generate a procedural data set (the stand-in for 3D-FRONT).
+    Synth {
+        #[arg(long)]
+        room: RoomType,
+        /// Number of rooms (default: the paper's size for the room type).
+        #[arg(long)]
+        count: Option<usize>,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long, default_value_t = 0.2)]
+        test_fraction: f64,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Build the per-class real size table from the 3D-FUTURE CSV tables.
+    SizeTable {
+        /// Folder with ModelCategoryMapping.csv and Models.csv.
+        #[arg(long)]
+        future_csv: PathBuf,
+        #[arg(long, default_value_t = 160)]
+        per_class: usize,
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+#[derive(Subcommand)]
+enum RenderCmd {
+    /// Render scenes from above: the FID protocol image or the human view.
+    Topdown {
+        /// A scene file, a scene-set file or a folder of them.
+        input: PathBuf,
+        /// A PNG file for one scene, or a folder for many.
+        #[arg(long)]
+        out: PathBuf,
+        /// `fid` (256², class colours, white, no floor) or `view` (floor, doors, legend).
+        #[arg(long, default_value = "fid")]
+        style: String,
+        /// Image size in pixels.
+        #[arg(long)]
+        size: Option<u32>,
+        /// Render only the first N scenes.
+        #[arg(long)]
+        limit: Option<usize>,
+        /// Also write all renders tiled into one contact sheet PNG.
+        #[arg(long)]
+        sheet: Option<PathBuf>,
+    },
+}
+
+fn progress(n: usize, what: &str) -> ProgressBar {
+    let pb = ProgressBar::new(n as u64);
+    pb.set_style(
+        ProgressStyle::with_template("{msg:>12} [{bar:40}] {pos}/{len} {per_sec} eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    pb.set_message(what.to_string());
+    pb
+}
+
+fn save_png(img: &image::RgbImage, path: &Path) -> Result<()> {
+    let mut buf = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut buf, image::ImageFormat::Png).context("encoding PNG")?;
+    sio::atomic_write(path, buf.get_ref())?;
+    Ok(())
+}
+
+fn main() {
+    if let Err(e) = run(Cli::parse()) {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.cmd {
+        Cmd::Data(DataCmd::Synth { room, count, seed, test_fraction, out }) => {
+            if !(0.0..=1.0).contains(&test_fraction) {
+                bail!("--test-fraction: expected a share in [0, 1], found {test_fraction}");
+            }
+            let count = count.unwrap_or_else(|| synth::default_count(room));
+            let table = future::shipped_extent_table()?;
+            let t0 = std::time::Instant::now();
+            let set = synth::synthesize(&synth::SynthConfig { room, count, seed, test_fraction }, &table)
+                .map_err(anyhow::Error::msg)?;
+            let dt = t0.elapsed().as_secs_f64();
+            let path = out.join(sio::SCENE_SET_FILE);
+            sio::save_scene_set(&path, &set)?;
+            println!(
+                "{} {} rooms in {:.2} s ({:.0} rooms/s) -> {}",
+                set.scenes.len(),
+                room,
+                dt,
+                set.scenes.len() as f64 / dt.max(1e-9),
+                path.display()
+            );
+        }
+        Cmd::Data(DataCmd::SizeTable { future_csv, per_class, out }) => {
+            let (recs, skipped) = future::read_model_tables(
+                &future_csv.join("ModelCategoryMapping.csv"),
+                &future_csv.join("Models.csv"),
+            )?;
+            let t = future::build_extent_table(&recs, per_class, "3D-FUTURE Models.csv + ModelCategoryMapping.csv (3D-FRONT-ToolBox)");
+            sio::atomic_write(&out, serde_json::to_string(&t)?.as_bytes())?;
+            println!("{} models read, {} rows skipped -> {}", recs.len(), skipped, out.display());
+        }
+        Cmd::Render(RenderCmd::Topdown { input, out, style, size, limit, sheet }) => {
+            let mut scenes = sio::load_scenes(&input)?;
+            if let Some(l) = limit {
+                scenes.truncate(l);
+            }
+            let draw = |s: &hierrel_scene::Scene| -> Result<image::RgbImage> {
+                Ok(match style.as_str() {
+                    "fid" => render::render_fid(s, size.unwrap_or(256)),
+                    "view" => render::render_view(s, &ViewOptions { size: size.unwrap_or(512), title: Some(s.id.clone()), ..Default::default() }),
+                    other => bail!("--style: expected 'fid' or 'view', found '{other}'"),
+                })
+            };
+            let single = scenes.len() == 1 && out.extension().is_some_and(|e| e == "png");
+            if single {
+                save_png(&draw(&scenes[0])?, &out)?;
+                println!("1 render -> {}", out.display());
+            } else {
+                let pb = progress(scenes.len(), "render");
+                let mut kept = Vec::new();
+                for s in &scenes {
+                    let img = draw(s)?;
+                    save_png(&img, &out.join(format!("{}.png", s.id)))?;
+                    if sheet.is_some() {
+                        kept.push(img);
+                    }
+                    pb.inc(1);
+                }
+                pb.finish();
+                if let Some(p) = &sheet {
+                    save_png(&render::contact_sheet(&kept, 5, 2400), p)?;
+                    println!("contact sheet -> {}", p.display());
+                }
+                println!("{} renders -> {}", scenes.len(), out.display());
+            }
+        }
+    }
+    Ok(())
+}

@@ -241,3 +241,23 @@ mod tests {
         draw_text(&mut img, 8, 8, "abc", 3, [0, 0, 0]);
     }
 }
+
+/// Tiles images into one sheet, `cols` per row, each scaled down by an integer
+/// factor so the sheet is at most `max_width` pixels wide.
+pub fn contact_sheet(images: &[RgbImage], cols: usize, max_width: u32) -> RgbImage {
+    let cols = cols.max(1);
+    let (w, h) = images.iter().fold((1, 1), |(w, h), i| (w.max(i.width()), h.max(i.height())));
+    let factor = (w * cols as u32).div_ceil(max_width.max(1)).max(1);
+    let (tw, th) = (w / factor, h / factor);
+    let rows = images.len().div_ceil(cols).max(1);
+    let mut sheet = RgbImage::from_pixel(tw * cols as u32, th * rows as u32, Rgb([255, 255, 255]));
+    for (k, img) in images.iter().enumerate() {
+        let (ox, oy) = ((k % cols) as u32 * tw, (k / cols) as u32 * th);
+        for y in 0..img.height() / factor {
+            for x in 0..img.width() / factor {
+                sheet.put_pixel(ox + x, oy + y, *img.get_pixel(x * factor, y * factor));
+            }
+        }
+    }
+    sheet
+}
