@@ -7,12 +7,12 @@
 //! ([`dataset`]) — and data-set statistics in the form of the paper's Table 1
 //! ([`stats`]).
 
-//pub mod atiss;
-//pub mod dataset;
-//pub mod front;
+pub mod atiss;
+pub mod dataset;
+pub mod front;
 pub mod future;
 pub mod npz;
-//pub mod stats;
+pub mod stats;
 pub mod synth;
 
 use std::path::{Path, PathBuf};

@@ -1,0 +1,279 @@
+//! The data-set pipeline: normalisation bounds, fixed-size padded object vectors,
+//! 90° rotation augmentation, splits.
+//!
+//! Vector layout per slot (DiffuScene order): `[translation 3 | size 3 | cos θ, sin θ
+//! | class one-hot C+1 | feature 32]`, so 62 numbers for bedrooms (C = 21) and 65
+//! for living and dining rooms (C = 24). Translations and sizes are mapped per axis
+//! to [-1, 1] by the bounds; cos/sin are raw; features are mapped to [-1, 1] by one
+//! global min/max; the one-hot is 0/1 with the last entry the "empty" class. An empty
+//! slot is the empty class with every other number 0.
+
+use hierrel_scene::{FieldError, RoomType, Scene, SceneObject, Split, FEATURE_DIM};
+use serde::{Deserialize, Serialize};
+
+/// Min/max bounds computed on the training (+ validation) rooms.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Bounds {
+    /// `[min x, min y, min z, max x, max y, max z]` of object centroids.
+    pub translations: [f32; 6],
+    /// Same for half-extents.
+    pub sizes: [f32; 6],
+    /// `[min, max]` yaw, radians.
+    pub angles: [f32; 2],
+    /// `[min, max]` over every feature value.
+    pub features: [f32; 2],
+}
+
+impl Bounds {
+    /// Bounds of `scenes`. With `rotation_augmented`, the x and z ranges are made
+    /// equal (their union), since a 90° turn swaps the axes.
+    pub fn from_scenes<'a>(scenes: impl IntoIterator<Item = &'a Scene>, rotation_augmented: bool) -> Option<Bounds> {
+        let mut t = [f32::INFINITY, f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY];
+        let mut s = t;
+        let mut a = [f32::INFINITY, f32::NEG_INFINITY];
+        let mut f = a;
+        let mut any = false;
+        for sc in scenes {
+            for o in &sc.objects {
+                any = true;
+                for k in 0..3 {
+                    t[k] = t[k].min(o.position[k]);
+                    t[k + 3] = t[k + 3].max(o.position[k]);
+                    s[k] = s[k].min(o.size[k]);
+                    s[k + 3] = s[k + 3].max(o.size[k]);
+                }
+                a = [a[0].min(o.yaw), a[1].max(o.yaw)];
+                for v in o.feature {
+                    f = [f[0].min(v), f[1].max(v)];
+                }
+            }
+        }
+        if !any {
+            return None;
+        }
+        if rotation_augmented {
+            for b in [&mut t, &mut s] {
+                let (lo, hi) = (b[0].min(b[2]), b[3].max(b[5]));
+                b[0] = lo;
+                b[2] = lo;
+                b[3] = hi;
+                b[5] = hi;
+            }
+        }
+        Some(Bounds { translations: t, sizes: s, angles: a, features: f })
+    }
+}
+
+fn to_unit(v: f32, lo: f32, hi: f32) -> f32 {
+    if hi - lo <= 1e-8 {
+        0.0
+    } else {
+        2.0 * (v - lo) / (hi - lo) - 1.0
+    }
+}
+
+fn from_unit(v: f32, lo: f32, hi: f32) -> f32 {
+    (v + 1.0) * 0.5 * (hi - lo) + lo
+}
+
+/// The slot layout of one room type.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SlotLayout {
+    pub room: RoomType,
+    pub slots: usize,
+}
+
+impl SlotLayout {
+    pub fn new(room: RoomType) -> Self {
+        Self { room, slots: room.max_objects() }
+    }
+    pub fn n_classes(&self) -> usize {
+        self.room.classes().len()
+    }
+    /// Numbers per slot: 3 + 3 + 2 + (C + 1) + 32.
+    pub fn dim(&self) -> usize {
+        8 + self.n_classes() + 1 + FEATURE_DIM
+    }
+    pub const TRANSLATION: std::ops::Range<usize> = 0..3;
+    pub const SIZE: std::ops::Range<usize> = 3..6;
+    pub const ANGLE: std::ops::Range<usize> = 6..8;
+    pub fn class_range(&self) -> std::ops::Range<usize> {
+        8..9 + self.n_classes()
+    }
+    pub fn feature_range(&self) -> std::ops::Range<usize> {
+        let s = 9 + self.n_classes();
+        s..s + FEATURE_DIM
+    }
+    pub fn empty_index(&self) -> usize {
+        8 + self.n_classes()
+    }
+
+    /// Encodes a room into `slots × dim` numbers (row-major) and an occupancy mask.
+    /// An empty room, more objects than slots, or a class not in the room type's list
+    /// is an error naming the room and field.
+    pub fn encode(&self, scene: &Scene, b: &Bounds) -> Result<(Vec<f32>, Vec<bool>), FieldError> {
+        let err = |field: &str, expected: String| FieldError { room: scene.id.clone(), field: field.into(), expected };
+        if scene.room_type != self.room {
+            return Err(err("room_type", format!("{} for this layout, found {}", self.room, scene.room_type)));
+        }
+        if scene.objects.is_empty() {
+            return Err(err("objects", "at least one object (the room is empty)".into()));
+        }
+        if scene.objects.len() > self.slots {
+            return Err(err("objects", format!("at most {} objects for {}, found {}", self.slots, self.room, scene.objects.len())));
+        }
+        let dim = self.dim();
+        let mut out = vec![0.0f32; self.slots * dim];
+        let mut mask = vec![false; self.slots];
+        for (i, slot) in out.chunks_mut(dim).enumerate() {
+            let Some(o) = scene.objects.get(i) else {
+                slot[self.empty_index()] = 1.0;
+                continue;
+            };
+            let c = self.room.class_index(&o.class).ok_or_else(|| err(&format!("objects[{i}].class"), format!("a {} class, found '{}'", self.room, o.class)))?;
+            mask[i] = true;
+            for k in 0..3 {
+                slot[k] = to_unit(o.position[k], b.translations[k], b.translations[k + 3]);
+                slot[3 + k] = to_unit(o.size[k], b.sizes[k], b.sizes[k + 3]);
+            }
+            slot[6] = o.yaw.cos();
+            slot[7] = o.yaw.sin();
+            slot[8 + c] = 1.0;
+            let fr = self.feature_range();
+            for (d, v) in slot[fr].iter_mut().zip(o.feature) {
+                *d = to_unit(v, b.features[0], b.features[1]);
+            }
+        }
+        Ok((out, mask))
+    }
+
+    /// Decodes `slots × dim` numbers back into objects; a slot whose arg-max class
+    /// is "empty" is dropped.
+    pub fn decode(&self, data: &[f32], b: &Bounds) -> Vec<SceneObject> {
+        let dim = self.dim();
+        let classes = self.room.classes();
+        data.chunks_exact(dim)
+            .filter_map(|slot| {
+                let cls = &slot[self.class_range()];
+                let (best, _) = cls.iter().enumerate().fold((0, f32::NEG_INFINITY), |acc, (i, v)| if *v > acc.1 { (i, *v) } else { acc });
+                if best >= classes.len() {
+                    return None;
+                }
+                let mut position = [0.0; 3];
+                let mut size = [0.0; 3];
+                for k in 0..3 {
+                    position[k] = from_unit(slot[k], b.translations[k], b.translations[k + 3]);
+                    size[k] = from_unit(slot[3 + k], b.sizes[k], b.sizes[k + 3]).max(1e-3);
+                }
+                let mut feature = [0.0; FEATURE_DIM];
+                for (d, v) in feature.iter_mut().zip(&slot[self.feature_range()]) {
+                    *d = from_unit(*v, b.features[0], b.features[1]);
+                }
+                Some(SceneObject {
+                    class: classes[best].to_string(),
+                    size,
+                    position,
+                    yaw: slot[7].atan2(slot[6]),
+                    feature,
+                    model_id: None,
+                })
+            })
+            .collect()
+    }
+}
+
+/// Rotates a whole room by `quarter_turns` × 90° about the up axis (objects, floor
+/// and doors), with the ATISS angle convention.
+pub fn rotate_quarter(scene: &Scene, quarter_turns: i32) -> Scene {
+    let k = quarter_turns.rem_euclid(4);
+    let phi = k as f64 * std::f64::consts::FRAC_PI_2;
+    let (s, c) = phi.sin_cos();
+    let (s, c) = (s.round() as f32, c.round() as f32);
+    let rot = |x: f32, z: f32| [c * x + s * z, -s * x + c * z];
+    let mut out = scene.clone();
+    for o in &mut out.objects {
+        let [x, z] = rot(o.position[0], o.position[2]);
+        o.position[0] = x;
+        o.position[2] = z;
+        o.yaw = crate::synth::wrap_angle(o.yaw as f64 + phi) as f32;
+    }
+    for poly in &mut out.floor.polygons {
+        for v in poly.iter_mut() {
+            *v = rot(v[0], v[1]);
+        }
+    }
+    for d in &mut out.doors {
+        d.center = rot(d.center[0], d.center[1]);
+        d.inward = rot(d.inward[0], d.inward[1]);
+    }
+    out
+}
+
+/// The rooms of `split` (validation counts as training for the bounds, as in
+/// DiffuScene's `dataset_stats.txt`).
+pub fn split_of(scenes: &[Scene], split: Split) -> Vec<&Scene> {
+    scenes.iter().filter(|s| s.split == Some(split)).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::future::shipped_extent_table;
+    use crate::synth::{synthesize, SynthConfig};
+
+    #[test]
+    fn encode_decode_round_trip_and_errors() {
+        let table = shipped_extent_table().expect("table");
+        let set = synthesize(&SynthConfig { room: RoomType::LivingRoom, count: 20, seed: 3, test_fraction: 0.2 }, &table).expect("synth");
+        let b = Bounds::from_scenes(&set.scenes, true).expect("bounds");
+        let lay = SlotLayout::new(RoomType::LivingRoom);
+        assert_eq!(lay.dim(), 65);
+        assert_eq!(SlotLayout::new(RoomType::Bedroom).dim(), 62);
+        for s in &set.scenes {
+            let (v, mask) = lay.encode(s, &b).expect("encode");
+            assert_eq!(mask.iter().filter(|m| **m).count(), s.objects.len());
+            assert!(v.iter().all(|x| (-1.0001..=1.0001).contains(x)));
+            let back = lay.decode(&v, &b);
+            assert_eq!(back.len(), s.objects.len());
+            for (a, o) in back.iter().zip(&s.objects) {
+                assert_eq!(a.class, o.class);
+                for k in 0..3 {
+                    assert!((a.position[k] - o.position[k]).abs() < 1e-4);
+                    assert!((a.size[k] - o.size[k]).abs() < 1e-4);
+                }
+                let d = crate::synth::wrap_angle((a.yaw - o.yaw) as f64);
+                assert!(d.abs() < 1e-4);
+            }
+        }
+        let mut empty = set.scenes[0].clone();
+        empty.objects.clear();
+        assert!(lay.encode(&empty, &b).unwrap_err().to_string().contains("empty"));
+        let mut many = set.scenes[0].clone();
+        while many.objects.len() <= 21 {
+            many.objects.push(many.objects[0].clone());
+        }
+        let e = lay.encode(&many, &b).unwrap_err();
+        assert_eq!(e.field, "objects");
+        assert!(e.expected.contains("at most 21"));
+    }
+
+    #[test]
+    fn quarter_turn_preserves_geometry() {
+        let table = shipped_extent_table().expect("table");
+        let set = synthesize(&SynthConfig { room: RoomType::Bedroom, count: 5, seed: 1, test_fraction: 0.2 }, &table).expect("synth");
+        for s in &set.scenes {
+            for k in 1..4 {
+                let r = rotate_quarter(s, k);
+                assert!((r.floor.area() - s.floor.area()).abs() < 1e-3);
+                for o in &r.objects {
+                    assert!(r.floor.inside_fraction(&o.footprint()) > 0.999 || o.vertical_range().0 > 1.8);
+                }
+                assert_eq!(r.collisions(1e-4).len(), s.collisions(1e-4).len());
+            }
+            let back = rotate_quarter(&rotate_quarter(s, 1), 3);
+            for (a, b) in back.objects.iter().zip(&s.objects) {
+                assert!((a.position[0] - b.position[0]).abs() < 1e-5 && (a.position[2] - b.position[2]).abs() < 1e-5);
+            }
+        }
+    }
+}
