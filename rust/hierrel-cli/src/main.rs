@@ -10,7 +10,11 @@ use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 
 #[derive(Parser)]
-#[command(name = "hierrel", version, about = "Furnished indoor rooms from a layout diffusion model with hierarchical relationship triplets")]
+#[command(
+    name = "hierrel",
+    version,
+    about = "Furnished indoor rooms from a layout diffusion model with hierarchical relationship triplets"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -39,6 +43,49 @@ enum DataCmd {
         seed: u64,
         #[arg(long, default_value_t = 0.2)]
         test_fraction: f64,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Print class frequencies, objects per room and the Table-1 pair distances.
+    Stats {
+        /// A data-set folder (scenes.json) or scene file(s).
+        dir: PathBuf,
+        /// Also write the report (markdown) here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Import 3D-FRONT scenes with their 3D-FUTURE models (ATISS filters).
+    ImportFront {
+        /// Folder of 3D-FRONT scene JSON files.
+        #[arg(long)]
+        scenes: PathBuf,
+        /// 3D-FUTURE folder with model_info.json and one folder per model.
+        #[arg(long)]
+        future: PathBuf,
+        #[arg(long)]
+        room: RoomType,
+        #[arg(long, default_value_t = 0.2)]
+        test_fraction: f64,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Read an ATISS/DiffuScene preprocessed folder (room folders with boxes.npz).
+    ImportAtiss {
+        dir: PathBuf,
+        #[arg(long)]
+        room: RoomType,
+        #[arg(long, default_value_t = 0.2)]
+        test_fraction: f64,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Write a data set in the ATISS/DiffuScene layout (boxes.npz + dataset_stats.txt).
+    ExportAtiss {
+        dir: PathBuf,
         #[arg(long)]
         out: PathBuf,
     },
@@ -96,6 +143,13 @@ fn save_png(img: &image::RgbImage, path: &Path) -> Result<()> {
     Ok(())
 }
 
+fn check_fraction(f: f64) -> Result<()> {
+    if !(0.0..=1.0).contains(&f) {
+        bail!("--test-fraction: expected a share in [0, 1], found {f}");
+    }
+    Ok(())
+}
+
 fn main() {
     if let Err(e) = run(Cli::parse()) {
         eprintln!("error: {e:#}");
@@ -106,9 +160,7 @@ fn main() {
 fn run(cli: Cli) -> Result<()> {
     match cli.cmd {
         Cmd::Data(DataCmd::Synth { room, count, seed, test_fraction, out }) => {
-            if !(0.0..=1.0).contains(&test_fraction) {
-                bail!("--test-fraction: expected a share in [0, 1], found {test_fraction}");
-            }
+            check_fraction(test_fraction)?;
             let count = count.unwrap_or_else(|| synth::default_count(room));
             let table = future::shipped_extent_table()?;
             let t0 = std::time::Instant::now();
@@ -126,12 +178,76 @@ fn run(cli: Cli) -> Result<()> {
                 path.display()
             );
         }
+        Cmd::Data(DataCmd::Stats { dir, out }) => {
+            let scenes = sio::load_scenes(&dir)?;
+            let Some(room) = scenes.first().map(|s| s.room_type) else { bail!("{}: no rooms", dir.display()) };
+            let train: Vec<_> =
+                scenes.iter().filter(|s| s.split != Some(hierrel_scene::Split::Test)).cloned().collect();
+            let text = hierrel_data::stats::report(&train, room);
+            print!("{text}");
+            if let Some(o) = out {
+                sio::atomic_write(&o, text.as_bytes())?;
+            }
+        }
+        Cmd::Data(DataCmd::ImportFront { scenes, future, room, test_fraction, seed, out }) => {
+            check_fraction(test_fraction)?;
+            let (mut set, report) = hierrel_data::front::import(&scenes, &future, room)?;
+            for (f, e) in &report.bad_files {
+                eprintln!("skipped {}: {e}", f.display());
+            }
+            for r in &report.rejected {
+                eprintln!("rejected room {} ({}): {}", r.room, r.file.display(), r.reason);
+            }
+            hierrel_data::dataset::assign_splits(&mut set.scenes, test_fraction, seed);
+            let path = out.join(sio::SCENE_SET_FILE);
+            sio::save_scene_set(&path, &set)?;
+            println!(
+                "{} scene files, {} {room} rooms seen: {} kept, {} rejected; {} objects skipped, {} bad files -> {}",
+                report.files,
+                report.rooms_seen,
+                set.scenes.len(),
+                report.rejected.len(),
+                report.objects_skipped,
+                report.bad_files.len(),
+                path.display()
+            );
+        }
+        Cmd::Data(DataCmd::ImportAtiss { dir, room, test_fraction, seed, out }) => {
+            check_fraction(test_fraction)?;
+            let (mut set, errors) = hierrel_data::atiss::import(&dir, room)?;
+            for e in &errors {
+                eprintln!("skipped: {e}");
+            }
+            hierrel_data::dataset::assign_splits(&mut set.scenes, test_fraction, seed);
+            let path = out.join(sio::SCENE_SET_FILE);
+            sio::save_scene_set(&path, &set)?;
+            println!("{} rooms kept, {} skipped -> {}", set.scenes.len(), errors.len(), path.display());
+        }
+        Cmd::Data(DataCmd::ExportAtiss { dir, out }) => {
+            let scenes = sio::load_scenes(&dir)?;
+            let Some(room) = scenes.first().map(|s| s.room_type) else { bail!("{}: no rooms", dir.display()) };
+            if let Some(s) = scenes.iter().find(|s| s.room_type != room) {
+                bail!("{}: room '{}' is a {}, expected {room} like the first", dir.display(), s.id, s.room_type);
+            }
+            let set = hierrel_scene::SceneSet {
+                room_type: room,
+                feature_source: scenes[0].feature_source.clone(),
+                provenance: String::new(),
+                scenes,
+            };
+            let n = hierrel_data::atiss::export(&set, &out)?;
+            println!("{n} rooms -> {}", out.display());
+        }
         Cmd::Data(DataCmd::SizeTable { future_csv, per_class, out }) => {
             let (recs, skipped) = future::read_model_tables(
                 &future_csv.join("ModelCategoryMapping.csv"),
                 &future_csv.join("Models.csv"),
             )?;
-            let t = future::build_extent_table(&recs, per_class, "3D-FUTURE Models.csv + ModelCategoryMapping.csv (3D-FRONT-ToolBox)");
+            let t = future::build_extent_table(
+                &recs,
+                per_class,
+                "3D-FUTURE Models.csv + ModelCategoryMapping.csv (3D-FRONT-ToolBox)",
+            );
             sio::atomic_write(&out, serde_json::to_string(&t)?.as_bytes())?;
             println!("{} models read, {} rows skipped -> {}", recs.len(), skipped, out.display());
         }
@@ -143,7 +259,10 @@ fn run(cli: Cli) -> Result<()> {
             let draw = |s: &hierrel_scene::Scene| -> Result<image::RgbImage> {
                 Ok(match style.as_str() {
                     "fid" => render::render_fid(s, size.unwrap_or(256)),
-                    "view" => render::render_view(s, &ViewOptions { size: size.unwrap_or(512), title: Some(s.id.clone()), ..Default::default() }),
+                    "view" => render::render_view(
+                        s,
+                        &ViewOptions { size: size.unwrap_or(512), title: Some(s.id.clone()), ..Default::default() },
+                    ),
                     other => bail!("--style: expected 'fid' or 'view', found '{other}'"),
                 })
             };

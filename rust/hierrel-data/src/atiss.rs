@@ -53,9 +53,12 @@ pub fn stats_json(room: RoomType, scenes: &[&Scene], b: &Bounds) -> serde_json::
     by_count.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(b.0)));
     let mut labels: Vec<&str> = classes.to_vec();
     labels.extend(["start", "end"]);
-    let freq: serde_json::Map<String, serde_json::Value> = by_count.iter().map(|(k, v)| (k.to_string(), json!(*v as f64 / total))).collect();
-    let cnt: serde_json::Map<String, serde_json::Value> = by_count.iter().map(|(k, v)| (k.to_string(), json!(v))).collect();
-    let order: serde_json::Map<String, serde_json::Value> = by_count.iter().enumerate().map(|(i, (k, _))| (k.to_string(), json!(i))).collect();
+    let freq: serde_json::Map<String, serde_json::Value> =
+        by_count.iter().map(|(k, v)| (k.to_string(), json!(*v as f64 / total))).collect();
+    let cnt: serde_json::Map<String, serde_json::Value> =
+        by_count.iter().map(|(k, v)| (k.to_string(), json!(v))).collect();
+    let order: serde_json::Map<String, serde_json::Value> =
+        by_count.iter().enumerate().map(|(i, (k, _))| (k.to_string(), json!(i))).collect();
     json!({
         "bounds_translations": b.translations,
         "bounds_sizes": b.sizes,
@@ -73,7 +76,8 @@ pub fn stats_json(room: RoomType, scenes: &[&Scene], b: &Bounds) -> serde_json::
 /// the train (+ val) rooms, or all rooms when none is marked.
 pub fn export(set: &SceneSet, out: &Path) -> Result<usize, DataError> {
     let room = set.room_type;
-    let train: Vec<&Scene> = set.scenes.iter().filter(|s| !matches!(s.split, Some(hierrel_scene::Split::Test))).collect();
+    let train: Vec<&Scene> =
+        set.scenes.iter().filter(|s| !matches!(s.split, Some(hierrel_scene::Split::Test))).collect();
     let basis = if train.is_empty() { set.scenes.iter().collect() } else { train };
     let b = Bounds::from_scenes(basis.iter().copied(), false)
         .ok_or_else(|| DataError::field(out, "scenes", "at least one room with objects"))?;
@@ -82,17 +86,29 @@ pub fn export(set: &SceneSet, out: &Path) -> Result<usize, DataError> {
         let n = s.objects.len();
         let mut a: BTreeMap<String, NpyArray> = BTreeMap::new();
         a.insert("uids".into(), NpyArray::strings((0..n).map(|i| format!("{}-{i}", s.id)).collect()));
-        a.insert("jids".into(), NpyArray::strings(s.objects.iter().map(|o| o.model_id.clone().unwrap_or_default()).collect()));
+        a.insert(
+            "jids".into(),
+            NpyArray::strings(s.objects.iter().map(|o| o.model_id.clone().unwrap_or_default()).collect()),
+        );
         for k in ["scene_id", "scene_uid", "json_path"] {
             a.insert(k.into(), NpyArray::scalar_str(&s.id));
         }
         a.insert("scene_type".into(), NpyArray::scalar_str(room.name()));
-        a.insert("room_layout".into(), NpyArray { shape: vec![256, 256, 1], data: NpyData::U8(room_layout_mask(s, 256)) });
+        a.insert(
+            "room_layout".into(),
+            NpyArray { shape: vec![256, 256, 1], data: NpyData::U8(room_layout_mask(s, 256)) },
+        );
         let (verts, faces) = s.floor.triangulate();
-        a.insert("floor_plan_vertices".into(), NpyArray::f32(vec![verts.len(), 3], verts.iter().flat_map(|v| [v.x as f32, 0.0, v.y as f32]).collect()));
+        a.insert(
+            "floor_plan_vertices".into(),
+            NpyArray::f32(vec![verts.len(), 3], verts.iter().flat_map(|v| [v.x as f32, 0.0, v.y as f32]).collect()),
+        );
         a.insert(
             "floor_plan_faces".into(),
-            NpyArray { shape: vec![faces.len(), 3], data: NpyData::I32(faces.iter().flat_map(|f| f.map(|i| i as i32)).collect()) },
+            NpyArray {
+                shape: vec![faces.len(), 3],
+                data: NpyData::I32(faces.iter().flat_map(|f| f.map(|i| i as i32)).collect()),
+            },
         );
         a.insert("floor_plan_centroid".into(), NpyArray::f32(vec![3], vec![0.0; 3]));
         let mut labels = vec![0.0f32; n * (c + 2)];
@@ -109,7 +125,10 @@ pub fn export(set: &SceneSet, out: &Path) -> Result<usize, DataError> {
         write_npz(&out.join(folder_name(&s.id)).join(BOXES_FILE), &a)?;
     }
     let stats = stats_json(room, &basis, &b);
-    hierrel_scene::io::atomic_write(&out.join(STATS_FILE), serde_json::to_string_pretty(&stats).unwrap_or_default().as_bytes())?;
+    hierrel_scene::io::atomic_write(
+        &out.join(STATS_FILE),
+        serde_json::to_string_pretty(&stats).unwrap_or_default().as_bytes(),
+    )?;
     Ok(set.scenes.len())
 }
 
@@ -120,7 +139,8 @@ fn read_stats_labels(dir: &Path) -> Result<Option<Vec<String>>, DataError> {
         return Ok(None);
     }
     let text = std::fs::read_to_string(&p).map_err(|e| DataError::io(&p, e))?;
-    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| DataError::field(&p, "(json)", &format!("JSON: {e}")))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| DataError::field(&p, "(json)", &format!("JSON: {e}")))?;
     let labels = v
         .get("class_labels")
         .and_then(|l| l.as_array())
@@ -137,11 +157,10 @@ fn read_stats_labels(dir: &Path) -> Result<Option<Vec<String>>, DataError> {
 pub fn read_room(path: &Path, room: RoomType, labels: &[String]) -> Result<Scene, DataError> {
     let a = read_npz(path)?;
     let get = |k: &str| a.get(k).ok_or_else(|| DataError::field(path, k, "this array in boxes.npz"));
-    let id = a
-        .get("scene_id")
-        .and_then(|v| v.to_strings().ok())
-        .and_then(|v| v.into_iter().next())
-        .unwrap_or_else(|| path.parent().and_then(|p| p.file_name()).map(|n| n.to_string_lossy().into_owned()).unwrap_or_default());
+    let id =
+        a.get("scene_id").and_then(|v| v.to_strings().ok()).and_then(|v| v.into_iter().next()).unwrap_or_else(|| {
+            path.parent().and_then(|p| p.file_name()).map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()
+        });
     let room_err = |field: &str, expected: &str| DataError::room(path, &id, field, expected);
     let cl = get("class_labels")?;
     let w = labels.len();
@@ -163,12 +182,17 @@ pub fn read_room(path: &Path, room: RoomType, labels: &[String]) -> Result<Scene
     let jids = a.get("jids").and_then(|j| j.to_strings().ok()).unwrap_or_default();
     let mut objects = Vec::with_capacity(n);
     for i in 0..n {
-        let (k, v) = rows[i].iter().enumerate().fold((0, f32::NEG_INFINITY), |m, (k, v)| if *v > m.1 { (k, *v) } else { m });
+        let (k, v) =
+            rows[i].iter().enumerate().fold((0, f32::NEG_INFINITY), |m, (k, v)| if *v > m.1 { (k, *v) } else { m });
         if v <= 0.0 {
             return Err(room_err(&format!("class_labels[{i}]"), "a one-hot row"));
         }
         let name = &labels[k];
-        let class = room.classes().iter().find(|c| *c == name).ok_or_else(|| room_err(&format!("class_labels[{i}]"), &format!("a {room} class, found '{name}'")))?;
+        let class = room
+            .classes()
+            .iter()
+            .find(|c| *c == name)
+            .ok_or_else(|| room_err(&format!("class_labels[{i}]"), &format!("a {room} class, found '{name}'")))?;
         let mut feature = [0.0; 32];
         if let Some(f) = &feats {
             feature.copy_from_slice(&f[i]);
@@ -186,13 +210,19 @@ pub fn read_room(path: &Path, room: RoomType, labels: &[String]) -> Result<Scene
         (Some(v), Some(f)) => {
             let verts = v.rows_f32(3).map_err(|m| room_err("floor_plan_vertices", &m))?;
             let faces = f.to_f32().map_err(|m| room_err("floor_plan_faces", &m))?;
-            let centroid = a.get("floor_plan_centroid").and_then(|c| c.to_f32().ok()).filter(|c| c.len() == 3).unwrap_or(vec![0.0; 3]);
+            let centroid = a
+                .get("floor_plan_centroid")
+                .and_then(|c| c.to_f32().ok())
+                .filter(|c| c.len() == 3)
+                .unwrap_or(vec![0.0; 3]);
             let mut polys = Vec::new();
             for t in faces.chunks_exact(3) {
                 let mut poly = Vec::new();
                 for &i in t {
                     let i = i as usize;
-                    let p = verts.get(i).ok_or_else(|| room_err("floor_plan_faces", &format!("indices below {}", verts.len())))?;
+                    let p = verts
+                        .get(i)
+                        .ok_or_else(|| room_err("floor_plan_faces", &format!("indices below {}", verts.len())))?;
                     poly.push([p[0] - centroid[0], p[2] - centroid[2]]);
                 }
                 polys.push(poly);
@@ -241,7 +271,15 @@ pub fn import(dir: &Path, room: RoomType) -> Result<(SceneSet, Vec<DataError>), 
     } else {
         FeatureSource::Zero
     };
-    Ok((SceneSet { room_type: room, feature_source, provenance: format!("ATISS/DiffuScene folder {}", dir.display()), scenes }, errors))
+    Ok((
+        SceneSet {
+            room_type: room,
+            feature_source,
+            provenance: format!("ATISS/DiffuScene folder {}", dir.display()),
+            scenes,
+        },
+        errors,
+    ))
 }
 
 #[cfg(test)]
@@ -253,11 +291,14 @@ mod tests {
     #[test]
     fn export_import_round_trip() {
         let table = shipped_extent_table().expect("table");
-        let set = synthesize(&SynthConfig { room: RoomType::DiningRoom, count: 6, seed: 9, test_fraction: 0.2 }, &table).expect("synth");
+        let set =
+            synthesize(&SynthConfig { room: RoomType::DiningRoom, count: 6, seed: 9, test_fraction: 0.2 }, &table)
+                .expect("synth");
         let dir = std::env::temp_dir().join(format!("hierrel-atiss-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         assert_eq!(export(&set, &dir).expect("export"), 6);
-        let stats: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join(STATS_FILE)).expect("stats")).expect("json");
+        let stats: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join(STATS_FILE)).expect("stats")).expect("json");
         assert_eq!(stats["class_labels"].as_array().expect("labels").len(), 26);
         assert_eq!(stats["bounds_translations"].as_array().expect("b").len(), 6);
         // Corrupt one room: it is reported, the others load.

@@ -28,7 +28,8 @@ impl Bounds {
     /// Bounds of `scenes`. With `rotation_augmented`, the x and z ranges are made
     /// equal (their union), since a 90° turn swaps the axes.
     pub fn from_scenes<'a>(scenes: impl IntoIterator<Item = &'a Scene>, rotation_augmented: bool) -> Option<Bounds> {
-        let mut t = [f32::INFINITY, f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY];
+        let mut t =
+            [f32::INFINITY, f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY];
         let mut s = t;
         let mut a = [f32::INFINITY, f32::NEG_INFINITY];
         let mut f = a;
@@ -120,7 +121,10 @@ impl SlotLayout {
             return Err(err("objects", "at least one object (the room is empty)".into()));
         }
         if scene.objects.len() > self.slots {
-            return Err(err("objects", format!("at most {} objects for {}, found {}", self.slots, self.room, scene.objects.len())));
+            return Err(err(
+                "objects",
+                format!("at most {} objects for {}, found {}", self.slots, self.room, scene.objects.len()),
+            ));
         }
         let dim = self.dim();
         let mut out = vec![0.0f32; self.slots * dim];
@@ -130,7 +134,9 @@ impl SlotLayout {
                 slot[self.empty_index()] = 1.0;
                 continue;
             };
-            let c = self.room.class_index(&o.class).ok_or_else(|| err(&format!("objects[{i}].class"), format!("a {} class, found '{}'", self.room, o.class)))?;
+            let c = self.room.class_index(&o.class).ok_or_else(|| {
+                err(&format!("objects[{i}].class"), format!("a {} class, found '{}'", self.room, o.class))
+            })?;
             mask[i] = true;
             for k in 0..3 {
                 slot[k] = to_unit(o.position[k], b.translations[k], b.translations[k + 3]);
@@ -155,7 +161,10 @@ impl SlotLayout {
         data.chunks_exact(dim)
             .filter_map(|slot| {
                 let cls = &slot[self.class_range()];
-                let (best, _) = cls.iter().enumerate().fold((0, f32::NEG_INFINITY), |acc, (i, v)| if *v > acc.1 { (i, *v) } else { acc });
+                let (best, _) =
+                    cls.iter()
+                        .enumerate()
+                        .fold((0, f32::NEG_INFINITY), |acc, (i, v)| if *v > acc.1 { (i, *v) } else { acc });
                 if best >= classes.len() {
                     return None;
                 }
@@ -215,6 +224,21 @@ pub fn split_of(scenes: &[Scene], split: Split) -> Vec<&Scene> {
     scenes.iter().filter(|s| s.split == Some(split)).collect()
 }
 
+/// Marks the last `test_fraction` of a seeded shuffle of `scenes` as test and the
+/// rest as train (the paper: 80/20).
+pub fn assign_splits(scenes: &mut [Scene], test_fraction: f64, seed: u64) {
+    use rand::{Rng, SeedableRng};
+    let mut order: Vec<usize> = (0..scenes.len()).collect();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x5EED_5EED_5EED_5EED);
+    for i in (1..order.len()).rev() {
+        order.swap(i, rng.gen_range(0..=i));
+    }
+    let n_test = (scenes.len() as f64 * test_fraction.clamp(0.0, 1.0)).round() as usize;
+    for (k, &i) in order.iter().enumerate() {
+        scenes[i].split = Some(if k < n_test { Split::Test } else { Split::Train });
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -224,7 +248,9 @@ mod tests {
     #[test]
     fn encode_decode_round_trip_and_errors() {
         let table = shipped_extent_table().expect("table");
-        let set = synthesize(&SynthConfig { room: RoomType::LivingRoom, count: 20, seed: 3, test_fraction: 0.2 }, &table).expect("synth");
+        let set =
+            synthesize(&SynthConfig { room: RoomType::LivingRoom, count: 20, seed: 3, test_fraction: 0.2 }, &table)
+                .expect("synth");
         let b = Bounds::from_scenes(&set.scenes, true).expect("bounds");
         let lay = SlotLayout::new(RoomType::LivingRoom);
         assert_eq!(lay.dim(), 65);
@@ -260,7 +286,8 @@ mod tests {
     #[test]
     fn quarter_turn_preserves_geometry() {
         let table = shipped_extent_table().expect("table");
-        let set = synthesize(&SynthConfig { room: RoomType::Bedroom, count: 5, seed: 1, test_fraction: 0.2 }, &table).expect("synth");
+        let set = synthesize(&SynthConfig { room: RoomType::Bedroom, count: 5, seed: 1, test_fraction: 0.2 }, &table)
+            .expect("synth");
         for s in &set.scenes {
             for k in 1..4 {
                 let r = rotate_quarter(s, k);

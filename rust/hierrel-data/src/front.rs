@@ -87,11 +87,14 @@ pub fn room_type_matches(room: RoomType, front_type: &str) -> bool {
     }
 }
 
+/// A model's local axis-aligned box `(min, max)`.
+type ModelBox = ([f64; 3], [f64; 3]);
+
 /// The 3D-FUTURE side: categories by model id, model folders, cached boxes.
 pub struct FutureLibrary {
     root: PathBuf,
     category: HashMap<String, String>,
-    boxes: HashMap<String, Result<([f64; 3], [f64; 3]), String>>,
+    boxes: HashMap<String, Result<ModelBox, String>>,
     latents: HashMap<String, Option<[f32; 32]>>,
 }
 
@@ -141,11 +144,17 @@ fn wrap(a: f64) -> f64 {
 }
 
 /// Imports the rooms of type `room` from one scene file.
-pub fn import_scene_file(path: &Path, room: RoomType, lib: &mut FutureLibrary, report: &mut ImportReport) -> Result<Vec<Scene>, DataError> {
+pub fn import_scene_file(
+    path: &Path,
+    room: RoomType,
+    lib: &mut FutureLibrary,
+    report: &mut ImportReport,
+) -> Result<Vec<Scene>, DataError> {
     let text = std::fs::read_to_string(path).map_err(|e| DataError::io(path, e))?;
     let de = &mut serde_json::Deserializer::from_str(&text);
-    let scene: FrontScene = serde_path_to_error::deserialize(de)
-        .map_err(|e| DataError::field(path, &e.path().to_string(), &format!("the 3D-FRONT scene schema: {}", e.inner())))?;
+    let scene: FrontScene = serde_path_to_error::deserialize(de).map_err(|e| {
+        DataError::field(path, &e.path().to_string(), &format!("the 3D-FRONT scene schema: {}", e.inner()))
+    })?;
     let furniture: HashMap<&str, &FrontFurniture> = scene.furniture.iter().map(|f| (f.uid.as_str(), f)).collect();
     let meshes: HashMap<&str, &FrontMesh> = scene.mesh.iter().map(|m| (m.uid.as_str(), m)).collect();
     let mut out = Vec::new();
@@ -235,7 +244,8 @@ fn import_room(
         let local_c = [0, 1, 2].map(|k| (bmax[k] + bmin[k]) * 0.5 * scale[k]);
         let yaw = wrap(2.0 * rot[1].atan2(rot[3]));
         let (s, co) = yaw.sin_cos();
-        let world = [pos[0] + co * local_c[0] + s * local_c[2], pos[1] + local_c[1], pos[2] - s * local_c[0] + co * local_c[2]];
+        let world =
+            [pos[0] + co * local_c[0] + s * local_c[2], pos[1] + local_c[1], pos[2] - s * local_c[0] + co * local_c[2]];
         if !(0.0..=4.0).contains(&world[1]) {
             return Err(format!("furniture '{}' centre at height {:.2} m, outside 0..4 m", f.uid, world[1]));
         }
@@ -259,12 +269,17 @@ fn import_room(
     if n < 3 || n > room.max_objects() {
         return Err(format!("{n} objects, outside 3..={}", room.max_objects()));
     }
-    if room == RoomType::Bedroom && !objects.iter().any(|o| matches!(o.class.as_str(), "double_bed" | "single_bed" | "kids_bed")) {
+    if room == RoomType::Bedroom
+        && !objects.iter().any(|o| matches!(o.class.as_str(), "double_bed" | "single_bed" | "kids_bed"))
+    {
         return Err("no bed".into());
     }
     report.objects_without_latent += missing_latent;
     let floor = FloorPlan {
-        polygons: polys.iter().map(|p| p.iter().map(|v| [(v[0] - center.x) as f32, (v[1] - center.y) as f32]).collect()).collect(),
+        polygons: polys
+            .iter()
+            .map(|p| p.iter().map(|v| [(v[0] - center.x) as f32, (v[1] - center.y) as f32]).collect())
+            .collect(),
     };
     let scene = Scene {
         id: id.to_string(),
@@ -317,5 +332,13 @@ pub fn import(scenes_dir: &Path, future_dir: &Path, room: RoomType) -> Result<(S
     for s in &mut scenes {
         s.feature_source = fs.clone();
     }
-    Ok((SceneSet { room_type: room, feature_source: fs, provenance: format!("3D-FRONT {} + 3D-FUTURE {}", scenes_dir.display(), future_dir.display()), scenes }, report))
+    Ok((
+        SceneSet {
+            room_type: room,
+            feature_source: fs,
+            provenance: format!("3D-FRONT {} + 3D-FUTURE {}", scenes_dir.display(), future_dir.display()),
+            scenes,
+        },
+        report,
+    ))
 }

@@ -44,9 +44,7 @@ pub fn category_to_class(room: RoomType, raw: &str) -> Option<&'static str> {
             "bookcase/jewelry armoire" => "bookshelf",
             "tv stand" => "tv_stand",
             "wardrobe" => "wardrobe",
-            "lounge chair/cafe chair/office chair" | "dining chair" | "classic chinese chair" => {
-                "chair"
-            }
+            "lounge chair/cafe chair/office chair" | "dining chair" | "classic chinese chair" => "chair",
             "armchair" => "armchair",
             "dressing table" => "dressing_table",
             "dressing chair" => "dressing_chair",
@@ -56,8 +54,9 @@ pub fn category_to_class(room: RoomType, raw: &str) -> Option<&'static str> {
             "shelf" => "shelf",
             "footstool/sofastool/bed end stool/stool" => "stool",
             "coffee table" => "coffee_table",
-            "loveseat sofa" | "three-seat/multi-seat sofa" | "l-shaped sofa" | "lazy sofa"
-            | "chaise longue sofa" => "sofa",
+            "loveseat sofa" | "three-seat/multi-seat sofa" | "l-shaped sofa" | "lazy sofa" | "chaise longue sofa" => {
+                "sofa"
+            }
             _ => return None,
         },
         RoomType::LivingRoom | RoomType::DiningRoom => match key {
@@ -113,8 +112,7 @@ pub fn split_csv_line(line: &str) -> Vec<String> {
 }
 
 fn parse_triple(s: &str) -> Option<[f64; 3]> {
-    let v: Vec<f64> =
-        s.split(',').filter(|t| !t.trim().is_empty()).filter_map(|t| t.trim().parse().ok()).collect();
+    let v: Vec<f64> = s.split(',').filter(|t| !t.trim().is_empty()).filter_map(|t| t.trim().parse().ok()).collect();
     (v.len() == 3 && v.iter().all(|x| x.is_finite())).then(|| [v[0], v[1], v[2]])
 }
 
@@ -218,7 +216,13 @@ pub fn build_extent_table(records: &[ModelRecord], per_class: usize, source: &st
             let step = (v.len() as f64 / per_class.max(1) as f64).max(1.0);
             let picked: Vec<[f32; 3]> = (0..v.len().min(per_class))
                 .map(|k| v[((k as f64 * step) as usize).min(v.len() - 1)])
-                .map(|e| [(e[0] * 1000.0).round() as f32 / 1000.0, (e[1] * 1000.0).round() as f32 / 1000.0, (e[2] * 1000.0).round() as f32 / 1000.0])
+                .map(|e| {
+                    [
+                        (e[0] * 1000.0).round() as f32 / 1000.0,
+                        (e[1] * 1000.0).round() as f32 / 1000.0,
+                        (e[2] * 1000.0).round() as f32 / 1000.0,
+                    ]
+                })
                 .collect();
             table.insert(c, picked);
         }
@@ -259,8 +263,7 @@ fn parse_model_list(path: &Path, v: serde_json::Value) -> Result<Vec<ModelInfo>,
         .into_iter()
         .enumerate()
         .map(|(i, item)| {
-            serde_json::from_value(item)
-                .map_err(|e| DataError::field(path, &format!("[{i}]"), &e.to_string()))
+            serde_json::from_value(item).map_err(|e| DataError::field(path, &format!("[{i}]"), &e.to_string()))
         })
         .collect()
 }
@@ -320,11 +323,17 @@ mod tests {
 
     #[test]
     fn normalises_spellings() {
-        assert_eq!(normalize_category("Lounge Chair / Cafe Chair / Office Chair"), "lounge chair/cafe chair/office chair");
+        assert_eq!(
+            normalize_category("Lounge Chair / Cafe Chair / Office Chair"),
+            "lounge chair/cafe chair/office chair"
+        );
         assert_eq!(normalize_category("  King-size   Bed "), "king-size bed");
         assert_eq!(category_to_class(RoomType::Bedroom, "King-size Bed"), Some("double_bed"));
         assert_eq!(category_to_class(RoomType::Bedroom, "armchair"), Some("armchair"));
-        assert_eq!(category_to_class(RoomType::LivingRoom, "Sideboard / Side Cabinet / Console"), Some("console_table"));
+        assert_eq!(
+            category_to_class(RoomType::LivingRoom, "Sideboard / Side Cabinet / Console"),
+            Some("console_table")
+        );
         assert_eq!(category_to_class(RoomType::LivingRoom, "Barstool"), Some("stool"));
         assert_eq!(category_to_class(RoomType::Bedroom, "Barstool"), None);
         assert_eq!(category_to_class(RoomType::LivingRoom, "Floor Lamp"), None);

@@ -106,9 +106,7 @@ pub fn parse_npy(bytes: &[u8], what: &str) -> Result<NpyArray, String> {
     }
     let (hlen, hstart) = match bytes[6] {
         1 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10usize),
-        2 | 3 if bytes.len() >= 12 => {
-            (u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize, 12)
-        }
+        2 | 3 if bytes.len() >= 12 => (u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize, 12),
         v => return Err(err(&format!("unsupported .npy version {v}"))),
     };
     let body_start = hstart.checked_add(hlen).filter(|e| *e <= bytes.len()).ok_or_else(|| err("truncated header"))?;
@@ -153,9 +151,9 @@ pub fn parse_npy(bytes: &[u8], what: &str) -> Result<NpyArray, String> {
                 })
                 .collect(),
         ),
-        ("|S", n) if n > 0 => NpyData::Str(
-            chunks(n).map(|c| String::from_utf8_lossy(c).trim_end_matches('\0').to_string()).collect(),
-        ),
+        ("|S", n) if n > 0 => {
+            NpyData::Str(chunks(n).map(|c| String::from_utf8_lossy(c).trim_end_matches('\0').to_string()).collect())
+        }
         ("|O", _) => return Err(err("object (pickled) arrays are not read; store strings as '<U' arrays")),
         _ => return Err(err(&format!("unsupported dtype '{descr}'"))),
     };
@@ -229,8 +227,7 @@ pub fn write_npz(path: &Path, arrays: &BTreeMap<String, NpyArray>) -> Result<(),
     let mut buf = std::io::Cursor::new(Vec::new());
     {
         let mut zip = zip::ZipWriter::new(&mut buf);
-        let opts = zip::write::SimpleFileOptions::default()
-            .compression_method(zip::CompressionMethod::Deflated);
+        let opts = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
         for (name, a) in arrays {
             zip.start_file(format!("{name}.npy"), opts)
                 .and_then(|_| zip.write_all(&write_npy(a)).map_err(Into::into))

@@ -80,7 +80,10 @@ fn ordered<'a>(a: &'a str, b: &'a str) -> (&'a str, &'a str) {
 
 /// Distances of every instance pair per class pair, over all rooms (normalised as
 /// in the module docs), and the number of rooms each pair co-occurs in.
-pub fn pair_distances(scenes: &[Scene], b: &Bounds) -> (BTreeMap<(String, String), Vec<f64>>, BTreeMap<(String, String), usize>) {
+/// A class pair, names in order.
+pub type ClassPair = (String, String);
+
+pub fn pair_distances(scenes: &[Scene], b: &Bounds) -> (BTreeMap<ClassPair, Vec<f64>>, BTreeMap<ClassPair, usize>) {
     let mut dist: BTreeMap<(String, String), Vec<f64>> = BTreeMap::new();
     let mut rooms: BTreeMap<(String, String), usize> = BTreeMap::new();
     let norm = |p: [f32; 3]| -> [f64; 3] {
@@ -169,7 +172,12 @@ pub fn report(scenes: &[Scene], room: RoomType) -> String {
     let mut cs: Vec<_> = counts.iter().collect();
     cs.sort_by(|a, b| b.1.cmp(a.1).then(a.0.cmp(b.0)));
     for (c, k) in cs {
-        let _ = writeln!(out, "| {c} | {k} | {:.3} | {:.2} |", *k as f64 / total.max(1) as f64, *k as f64 / n.max(1) as f64);
+        let _ = writeln!(
+            out,
+            "| {c} | {k} | {:.3} | {:.2} |",
+            *k as f64 / total.max(1) as f64,
+            *k as f64 / n.max(1) as f64
+        );
     }
     let mean = total as f64 / n.max(1) as f64;
     let _ = writeln!(out, "\n## Objects per room (mean {mean:.2})\n\n| objects | rooms |\n|---:|---:|");
@@ -210,19 +218,36 @@ mod tests {
     use hierrel_scene::{FeatureSource, FloorPlan, SceneObject};
 
     fn obj(class: &str, x: f32, z: f32) -> SceneObject {
-        SceneObject { class: class.into(), size: [0.3; 3], position: [x, 0.3, z], yaw: 0.0, feature: [0.0; 32], model_id: None }
+        SceneObject {
+            class: class.into(),
+            size: [0.3; 3],
+            position: [x, 0.3, z],
+            yaw: 0.0,
+            feature: [0.0; 32],
+            model_id: None,
+        }
     }
 
     #[test]
     fn known_distances() {
-        let floor = FloorPlan::from_polygon(&[glam::DVec2::new(-2.0, -2.0), glam::DVec2::new(2.0, -2.0), glam::DVec2::new(2.0, 2.0), glam::DVec2::new(-2.0, 2.0)]);
+        let floor = FloorPlan::from_polygon(&[
+            glam::DVec2::new(-2.0, -2.0),
+            glam::DVec2::new(2.0, -2.0),
+            glam::DVec2::new(2.0, 2.0),
+            glam::DVec2::new(-2.0, 2.0),
+        ]);
         let s = Scene {
             id: "r".into(),
             room_type: RoomType::Bedroom,
             floor,
             doors: vec![],
             ceiling_height: 2.8,
-            objects: vec![obj("double_bed", 0.0, -1.0), obj("nightstand", -1.0, -1.0), obj("nightstand", 1.0, -1.0), obj("wardrobe", 0.0, 1.0)],
+            objects: vec![
+                obj("double_bed", 0.0, -1.0),
+                obj("nightstand", -1.0, -1.0),
+                obj("nightstand", 1.0, -1.0),
+                obj("wardrobe", 0.0, 1.0),
+            ],
             feature_source: FeatureSource::Zero,
             split: None,
         };

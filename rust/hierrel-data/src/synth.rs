@@ -15,7 +15,7 @@
 use crate::future::ExtentTable;
 use glam::DVec2;
 use hierrel_scene::geometry::OrientedBox;
-use hierrel_scene::{Door, FeatureSource, FloorPlan, RoomType, Scene, SceneObject, SceneSet, Split};
+use hierrel_scene::{Door, FeatureSource, FloorPlan, RoomType, Scene, SceneObject, SceneSet};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::{FRAC_PI_2, PI};
@@ -56,17 +56,8 @@ fn room_rng(seed: u64, index: u64) -> ChaCha8Rng {
 /// shuffle marked as test, the rest as train.
 pub fn synthesize(cfg: &SynthConfig, table: &ExtentTable) -> Result<SceneSet, String> {
     let sizes = SizeSampler::new(table, cfg.room)?;
-    let mut scenes: Vec<Scene> =
-        (0..cfg.count).map(|i| generate_room(cfg.room, cfg.seed, i as u64, &sizes)).collect();
-    let mut order: Vec<usize> = (0..scenes.len()).collect();
-    let mut rng = room_rng(cfg.seed, u64::MAX);
-    for i in (1..order.len()).rev() {
-        order.swap(i, rng.gen_range(0..=i));
-    }
-    let n_test = (cfg.count as f64 * cfg.test_fraction).round() as usize;
-    for (k, &i) in order.iter().enumerate() {
-        scenes[i].split = Some(if k < n_test { Split::Test } else { Split::Train });
-    }
+    let mut scenes: Vec<Scene> = (0..cfg.count).map(|i| generate_room(cfg.room, cfg.seed, i as u64, &sizes)).collect();
+    crate::dataset::assign_splits(&mut scenes, cfg.test_fraction, cfg.seed);
     Ok(SceneSet {
         room_type: cfg.room,
         feature_source: FeatureSource::Zero,
@@ -338,7 +329,11 @@ impl<'s> Room<'s> {
 fn front_zone(it: &Item, depth: f64) -> Option<OrientedBox> {
     (depth > 0.0).then(|| {
         let fp = it.footprint();
-        OrientedBox::new(fp.center + fp.axis_z() * (fp.half.y + depth * 0.5), DVec2::new(fp.half.x, depth * 0.5), fp.yaw)
+        OrientedBox::new(
+            fp.center + fp.axis_z() * (fp.half.y + depth * 0.5),
+            DVec2::new(fp.half.x, depth * 0.5),
+            fp.yaw,
+        )
     })
 }
 
@@ -432,7 +427,11 @@ fn furnish<'s>(kind: RoomType, rng: &mut ChaCha8Rng, sizes: &'s SizeSampler<'s>)
     let wall = candidates[rng.gen_range(0..candidates.len())];
     let t = rng.gen_range(door_w * 0.5 + 0.2..=wall.len() - door_w * 0.5 - 0.2);
     let c = wall.a + wall.dir() * t;
-    let door = Door { center: [c.x as f32, c.y as f32], width: door_w as f32, inward: [wall.inward.x as f32, wall.inward.y as f32] };
+    let door = Door {
+        center: [c.x as f32, c.y as f32],
+        width: door_w as f32,
+        inward: [wall.inward.x as f32, wall.inward.y as f32],
+    };
     let mut room = Room {
         kind,
         floor: FloorPlan::from_polygon(&poly),
@@ -534,7 +533,8 @@ fn furnish_bedroom(room: &mut Room, rng: &mut ChaCha8Rng) {
     // 4. TV stand facing the bed.
     if let (Some(b), true) = (&bed, rng.gen_bool(0.28)) {
         let e = sizes.sample_fitting("tv_stand", 2.0, 0.5, rng);
-        let facing: Vec<Wall> = room.walls.iter().filter(|w| w.inward.dot(b.footprint().axis_z()) < -0.99).copied().collect();
+        let facing: Vec<Wall> =
+            room.walls.iter().filter(|w| w.inward.dot(b.footprint().axis_z()) < -0.99).copied().collect();
         let mut placed = false;
         for wall in facing {
             let t = (b.center - wall.a).dot(wall.dir());
@@ -608,7 +608,8 @@ fn add_desk_like(room: &mut Room, table: &'static str, seat: Option<&'static str
             if let Some(s) = seat {
                 let se = sizes.sample_fitting(s, e[0] * 0.9, 0.75, rng);
                 let fp = d.footprint();
-                let c = fp.center + fp.axis_z() * (fp.half.y + rng.gen_range(0.03..0.15) + se[2] * 0.5)
+                let c = fp.center
+                    + fp.axis_z() * (fp.half.y + rng.gen_range(0.03..0.15) + se[2] * 0.5)
                     + fp.axis_x() * rng.gen_range(-0.1..0.1) * fp.half.x;
                 group.push(Item::on_floor(s, se, c, d.yaw + PI + rng.gen_range(-0.15..0.15)));
             }
@@ -627,7 +628,11 @@ fn add_desk(room: &mut Room, desk: &'static str, chair: &'static str, rng: &mut 
 /// An armchair in a corner angled to the room, with a small table beside it.
 fn add_reading_corner(room: &mut Room, rng: &mut ChaCha8Rng) {
     let sizes = room.sizes;
-    let chair_class = if room.kind == RoomType::Bedroom { "armchair" } else { pick(rng, &[("armchair", 0.5), ("lounge_chair", 0.5)]) };
+    let chair_class = if room.kind == RoomType::Bedroom {
+        "armchair"
+    } else {
+        pick(rng, &[("armchair", 0.5), ("lounge_chair", 0.5)])
+    };
     let e = sizes.sample_fitting(chair_class, 1.0, 1.0, rng);
     let table_class = if room.kind == RoomType::Bedroom { "table" } else { "corner_side_table" };
     for _ in 0..6 {
@@ -644,7 +649,13 @@ fn add_reading_corner(room: &mut Room, rng: &mut ChaCha8Rng) {
 }
 
 /// Places an object at a random free spot, facing the room centre; returns it.
-fn add_free_standing(room: &mut Room, class: &'static str, ext: [f64; 3], zone: Option<&Zone>, rng: &mut ChaCha8Rng) -> Option<Item> {
+fn add_free_standing(
+    room: &mut Room,
+    class: &'static str,
+    ext: [f64; 3],
+    zone: Option<&Zone>,
+    rng: &mut ChaCha8Rng,
+) -> Option<Item> {
     let (lo, hi) = room.floor.bounds();
     let center = (lo + hi) * 0.5;
     for _ in 0..20 {
@@ -675,7 +686,11 @@ fn furnish_living_dining(room: &mut Room, w: f64, d: f64, rng: &mut ChaCha8Rng) 
         } else {
             (Zone { lo, hi: DVec2::new(hi.x, cut) }, Zone { lo: DVec2::new(lo.x, cut), hi })
         };
-        if rng.gen_bool(0.5) { (a, Some(b)) } else { (b, Some(a)) }
+        if rng.gen_bool(0.5) {
+            (a, Some(b))
+        } else {
+            (b, Some(a))
+        }
     } else {
         (whole, None)
     };
@@ -743,9 +758,19 @@ fn add_living_group(room: &mut Room, zone: &Zone, rng: &mut ChaCha8Rng) -> bool 
     );
     let with_tv = rng.gen_bool(0.78);
     let with_ct = rng.gen_bool(0.86);
+    // The sofa faces along `n`; the TV stands against the zone side it faces, which
+    // must be a wall of the room (not the line between a living and a dining area).
+    let (flo, fhi) = room.floor.bounds();
+    let facing: Vec<DVec2> = [DVec2::X, -DVec2::X, DVec2::Y, -DVec2::Y]
+        .into_iter()
+        .filter(|n| {
+            let far = (zone.center() + *n * (zone.size().dot(n.abs()) * 0.5)).dot(*n);
+            let wall = if n.x + n.y > 0.0 { fhi.dot(*n) } else { flo.dot(*n) };
+            (far - wall).abs() < 1e-6
+        })
+        .collect();
     for _ in 0..8 {
-        // The sofa faces along `n`; the TV stands against the zone side it faces.
-        let n = [DVec2::X, -DVec2::X, DVec2::Y, -DVec2::Y][rng.gen_range(0..4)];
+        let n = facing[rng.gen_range(0..facing.len())];
         let lateral = DVec2::new(-n.y, n.x);
         let zsize = zone.size();
         let depth_avail = if n.x.abs() > 0.5 { zsize.x } else { zsize.y };
@@ -790,7 +815,8 @@ fn add_living_group(room: &mut Room, zone: &Zone, rng: &mut ChaCha8Rng) -> bool 
             let class = if rng.gen_bool(0.75) { "corner_side_table" } else { "round_end_table" };
             let e = sizes.sample_fitting(class, 0.7, 0.7, rng);
             let side = if k == 0 { 1.0 } else { -1.0 };
-            let c = sofa_c + lateral * side * (sofa_e[0] * 0.5 + 0.05 + e[0] * 0.5) - n * (sofa_e[2] * 0.5 - e[2] * 0.5);
+            let c =
+                sofa_c + lateral * side * (sofa_e[0] * 0.5 + 0.05 + e[0] * 0.5) - n * (sofa_e[2] * 0.5 - e[2] * 0.5);
             room.add(&[Item::on_floor(class, e, c, yaw)], Some(zone));
         }
         // Armchairs beside the coffee table, turned towards it.
@@ -837,8 +863,10 @@ fn add_dining_group(room: &mut Room, zone: &Zone, rng: &mut ChaCha8Rng) -> bool 
         }
         // Long side along the zone's long axis.
         let yaw = if zs.x >= zs.y { 0.0 } else { FRAC_PI_2 } + if rng.gen_bool(0.5) { PI } else { 0.0 };
-        let slack = ((zs - DVec2::new(te[0], te[2]).max(DVec2::splat(te[0].max(te[2])))) * 0.5 - DVec2::splat(0.8)).max(DVec2::ZERO);
-        let c = zone.center() + DVec2::new(rng.gen_range(-1.0..=1.0) * slack.x, rng.gen_range(-1.0..=1.0) * slack.y) * 0.4;
+        let slack = ((zs - DVec2::new(te[0], te[2]).max(DVec2::splat(te[0].max(te[2])))) * 0.5 - DVec2::splat(0.8))
+            .max(DVec2::ZERO);
+        let c =
+            zone.center() + DVec2::new(rng.gen_range(-1.0..=1.0) * slack.x, rng.gen_range(-1.0..=1.0) * slack.y) * 0.4;
         let table = Item::on_floor("dining_table", te, c, yaw);
         let fp = table.footprint();
         let ce = sizes.sample_fitting("dining_chair", 0.65, 0.7, rng);
@@ -914,7 +942,7 @@ mod tests {
             let a = synthesize(&cfg, &table).expect("synth");
             let b = synthesize(&cfg, &table).expect("synth");
             assert_eq!(a, b);
-            assert_eq!(a.split(Split::Test).count(), 12);
+            assert_eq!(a.split(hierrel_scene::Split::Test).count(), 12);
             for s in &a.scenes {
                 s.validate().expect("valid");
                 let n = s.objects.len();
@@ -927,7 +955,12 @@ mod tests {
                     if o.vertical_range().0 < HIGH {
                         assert!(s.floor.inside_fraction(&fp) > 0.999, "{}: {} off the floor", s.id, o.class);
                         let door = s.doors[0].clearance(1.0, 0.1);
-                        assert!(hierrel_scene::geometry::box_intersection_area(&door, &fp) < 1e-4, "{}: {} blocks the door", s.id, o.class);
+                        assert!(
+                            hierrel_scene::geometry::box_intersection_area(&door, &fp) < 1e-4,
+                            "{}: {} blocks the door",
+                            s.id,
+                            o.class
+                        );
                     }
                     assert!(o.vertical_range().1 <= s.ceiling_height as f64 + 1e-4);
                 }

@@ -26,7 +26,9 @@ fn model(root: &Path, jid: &str, ext: [f64; 3], latent: Option<f32>) {
     fs::create_dir_all(&d).expect("mkdir");
     let (x, y, z) = (ext[0] / 2.0, ext[1], ext[2] / 2.0);
     let mut obj = String::from("# exported\nmtllib model.mtl\no part\n");
-    for (a, b, c) in [(-x, 0.0, -z), (x, 0.0, -z), (x, y, -z), (-x, y, -z), (-x, 0.0, z), (x, 0.0, z), (x, y, z), (-x, y, z)] {
+    for (a, b, c) in
+        [(-x, 0.0, -z), (x, 0.0, -z), (x, y, -z), (-x, y, -z), (-x, 0.0, z), (x, 0.0, z), (x, y, z), (-x, y, z)]
+    {
         obj.push_str(&format!("v {a} {b} {c}\n"));
     }
     obj.push_str("vt 0 0\nusemtl wood\nf 1/1 2/1 3/1\nf 5/1 6/1 7/1\n");
@@ -125,7 +127,10 @@ fn imports_real_schema_with_quirks() {
     assert_eq!(report.rejected.len(), 1);
     assert!(report.rejected[0].reason.contains("2 objects"), "{:?}", report.rejected);
     // The truncated file and the model without raw_model.obj are reported.
-    assert!(report.bad_files.iter().any(|(p, e)| p.ends_with("scene-truncated.json") && e.contains("scene-truncated.json")));
+    assert!(report
+        .bad_files
+        .iter()
+        .any(|(p, e)| p.ends_with("scene-truncated.json") && e.contains("scene-truncated.json")));
     assert!(report.bad_files.iter().any(|(p, e)| p.ends_with("broken-1") && e.contains("raw_model.obj")));
     // Invalid, unknown-model, unmapped-category and broken furniture are skipped.
     assert_eq!(report.objects_skipped, 4);
@@ -168,7 +173,10 @@ fn reads_diffuscene_latents() {
 fn missing_model_info_is_a_clear_error() {
     let root = tmp("noinfo");
     fs::create_dir_all(root.join("scenes")).expect("mkdir");
-    let e = front::import(&root.join("scenes"), &root.join("future"), RoomType::Bedroom).err().expect("error").to_string();
+    let e = match front::import(&root.join("scenes"), &root.join("future"), RoomType::Bedroom) {
+        Ok(_) => panic!("import without model_info.json succeeded"),
+        Err(e) => e.to_string(),
+    };
     assert!(e.contains("model_info.json"), "{e}");
     let _ = fs::remove_dir_all(&root);
 }
@@ -181,15 +189,48 @@ fn maps_every_real_category_string() {
         eprintln!("{} not present; skipping", csv.display());
         return;
     };
-    let mut cats: Vec<String> = text.lines().skip(1).map(|l| hierrel_data::future::split_csv_line(l)[2].clone()).collect();
+    let mut cats: Vec<String> =
+        text.lines().skip(1).map(|l| hierrel_data::future::split_csv_line(l)[2].clone()).collect();
     cats.sort();
     cats.dedup();
     assert!(cats.len() >= 50);
-    let dropped: Vec<&str> = cats.iter().filter(|c| hierrel_data::future::category_to_class(RoomType::LivingRoom, c).is_none()).map(|c| c.as_str()).collect();
-    let expected_dropped = ["", "Bar", "Bed Frame", "Bunk Bed", "Couch Bed", "Double Bed", "Dressing Chair", "Dressing Table", "Floor Lamp", "Folding chair", "Hanging Chair", "Kids Bed", "King-size Bed", "Nightstand", "Shoe Cabinet", "Single bed", "Tea Table", "U-shaped Sofa", "Wall Lamp", "Wine Cooler"];
+    let dropped: Vec<&str> = cats
+        .iter()
+        .filter(|c| hierrel_data::future::category_to_class(RoomType::LivingRoom, c).is_none())
+        .map(|c| c.as_str())
+        .collect();
+    let expected_dropped = [
+        "",
+        "Bar",
+        "Bed Frame",
+        "Bunk Bed",
+        "Couch Bed",
+        "Double Bed",
+        "Dressing Chair",
+        "Dressing Table",
+        "Floor Lamp",
+        "Folding chair",
+        "Hanging Chair",
+        "Kids Bed",
+        "King-size Bed",
+        "Nightstand",
+        "Shoe Cabinet",
+        "Single bed",
+        "Tea Table",
+        "U-shaped Sofa",
+        "Wall Lamp",
+        "Wine Cooler",
+    ];
     let got: Vec<&str> = dropped.iter().copied().filter(|c| !expected_dropped.contains(c)).collect();
     assert!(got.is_empty(), "unexpectedly unmapped living categories: {got:?}");
-    for c in ["Ceiling Lamp", "Pendant Lamp", "Sideboard / Side Cabinet / Console", "Three-Seat / Multi-person sofa", "armchair", "Lounge Chair / Book-chair / Computer Chair"] {
+    for c in [
+        "Ceiling Lamp",
+        "Pendant Lamp",
+        "Sideboard / Side Cabinet / Console",
+        "Three-Seat / Multi-person sofa",
+        "armchair",
+        "Lounge Chair / Book-chair / Computer Chair",
+    ] {
         assert!(hierrel_data::future::category_to_class(RoomType::Bedroom, c).is_some(), "{c}");
     }
 }

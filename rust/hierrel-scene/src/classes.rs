@@ -131,9 +131,7 @@ impl FromStr for RoomType {
             "bedroom" => Ok(RoomType::Bedroom),
             "livingroom" | "living" => Ok(RoomType::LivingRoom),
             "diningroom" | "dining" => Ok(RoomType::DiningRoom),
-            _ => Err(format!(
-                "unknown room type '{s}': expected bedroom, livingroom or diningroom"
-            )),
+            _ => Err(format!("unknown room type '{s}': expected bedroom, livingroom or diningroom")),
         }
     }
 }

@@ -81,10 +81,9 @@ impl OrientedBox {
 
 /// Axis-aligned bounds `(min, max)` of a point set; `(+inf, -inf)` for an empty one.
 pub fn bounds(points: &[DVec2]) -> (DVec2, DVec2) {
-    points.iter().fold(
-        (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
-        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
-    )
+    points
+        .iter()
+        .fold((DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)), |(lo, hi), p| (lo.min(*p), hi.max(*p)))
 }
 
 /// Twice the signed area of triangle `abc` (positive when counter-clockwise).
@@ -121,9 +120,7 @@ pub fn convex_hull(points: &[DVec2]) -> Vec<DVec2> {
         let iter: Box<dyn Iterator<Item = &DVec2>> =
             if pass == 0 { Box::new(pts.iter()) } else { Box::new(pts.iter().rev()) };
         for &p in iter {
-            while hull.len() >= start + 2
-                && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= EPS
-            {
+            while hull.len() >= start + 2 && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= EPS {
                 hull.pop();
             }
             hull.push(p);

@@ -173,10 +173,7 @@ pub fn load_scenes(path: &Path) -> Result<Vec<Scene>, IoError> {
         return Ok(out);
     }
     let text = read(path)?;
-    let is_set = parse_value(path, &text)?
-        .get("format")
-        .and_then(Value::as_str)
-        .is_some_and(|f| f == SCENE_SET_FORMAT);
+    let is_set = parse_value(path, &text)?.get("format").and_then(Value::as_str).is_some_and(|f| f == SCENE_SET_FORMAT);
     if is_set {
         Ok(scene_set_from_json(path, &text)?.scenes)
     } else {

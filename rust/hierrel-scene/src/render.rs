@@ -224,24 +224,6 @@ pub fn render_view(scene: &Scene, opts: &ViewOptions) -> RgbImage {
     img
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn fill_covers_expected_pixels() {
-        let mut img = RgbImage::from_pixel(10, 10, Rgb([255, 255, 255]));
-        let sq = [DVec2::new(2.0, 2.0), DVec2::new(6.0, 2.0), DVec2::new(6.0, 5.0), DVec2::new(2.0, 5.0)];
-        fill_polygon(&mut img, &sq, [0, 0, 0]);
-        let n = img.pixels().filter(|p| p.0 == [0, 0, 0]).count();
-        assert_eq!(n, 12);
-        // Off-image and non-finite polygons are ignored without panicking.
-        fill_polygon(&mut img, &[DVec2::splat(-50.0), DVec2::new(-40.0, -50.0), DVec2::splat(-40.0)], [1, 1, 1]);
-        fill_polygon(&mut img, &[DVec2::splat(f64::NAN); 3], [1, 1, 1]);
-        draw_text(&mut img, 8, 8, "abc", 3, [0, 0, 0]);
-    }
-}
-
 /// Tiles images into one sheet, `cols` per row, each scaled down by an integer
 /// factor so the sheet is at most `max_width` pixels wide.
 pub fn contact_sheet(images: &[RgbImage], cols: usize, max_width: u32) -> RgbImage {
@@ -260,4 +242,22 @@ pub fn contact_sheet(images: &[RgbImage], cols: usize, max_width: u32) -> RgbIma
         }
     }
     sheet
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fill_covers_expected_pixels() {
+        let mut img = RgbImage::from_pixel(10, 10, Rgb([255, 255, 255]));
+        let sq = [DVec2::new(2.0, 2.0), DVec2::new(6.0, 2.0), DVec2::new(6.0, 5.0), DVec2::new(2.0, 5.0)];
+        fill_polygon(&mut img, &sq, [0, 0, 0]);
+        let n = img.pixels().filter(|p| p.0 == [0, 0, 0]).count();
+        assert_eq!(n, 12);
+        // Off-image and non-finite polygons are ignored without panicking.
+        fill_polygon(&mut img, &[DVec2::splat(-50.0), DVec2::new(-40.0, -50.0), DVec2::splat(-40.0)], [1, 1, 1]);
+        fill_polygon(&mut img, &[DVec2::splat(f64::NAN); 3], [1, 1, 1]);
+        draw_text(&mut img, 8, 8, "abc", 3, [0, 0, 0]);
+    }
 }

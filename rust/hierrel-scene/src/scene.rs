@@ -124,11 +124,7 @@ impl Door {
         let c = DVec2::new(self.center[0] as f64, self.center[1] as f64);
         let n = DVec2::new(self.inward[0] as f64, self.inward[1] as f64).normalize_or_zero();
         let yaw = n.x.atan2(n.y);
-        OrientedBox::new(
-            c + n * (depth * 0.5),
-            DVec2::new(self.width as f64 * 0.5 + side, depth * 0.5),
-            yaw,
-        )
+        OrientedBox::new(c + n * (depth * 0.5), DVec2::new(self.width as f64 * 0.5 + side, depth * 0.5), yaw)
     }
 }
 
@@ -146,10 +142,7 @@ impl FloorPlan {
 
     /// The polygons in `f64`.
     pub fn polygons_f64(&self) -> Vec<Vec<DVec2>> {
-        self.polygons
-            .iter()
-            .map(|p| p.iter().map(|v| DVec2::new(v[0] as f64, v[1] as f64)).collect())
-            .collect()
+        self.polygons.iter().map(|p| p.iter().map(|v| DVec2::new(v[0] as f64, v[1] as f64)).collect()).collect()
     }
 
     /// Floor area, square metres.
@@ -175,11 +168,8 @@ impl FloorPlan {
             return if self.contains(b.center) { 1.0 } else { 0.0 };
         }
         let corners = b.corners();
-        let inside: f64 = self
-            .polygons_f64()
-            .iter()
-            .map(|poly| geometry::area(&geometry::clip_by_convex(poly, &corners)))
-            .sum();
+        let inside: f64 =
+            self.polygons_f64().iter().map(|poly| geometry::area(&geometry::clip_by_convex(poly, &corners))).sum();
         (inside / a).clamp(0.0, 1.0)
     }
 
@@ -187,7 +177,8 @@ impl FloorPlan {
     /// triangles of a floor mesh cancel out), as segments.
     pub fn boundary_edges(&self) -> Vec<(DVec2, DVec2)> {
         let key = |p: DVec2| ((p.x * 1e4).round() as i64, (p.y * 1e4).round() as i64);
-        let mut count: HashMap<((i64, i64), (i64, i64)), usize> = HashMap::new();
+        type EdgeKey = ((i64, i64), (i64, i64));
+        let mut count: HashMap<EdgeKey, usize> = HashMap::new();
         let polys = self.polygons_f64();
         for poly in &polys {
             for i in 0..poly.len() {
@@ -277,15 +268,11 @@ impl Scene {
         }
         for (i, poly) in self.floor.polygons.iter().enumerate() {
             if poly.len() < 3 {
-                return Err(self.field_err(
-                    format!("floor.polygons[{i}]"),
-                    format!("at least 3 vertices, found {}", poly.len()),
-                ));
+                return Err(self
+                    .field_err(format!("floor.polygons[{i}]"), format!("at least 3 vertices, found {}", poly.len())));
             }
             if poly.iter().flatten().any(|v| !v.is_finite()) {
-                return Err(
-                    self.field_err(format!("floor.polygons[{i}]"), "finite coordinates")
-                );
+                return Err(self.field_err(format!("floor.polygons[{i}]"), "finite coordinates"));
             }
         }
         if self.floor.area() <= 1e-9 {
@@ -295,14 +282,9 @@ impl Scene {
             return Err(self.field_err("ceiling_height", "a positive finite height"));
         }
         for (i, d) in self.doors.iter().enumerate() {
-            let ok = d.center.iter().chain(&d.inward).all(|v| v.is_finite())
-                && d.width.is_finite()
-                && d.width > 0.0;
+            let ok = d.center.iter().chain(&d.inward).all(|v| v.is_finite()) && d.width.is_finite() && d.width > 0.0;
             if !ok {
-                return Err(self.field_err(
-                    format!("doors[{i}]"),
-                    "finite centre and normal and a positive width",
-                ));
+                return Err(self.field_err(format!("doors[{i}]"), "finite centre and normal and a positive width"));
             }
         }
         for (i, o) in self.objects.iter().enumerate() {

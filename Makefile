@@ -1,0 +1,39 @@
+# hierrel: `make demo` sets up and runs the main job; `make test` sets up and runs
+# every test. Both bootstrap what they need (the .venv with torch/bpy, the Rust
+# build) and are idempotent; a second run needs no network.
+
+VENV := $(CURDIR)/.venv
+PY := $(VENV)/bin/python
+BIN := target/release/hierrel
+export LIBTORCH_USE_PYTORCH := 1
+export PATH := $(VENV)/bin:$(PATH)
+CARGO ?= cargo
+
+.PHONY: setup build demo test lint rust-test py-test bench clean-out
+
+setup:
+	@bash scripts/bootstrap.sh
+
+build: setup
+	$(CARGO) build --release -p hierrel-cli
+
+demo: build
+	@bash examples/demo.sh
+
+lint: setup
+	$(CARGO) fmt --all -- --check
+	$(CARGO) clippy --all-targets -- -D warnings
+
+rust-test: setup
+	$(CARGO) test --all-targets
+
+py-test: build
+	$(PY) -m pytest -q tests
+
+test: lint rust-test py-test
+
+bench: build
+	$(CARGO) bench -p hierrel-data --bench data
+
+clean-out:
+	rm -rf out

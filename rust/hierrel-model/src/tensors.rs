@@ -1,0 +1,127 @@
+//! Padded rooms as libtorch tensors.
+//!
+//! A [`TensorDataset`] holds every training room encoded by
+//! [`hierrel_data::dataset::SlotLayout`] (optionally in all four 90° rotations, the
+//! DiffuScene augmentation) in one contiguous buffer, and cuts batches
+//! `x: [B, slots, dim]` (f32) with `mask: [B, slots]` (bool, true for real objects).
+
+use hierrel_data::dataset::{rotate_quarter, Bounds, SlotLayout};
+use hierrel_scene::{FieldError, Scene};
+use tch::{Device, Kind, Tensor};
+
+/// CUDA when a GPU is visible, else CPU.
+pub fn default_device() -> Device {
+    Device::cuda_if_available()
+}
+
+/// One batch of rooms.
+#[derive(Debug)]
+pub struct RoomBatch {
+    pub x: Tensor,
+    pub mask: Tensor,
+}
+
+/// Encoded rooms ready for batching.
+#[derive(Debug, Clone)]
+pub struct TensorDataset {
+    pub layout: SlotLayout,
+    pub bounds: Bounds,
+    data: Vec<f32>,
+    mask: Vec<bool>,
+    /// Room id of each entry (repeated per rotation when augmented).
+    pub ids: Vec<String>,
+}
+
+impl TensorDataset {
+    /// Encodes `scenes`; with `rotations`, every room also in its 90°, 180° and 270°
+    /// turns. Fails on the first room that cannot be encoded (naming it and the field).
+    pub fn from_scenes(
+        scenes: &[&Scene],
+        layout: SlotLayout,
+        bounds: Bounds,
+        rotations: bool,
+    ) -> Result<Self, FieldError> {
+        let turns = if rotations { 4 } else { 1 };
+        let mut data = Vec::with_capacity(scenes.len() * turns * layout.slots * layout.dim());
+        let mut mask = Vec::with_capacity(scenes.len() * turns * layout.slots);
+        let mut ids = Vec::with_capacity(scenes.len() * turns);
+        for s in scenes {
+            for k in 0..turns as i32 {
+                let r = if k == 0 { (*s).clone() } else { rotate_quarter(s, k) };
+                let (v, m) = layout.encode(&r, &bounds)?;
+                data.extend(v);
+                mask.extend(m);
+                ids.push(s.id.clone());
+            }
+        }
+        Ok(Self { layout, bounds, data, mask, ids })
+    }
+
+    pub fn len(&self) -> usize {
+        self.ids.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.ids.is_empty()
+    }
+
+    /// The rooms at `indices` as a batch on `device`; out-of-range indices wrap.
+    pub fn batch(&self, indices: &[usize], device: Device) -> RoomBatch {
+        let (s, d) = (self.layout.slots, self.layout.dim());
+        let n = self.len().max(1);
+        let mut x = Vec::with_capacity(indices.len() * s * d);
+        let mut m = Vec::with_capacity(indices.len() * s);
+        for &i in indices {
+            let i = i % n;
+            x.extend_from_slice(&self.data[i * s * d..(i + 1) * s * d]);
+            m.extend(self.mask[i * s..(i + 1) * s].iter().map(|b| *b as u8));
+        }
+        let b = indices.len() as i64;
+        RoomBatch {
+            x: Tensor::from_slice(&x).view([b, s as i64, d as i64]).to_device(device),
+            mask: Tensor::from_slice(&m).view([b, s as i64]).to_kind(Kind::Bool).to_device(device),
+        }
+    }
+
+    /// Decodes one room of a `[B, slots, dim]` tensor back into objects.
+    pub fn decode(&self, x: &Tensor, index: i64) -> Result<Vec<hierrel_scene::SceneObject>, tch::TchError> {
+        let row = x.f_get(index)?.to_device(Device::Cpu).to_kind(Kind::Float).contiguous();
+        let v: Vec<f32> = Vec::<f32>::try_from(row.flatten(0, -1))?;
+        Ok(self.layout.decode(&v, &self.bounds))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hierrel_data::future::shipped_extent_table;
+    use hierrel_data::synth::{synthesize, SynthConfig};
+    use hierrel_scene::RoomType;
+
+    #[test]
+    fn batches_have_the_layout_shape_and_decode_back() {
+        let table = shipped_extent_table().expect("table");
+        let set = synthesize(&SynthConfig { room: RoomType::Bedroom, count: 8, seed: 5, test_fraction: 0.25 }, &table)
+            .expect("synth");
+        let scenes: Vec<&Scene> = set.scenes.iter().collect();
+        let bounds = Bounds::from_scenes(scenes.iter().copied(), true).expect("bounds");
+        let ds = TensorDataset::from_scenes(&scenes, SlotLayout::new(RoomType::Bedroom), bounds, true).expect("encode");
+        assert_eq!(ds.len(), 32);
+        let b = ds.batch(&[0, 5, 31], Device::Cpu);
+        assert_eq!(b.x.size(), vec![3, 12, 62]);
+        assert_eq!(b.mask.size(), vec![3, 12]);
+        let objs = ds.decode(&b.x, 0).expect("decode");
+        assert_eq!(objs.len(), set.scenes[0].objects.len());
+        assert_eq!(objs[0].class, set.scenes[0].objects[0].class);
+        let real = b.mask.to_kind(Kind::Int64).sum(Kind::Int64).int64_value(&[]);
+        let expect: usize = [0usize, 1, 7].iter().map(|i| set.scenes[*i].objects.len()).sum();
+        assert_eq!(real as usize, expect);
+        // Empty slots carry the empty class and zeros elsewhere.
+        let empty = ds.layout.empty_index() as i64;
+        let last = b.x.get(0).get(11);
+        if set.scenes[0].objects.len() < 12 {
+            assert_eq!(last.get(empty).double_value(&[]), 1.0);
+            assert_eq!(last.abs().sum(Kind::Float).double_value(&[]), 1.0);
+        }
+    }
+}
