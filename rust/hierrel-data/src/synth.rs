@@ -391,8 +391,9 @@ fn walls_of(poly: &[DVec2]) -> Vec<Wall> {
         .collect()
 }
 
-/// Generates room `index` of a set with `seed`. Rooms that end up with fewer than
-/// three objects (rare, tiny rooms) are drawn again from the same stream.
+/// Generates room `index` of a set with `seed`. Rooms that would fail the ATISS
+/// filters — fewer than three objects, or a bedroom whose bed did not fit (rare,
+/// tiny rooms) — are drawn again from the same stream.
 pub fn generate_room(kind: RoomType, seed: u64, index: u64, sizes: &SizeSampler) -> Scene {
     let mut rng = room_rng(seed, index);
     let prefix = match kind {
@@ -402,7 +403,8 @@ pub fn generate_room(kind: RoomType, seed: u64, index: u64, sizes: &SizeSampler)
     };
     loop {
         let room = furnish(kind, &mut rng, sizes);
-        if room.objects.len() >= 3 {
+        let has_bed = room.objects.iter().any(|o| matches!(o.class.as_str(), "double_bed" | "single_bed" | "kids_bed"));
+        if room.objects.len() >= 3 && (kind != RoomType::Bedroom || has_bed) {
             return Scene {
                 id: format!("{prefix}-synth-{seed}-{index:05}"),
                 room_type: kind,
@@ -464,9 +466,9 @@ fn pick<T: Copy>(rng: &mut ChaCha8Rng, choices: &[(T, f64)]) -> T {
 fn furnish_bedroom(room: &mut Room, rng: &mut ChaCha8Rng) {
     let sizes = room.sizes;
     // 1. The bed against a wall, nightstands flanking its head.
-    let bed_class = pick(rng, &[("double_bed", 0.74), ("single_bed", 0.15), ("kids_bed", 0.11)]);
+    let bed_class = pick(rng, &[("double_bed", 0.8), ("single_bed", 0.12), ("kids_bed", 0.08)]);
     let n_night = match bed_class {
-        "double_bed" => pick(rng, &[(2usize, 0.62), (1, 0.24), (0, 0.14)]),
+        "double_bed" => pick(rng, &[(2usize, 0.7), (1, 0.2), (0, 0.1)]),
         _ => pick(rng, &[(1usize, 0.55), (0, 0.45)]),
     };
     let mut bed: Option<Item> = None;
@@ -513,7 +515,7 @@ fn furnish_bedroom(room: &mut Room, rng: &mut ChaCha8Rng) {
         }
         room.reserved.extend(foot);
         // 2. Lamp above the bed or at the room centre.
-        match pick(rng, &[(0, 0.45), (1, 0.33), (2, 0.22)]) {
+        match pick(rng, &[(0, 0.6), (1, 0.25), (2, 0.15)]) {
             0 => {
                 room.hang_lamp("pendant_lamp", b.center, rng);
             }
@@ -525,7 +527,7 @@ fn furnish_bedroom(room: &mut Room, rng: &mut ChaCha8Rng) {
         }
     }
     // 3. Wardrobes against walls, doors' swing kept free.
-    let n_wardrobe = pick(rng, &[(1usize, 0.66), (2, 0.14), (0, 0.2)]);
+    let n_wardrobe = pick(rng, &[(1usize, 0.62), (2, 0.08), (0, 0.3)]);
     for _ in 0..n_wardrobe {
         let e = sizes.sample_fitting("wardrobe", 2.6, 0.7, rng);
         room.add_against_wall("wardrobe", e, 0.55, None, rng);
@@ -947,6 +949,9 @@ mod tests {
                 s.validate().expect("valid");
                 let n = s.objects.len();
                 assert!((3..=room.max_objects()).contains(&n), "{} has {n} objects", s.id);
+                if room == RoomType::Bedroom {
+                    assert!(s.objects.iter().any(|o| o.class.ends_with("_bed")), "{} has no bed", s.id);
+                }
                 let (lo, hi) = s.floor.bounds();
                 assert!((hi - lo).max_element() <= room.max_floor_extent());
                 assert!(s.collisions(1e-4).is_empty(), "{} has collisions", s.id);
