@@ -100,6 +100,11 @@ pub struct FutureLibrary {
 
 impl FutureLibrary {
     /// Opens a 3D-FUTURE folder holding `model_info.json` and one folder per model.
+    /// A library with no models (every furniture reference is then skipped).
+    pub fn empty(root: &Path) -> Self {
+        Self { root: root.to_path_buf(), category: HashMap::new(), boxes: HashMap::new(), latents: HashMap::new() }
+    }
+
     pub fn open(root: &Path) -> Result<Self, DataError> {
         let info = read_model_info(&root.join("model_info.json"))?;
         let category = info.into_iter().filter_map(|m| m.category.map(|c| (m.model_id, c))).collect();
@@ -151,7 +156,18 @@ pub fn import_scene_file(
     report: &mut ImportReport,
 ) -> Result<Vec<Scene>, DataError> {
     let text = std::fs::read_to_string(path).map_err(|e| DataError::io(path, e))?;
-    let de = &mut serde_json::Deserializer::from_str(&text);
+    import_scene_text(path, &text, room, lib, report)
+}
+
+/// [`import_scene_file`] on the file's text; `path` names it in errors.
+pub fn import_scene_text(
+    path: &Path,
+    text: &str,
+    room: RoomType,
+    lib: &mut FutureLibrary,
+    report: &mut ImportReport,
+) -> Result<Vec<Scene>, DataError> {
+    let de = &mut serde_json::Deserializer::from_str(text);
     let scene: FrontScene = serde_path_to_error::deserialize(de).map_err(|e| {
         DataError::field(path, &e.path().to_string(), &format!("the 3D-FRONT scene schema: {}", e.inner()))
     })?;
