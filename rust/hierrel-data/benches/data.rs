@@ -41,14 +41,23 @@ fn main() {
         let n = default_count(room);
         let set = synthesize(&SynthConfig { room, count: n, seed: 0, test_fraction: 0.2 }, &table).expect("synth");
         let d = dir.join(room.name());
-        hierrel_data::front::write_fixture(&set.scenes, &d.join("scenes"), &d.join("future"), [3.0, -2.0]).expect("fixture");
-        row(&format!("3D-FRONT import {room}"), n, time(5, || {
-            let (s, r) = hierrel_data::front::import(&d.join("scenes"), &d.join("future"), room).expect("import");
-            assert_eq!(s.scenes.len(), n, "{r:?}");
-        }));
+        hierrel_data::front::write_fixture(&set.scenes, &d.join("scenes"), &d.join("future"), [3.0, -2.0])
+            .expect("fixture");
+        row(
+            &format!("3D-FRONT import {room}"),
+            n,
+            time(5, || {
+                let (s, r) = hierrel_data::front::import(&d.join("scenes"), &d.join("future"), room).expect("import");
+                assert_eq!(s.scenes.len(), n, "{r:?}");
+            }),
+        );
         let a = d.join("atiss");
         row(&format!("ATISS export {room}"), n, time(3, || hierrel_data::atiss::export(&set, &a).expect("export")));
-        row(&format!("ATISS import {room}"), n, time(3, || assert_eq!(hierrel_data::atiss::import(&a, room).expect("import").0.scenes.len(), n)));
+        row(
+            &format!("ATISS import {room}"),
+            n,
+            time(3, || assert_eq!(hierrel_data::atiss::import(&a, room).expect("import").0.scenes.len(), n)),
+        );
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

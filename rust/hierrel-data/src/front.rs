@@ -364,7 +364,12 @@ pub fn import(scenes_dir: &Path, future_dir: &Path, room: RoomType) -> Result<(S
 /// one unit-box model per class (`raw_model.obj` naming a missing `model.mtl`),
 /// objects scaled to their boxes, and every room shifted by `offset` in world
 /// coordinates (the importer must re-centre it).
-pub fn write_fixture(scenes: &[Scene], scenes_dir: &Path, future_dir: &Path, offset: [f64; 2]) -> Result<(), DataError> {
+pub fn write_fixture(
+    scenes: &[Scene],
+    scenes_dir: &Path,
+    future_dir: &Path,
+    offset: [f64; 2],
+) -> Result<(), DataError> {
     use serde_json::json;
     let write = |p: &Path, bytes: &[u8]| hierrel_scene::io::atomic_write(p, bytes).map_err(DataError::from);
     let mut classes: Vec<&str> = scenes.iter().flat_map(|s| s.objects.iter().map(|o| o.class.as_str())).collect();
@@ -374,7 +379,16 @@ pub fn write_fixture(scenes: &[Scene], scenes_dir: &Path, future_dir: &Path, off
     for c in &classes {
         let jid = format!("unit-{c}");
         let mut obj = String::from("mtllib model.mtl\n");
-        for (x, y, z) in [(-0.5, 0.0, -0.5), (0.5, 0.0, -0.5), (0.5, 1.0, -0.5), (-0.5, 1.0, -0.5), (-0.5, 0.0, 0.5), (0.5, 0.0, 0.5), (0.5, 1.0, 0.5), (-0.5, 1.0, 0.5)] {
+        for (x, y, z) in [
+            (-0.5, 0.0, -0.5),
+            (0.5, 0.0, -0.5),
+            (0.5, 1.0, -0.5),
+            (-0.5, 1.0, -0.5),
+            (-0.5, 0.0, 0.5),
+            (0.5, 0.0, 0.5),
+            (0.5, 1.0, 0.5),
+            (-0.5, 1.0, 0.5),
+        ] {
             obj.push_str(&format!("v {x} {y} {z}\n"));
         }
         obj.push_str("f 1 2 3 4\nf 5 6 7 8\n");
@@ -388,7 +402,9 @@ pub fn write_fixture(scenes: &[Scene], scenes_dir: &Path, future_dir: &Path, off
         let xyz: Vec<f64> = verts.iter().flat_map(|v| [v.x + offset[0], 0.0, v.y + offset[1]]).collect();
         let flat: Vec<usize> = faces.iter().flatten().copied().collect();
         let mut furniture = Vec::new();
-        let mut children = vec![json!({"ref": "floor-0", "instanceid": "mesh/0", "pos": [0, 0, 0], "rot": [0, 0, 0, 1], "scale": [1, 1, 1]})];
+        let mut children = vec![
+            json!({"ref": "floor-0", "instanceid": "mesh/0", "pos": [0, 0, 0], "rot": [0, 0, 0, 1], "scale": [1, 1, 1]}),
+        ];
         for (i, o) in s.objects.iter().enumerate() {
             let uid = format!("furn-{i}");
             furniture.push(json!({"uid": uid, "jid": format!("unit-{}", o.class), "aid": [], "valid": true}));

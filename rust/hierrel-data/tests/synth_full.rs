@@ -11,7 +11,8 @@ use hierrel_scene::RoomType;
 fn default_sets_pass_the_filters() {
     let table = shipped_extent_table().expect("table");
     for room in RoomType::ALL {
-        let set = synthesize(&SynthConfig { room, count: default_count(room), seed: 0, test_fraction: 0.2 }, &table).expect("synth");
+        let set = synthesize(&SynthConfig { room, count: default_count(room), seed: 0, test_fraction: 0.2 }, &table)
+            .expect("synth");
         assert_eq!(set.scenes.len(), default_count(room));
         let mut classes = std::collections::BTreeSet::new();
         for s in &set.scenes {
@@ -36,11 +37,14 @@ fn default_sets_pass_the_filters() {
 #[test]
 fn front_round_trip_at_real_size() {
     let table = shipped_extent_table().expect("table");
-    let set = synthesize(&SynthConfig { room: RoomType::LivingRoom, count: 120, seed: 4, test_fraction: 0.2 }, &table).expect("synth");
+    let set = synthesize(&SynthConfig { room: RoomType::LivingRoom, count: 120, seed: 4, test_fraction: 0.2 }, &table)
+        .expect("synth");
     let dir = std::env::temp_dir().join(format!("hierrel-front-rt-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    hierrel_data::front::write_fixture(&set.scenes, &dir.join("scenes"), &dir.join("future"), [13.5, -7.25]).expect("fixture");
-    let (back, report) = hierrel_data::front::import(&dir.join("scenes"), &dir.join("future"), RoomType::LivingRoom).expect("import");
+    hierrel_data::front::write_fixture(&set.scenes, &dir.join("scenes"), &dir.join("future"), [13.5, -7.25])
+        .expect("fixture");
+    let (back, report) =
+        hierrel_data::front::import(&dir.join("scenes"), &dir.join("future"), RoomType::LivingRoom).expect("import");
     assert!(report.rejected.is_empty() && report.bad_files.is_empty(), "{report:?}");
     assert_eq!(back.scenes.len(), set.scenes.len());
     for (a, b) in back.scenes.iter().zip(&set.scenes) {
@@ -48,7 +52,14 @@ fn front_round_trip_at_real_size() {
         for (x, y) in a.objects.iter().zip(&b.objects) {
             assert_eq!(x.class, y.class);
             for k in 0..3 {
-                assert!((x.position[k] - y.position[k]).abs() < 1e-3, "{} {}: {:?} vs {:?}", b.id, y.class, x.position, y.position);
+                assert!(
+                    (x.position[k] - y.position[k]).abs() < 1e-3,
+                    "{} {}: {:?} vs {:?}",
+                    b.id,
+                    y.class,
+                    x.position,
+                    y.position
+                );
                 assert!((x.size[k] - y.size[k]).abs() < 1e-4);
             }
             assert!(hierrel_data::synth::wrap_angle((x.yaw - y.yaw) as f64).abs() < 1e-4);
