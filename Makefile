@@ -33,7 +33,9 @@ py-test: build
 test: lint rust-test py-test
 
 bench: build
+	$(PY) -m pip install --quiet -r bench/requirements.txt
 	$(CARGO) bench -p hierrel-data --bench data
+	HIERREL_PYTHON=$(PY) $(CARGO) bench -p hierrel-relations --bench triplets
 
 clean-out:
 	rm -rf out

@@ -28,6 +28,76 @@ enum Cmd {
     /// Top-down renders of scenes.
     #[command(subcommand)]
     Render(RenderCmd),
+    /// Hierarchical relationship triplets: draw one room's, or `stats` / `extract` a data set's.
+    Triplets(TripletsArgs),
+}
+
+#[derive(clap::Args)]
+#[command(args_conflicts_with_subcommands = true)]
+struct TripletsArgs {
+    #[command(subcommand)]
+    sub: Option<TripletsCmd>,
+    /// A scene file, scene-set file or data-set folder.
+    scene: Option<PathBuf>,
+    /// The PNG to write.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Which room of a set (by position).
+    #[arg(long, default_value_t = 0)]
+    index: usize,
+    /// Which triangles to draw: all, o2r, o2o or c2c (comma-separated).
+    #[arg(long, default_value = "all")]
+    kind: String,
+    #[command(flatten)]
+    params: TripletParams,
+}
+
+#[derive(clap::Args, Clone)]
+struct TripletParams {
+    /// O2O construction: 2nn, dt, wdt or point-links.
+    #[arg(long, default_value = "point-links")]
+    o2o: hierrel_relations::O2oMethod,
+    /// DBSCAN radius.
+    #[arg(long, default_value_t = 1.8)]
+    eps: f64,
+    /// DBSCAN minimum samples.
+    #[arg(long, default_value_t = 2)]
+    min_samples: usize,
+    /// GIoU weight in the DBSCAN metric.
+    #[arg(long, default_value_t = 0.02)]
+    lambda_giou: f64,
+}
+
+impl TripletParams {
+    fn config(&self) -> hierrel_relations::TripletConfig {
+        hierrel_relations::TripletConfig {
+            o2o: self.o2o,
+            eps: self.eps,
+            min_samples: self.min_samples,
+            lambda_giou: self.lambda_giou,
+            ..Default::default()
+        }
+    }
+}
+
+#[derive(Subcommand)]
+enum TripletsCmd {
+    /// Triplets per room by kind, unconnected objects before/after point links, degenerate cases.
+    Stats {
+        /// A data-set folder (its triplets.json cache is used or built) or scene file(s).
+        dir: PathBuf,
+        #[command(flatten)]
+        params: TripletParams,
+        /// Also write the report (markdown) here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Extract and cache the triplets of a data set (<dir>/triplets.json).
+    Extract {
+        dir: PathBuf,
+        #[command(flatten)]
+        params: TripletParams,
+    },
 }
 
 #[derive(Subcommand)]
@@ -143,6 +213,68 @@ fn save_png(img: &image::RgbImage, path: &Path) -> Result<()> {
     Ok(())
 }
 
+fn triplets(args: TripletsArgs) -> Result<()> {
+    use hierrel_relations::{cache, draw, stats, triplet::Kind};
+    match args.sub {
+        Some(TripletsCmd::Stats { dir, params, out }) => {
+            let cfg = params.config();
+            let rooms = if dir.join(sio::SCENE_SET_FILE).is_file() {
+                let (set, status) = cache::load_or_build(&dir, &cfg)?;
+                eprintln!("triplets cache {}: {:?}", dir.join(cache::TRIPLETS_FILE).display(), status);
+                set.rooms
+            } else {
+                cache::extract_all(&sio::load_scenes(&dir)?, &cfg)
+            };
+            let text = stats::report(&rooms);
+            print!("{text}");
+            if let Some(o) = out {
+                sio::atomic_write(&o, text.as_bytes())?;
+            }
+        }
+        Some(TripletsCmd::Extract { dir, params }) => {
+            let t = std::time::Instant::now();
+            let (set, status) = cache::load_or_build(&dir, &params.config())?;
+            println!(
+                "{} rooms, {} triplets ({status:?}, {:.2} s) -> {}",
+                set.rooms.len(),
+                set.rooms.iter().map(|r| r.triplets.len()).sum::<usize>(),
+                t.elapsed().as_secs_f64(),
+                dir.join(cache::TRIPLETS_FILE).display()
+            );
+        }
+        None => {
+            let Some(path) = args.scene else { bail!("give a SCENE to draw, or a subcommand (stats, extract)") };
+            let Some(out) = args.out else { bail!("--out: expected the PNG to write") };
+            let scenes = sio::load_scenes(&path)?;
+            let Some(scene) = scenes.get(args.index) else {
+                bail!("{}: --index {}: expected a room index below {}", path.display(), args.index, scenes.len())
+            };
+            let mut kinds = Vec::new();
+            for k in args.kind.split(',') {
+                match k.trim() {
+                    "all" => kinds.extend([Kind::O2R, Kind::O2O, Kind::C2C]),
+                    "o2r" => kinds.push(Kind::O2R),
+                    "o2o" => kinds.push(Kind::O2O),
+                    "c2c" => kinds.push(Kind::C2C),
+                    other => bail!("--kind: expected all, o2r, o2o or c2c, found '{other}'"),
+                }
+            }
+            let rt = hierrel_relations::extract(scene, &args.params.config());
+            save_png(&draw::draw(scene, &rt, &kinds, 640), &out)?;
+            println!(
+                "{}: {} regions, O2R {}, O2O {}, C2C {} -> {}",
+                scene.id,
+                rt.regions.len(),
+                rt.count(Kind::O2R),
+                rt.count(Kind::O2O),
+                rt.count(Kind::C2C),
+                out.display()
+            );
+        }
+    }
+    Ok(())
+}
+
 fn check_fraction(f: f64) -> Result<()> {
     if !(0.0..=1.0).contains(&f) {
         bail!("--test-fraction: expected a share in [0, 1], found {f}");
@@ -251,6 +383,7 @@ fn run(cli: Cli) -> Result<()> {
             sio::atomic_write(&out, serde_json::to_string(&t)?.as_bytes())?;
             println!("{} models read, {} rows skipped -> {}", recs.len(), skipped, out.display());
         }
+        Cmd::Triplets(args) => triplets(args)?,
         Cmd::Render(RenderCmd::Topdown { input, out, style, size, limit, sheet }) => {
             let mut scenes = sio::load_scenes(&input)?;
             if let Some(l) = limit {

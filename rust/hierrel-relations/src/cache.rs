@@ -1,0 +1,81 @@
+//! Triplets cached next to a data set (`<dataset>/triplets.json`), versioned and
+//! invalidated when the data (hash of `scenes.json`) or the parameters change.
+
+use crate::{extract, RoomTriplets, TripletConfig};
+use hierrel_scene::io::{atomic_write, load_scene_set, IoError, SCENE_SET_FILE};
+use hierrel_scene::Scene;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+pub const TRIPLETS_FILE: &str = "triplets.json";
+pub const TRIPLETS_FORMAT: &str = "hierrel.triplets";
+/// Bumped whenever the extraction's output changes for the same input.
+pub const TRIPLETS_VERSION: u32 = 1;
+
+/// The cached triplets of a data set.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TripletSet {
+    pub format: String,
+    pub version: u32,
+    pub config: TripletConfig,
+    /// FNV-1a 64 of the data set's `scenes.json`, hex.
+    pub data_hash: String,
+    /// One entry per room, in the data set's order.
+    pub rooms: Vec<RoomTriplets>,
+}
+
+/// What [`load_or_build`] did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CacheStatus {
+    Hit,
+    Built,
+    /// A cache existed but was stale (other data, parameters or version).
+    Rebuilt,
+}
+
+/// FNV-1a, 64 bits: stable across platforms and Rust versions.
+pub fn fnv1a64(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= *b as u64;
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+/// Extracts the triplets of every room.
+pub fn extract_all(scenes: &[Scene], cfg: &TripletConfig) -> Vec<RoomTriplets> {
+    scenes.iter().map(|s| extract(s, cfg)).collect()
+}
+
+/// Loads `<dir>/triplets.json` if it matches the data and `cfg`, else extracts and
+/// writes it atomically.
+pub fn load_or_build(dir: &Path, cfg: &TripletConfig) -> Result<(TripletSet, CacheStatus), IoError> {
+    let data_path = dir.join(SCENE_SET_FILE);
+    let bytes = std::fs::read(&data_path).map_err(|source| IoError::Io { path: data_path.clone(), source })?;
+    let hash = format!("{:016x}", fnv1a64(&bytes));
+    let cache: PathBuf = dir.join(TRIPLETS_FILE);
+    let mut status = CacheStatus::Built;
+    if let Ok(text) = std::fs::read_to_string(&cache) {
+        status = CacheStatus::Rebuilt;
+        if let Ok(set) = serde_json::from_str::<TripletSet>(&text) {
+            if set.format == TRIPLETS_FORMAT
+                && set.version == TRIPLETS_VERSION
+                && set.data_hash == hash
+                && set.config == *cfg
+            {
+                return Ok((set, CacheStatus::Hit));
+            }
+        }
+    }
+    let scenes = load_scene_set(&data_path)?.scenes;
+    let set = TripletSet {
+        format: TRIPLETS_FORMAT.into(),
+        version: TRIPLETS_VERSION,
+        config: cfg.clone(),
+        data_hash: hash,
+        rooms: extract_all(&scenes, cfg),
+    };
+    atomic_write(&cache, serde_json::to_string(&set).unwrap_or_default().as_bytes())?;
+    Ok((set, status))
+}

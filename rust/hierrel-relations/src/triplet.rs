@@ -1,0 +1,138 @@
+//! Triplets as references into a layout, so the losses can rebuild every triangle
+//! from a denoised layout.
+
+use glam::DVec2;
+use hierrel_scene::{Scene, SceneObject};
+use serde::{Deserialize, Serialize};
+
+/// The three kinds of the paper's hierarchy.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Kind {
+    /// Object to functional region: the region's dominant object and two adjacent
+    /// corners of the region rectangle.
+    O2R,
+    /// Object to object: three object centroids (or two and a virtual node).
+    O2O,
+    /// Corner to corner: box corners of at least two objects.
+    C2C,
+}
+
+/// One vertex of a triplet triangle, by reference.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum Vertex {
+    /// Ground-plane centroid of object `o`.
+    Centroid(u16),
+    /// Footprint corner `k` (0..4, counter-clockwise from local (−x, −z)) of object `o`.
+    Corner(u16, u8),
+    /// Corner `k` of region `r`'s rectangle: 0 (min x, min z), 1 (max x, min z),
+    /// 2 (max x, max z), 3 (min x, max z).
+    RegionCorner(u16, u8),
+    /// Apex of the equilateral triangle on centroids `a`→`b`, on the left of the
+    /// direction a→b when `left`, else on the right.
+    Virtual { a: u16, b: u16, left: bool },
+}
+
+/// A functional region: DBSCAN cluster of objects.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Region {
+    /// Object indices, ascending.
+    pub members: Vec<u16>,
+    /// The largest member (footprint area; ties: lowest index), the O2R apex.
+    pub dominant: u16,
+    /// Padding (x, z) added on each side of the centroids' min/max rectangle: zero,
+    /// except along an axis where the members' centroids span under
+    /// [`crate::DEGENERATE_EXTENT`]; there it is the dominant object's footprint
+    /// half-extent (at least 0.1 m), so the rectangle never collapses.
+    pub pad: [f32; 2],
+}
+
+/// One triangle of the hierarchy.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct Triplet {
+    pub kind: Kind,
+    /// The region it belongs to.
+    pub region: u16,
+    pub v: [Vertex; 3],
+}
+
+/// Object ground-plane centroids and footprints of a layout, the input every
+/// vertex resolves against.
+#[derive(Debug, Clone)]
+pub struct Layout {
+    pub centroids: Vec<DVec2>,
+    pub corners: Vec<[DVec2; 4]>,
+}
+
+impl Layout {
+    pub fn from_objects(objects: &[SceneObject]) -> Self {
+        Self {
+            centroids: objects.iter().map(|o| o.footprint().center).collect(),
+            corners: objects.iter().map(|o| o.footprint().corners()).collect(),
+        }
+    }
+
+    pub fn from_scene(scene: &Scene) -> Self {
+        Self::from_objects(&scene.objects)
+    }
+
+    /// The rectangle `(min, max)` of a region in this layout.
+    pub fn region_rect(&self, r: &Region) -> (DVec2, DVec2) {
+        let (lo, hi) =
+            hierrel_scene::geometry::bounds(&r.members.iter().map(|&m| self.centroids[m as usize]).collect::<Vec<_>>());
+        let pad = DVec2::new(r.pad[0] as f64, r.pad[1] as f64);
+        (lo - pad, hi + pad)
+    }
+
+    /// Position of a vertex in this layout.
+    pub fn resolve(&self, v: Vertex, regions: &[Region]) -> DVec2 {
+        match v {
+            Vertex::Centroid(o) => self.centroids[o as usize],
+            Vertex::Corner(o, k) => self.corners[o as usize][k as usize % 4],
+            Vertex::RegionCorner(r, k) => {
+                let (lo, hi) = self.region_rect(&regions[r as usize]);
+                match k % 4 {
+                    0 => lo,
+                    1 => DVec2::new(hi.x, lo.y),
+                    2 => hi,
+                    _ => DVec2::new(lo.x, hi.y),
+                }
+            }
+            Vertex::Virtual { a, b, left } => {
+                virtual_apex(self.centroids[a as usize], self.centroids[b as usize], left)
+            }
+        }
+    }
+
+    /// The triangle of a triplet in this layout.
+    pub fn triangle(&self, t: &Triplet, regions: &[Region]) -> [DVec2; 3] {
+        t.v.map(|v| self.resolve(v, regions))
+    }
+}
+
+/// Apex of the equilateral triangle on segment `a`→`b`.
+pub fn virtual_apex(a: DVec2, b: DVec2, left: bool) -> DVec2 {
+    let d = b - a;
+    let perp = DVec2::new(-d.y, d.x) * if left { 1.0 } else { -1.0 };
+    (a + b) * 0.5 + perp * (3f64.sqrt() * 0.5)
+}
+
+/// Unsigned triangle area.
+pub fn triangle_area(t: &[DVec2; 3]) -> f64 {
+    hierrel_scene::geometry::cross(t[0], t[1], t[2]).abs() * 0.5
+}
+
+/// Largest interior angle, degrees (180 for a degenerate triangle).
+pub fn max_angle_deg(t: &[DVec2; 3]) -> f64 {
+    let mut best: f64 = 0.0;
+    for i in 0..3 {
+        let (p, q, r) = (t[i], t[(i + 1) % 3], t[(i + 2) % 3]);
+        let (u, v) = (q - p, r - p);
+        let (lu, lv) = (u.length(), v.length());
+        if lu < 1e-12 || lv < 1e-12 {
+            return 180.0;
+        }
+        best = best.max((u.dot(v) / (lu * lv)).clamp(-1.0, 1.0).acos().to_degrees());
+    }
+    best
+}
