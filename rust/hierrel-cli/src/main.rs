@@ -132,26 +132,14 @@ enum DataCmd {
         /// 3D-FUTURE folder with model_info.json and one folder per model.
         #[arg(long)]
         future: PathBuf,
-        #[arg(long)]
-        room: RoomType,
-        #[arg(long, default_value_t = 0.2)]
-        test_fraction: f64,
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        #[arg(long)]
-        out: PathBuf,
+        #[command(flatten)]
+        target: ImportTarget,
     },
     /// Read an ATISS/DiffuScene preprocessed folder (room folders with boxes.npz).
     ImportAtiss {
         dir: PathBuf,
-        #[arg(long)]
-        room: RoomType,
-        #[arg(long, default_value_t = 0.2)]
-        test_fraction: f64,
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        #[arg(long)]
-        out: PathBuf,
+        #[command(flatten)]
+        target: ImportTarget,
     },
     /// Write a data set in the ATISS/DiffuScene layout (boxes.npz + dataset_stats.txt).
     ExportAtiss {
@@ -169,6 +157,31 @@ enum DataCmd {
         #[arg(long)]
         out: PathBuf,
     },
+}
+
+/// Where and how an importer writes its data set.
+#[derive(clap::Args)]
+struct ImportTarget {
+    #[arg(long)]
+    room: RoomType,
+    /// Share of rooms marked as test (seeded shuffle).
+    #[arg(long, default_value_t = 0.2)]
+    test_fraction: f64,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output data-set folder (scenes.json).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+impl ImportTarget {
+    /// Splits and writes an imported set; returns the file written.
+    fn save(&self, set: &mut hierrel_scene::SceneSet) -> Result<PathBuf> {
+        hierrel_data::dataset::assign_splits(&mut set.scenes, self.test_fraction, self.seed);
+        let path = self.out.join(sio::SCENE_SET_FILE);
+        sio::save_scene_set(&path, set)?;
+        Ok(path)
+    }
 }
 
 #[derive(Subcommand)]
@@ -321,22 +334,21 @@ fn run(cli: Cli) -> Result<()> {
                 sio::atomic_write(&o, text.as_bytes())?;
             }
         }
-        Cmd::Data(DataCmd::ImportFront { scenes, future, room, test_fraction, seed, out }) => {
-            check_fraction(test_fraction)?;
-            let (mut set, report) = hierrel_data::front::import(&scenes, &future, room)?;
+        Cmd::Data(DataCmd::ImportFront { scenes, future, target }) => {
+            check_fraction(target.test_fraction)?;
+            let (mut set, report) = hierrel_data::front::import(&scenes, &future, target.room)?;
             for (f, e) in &report.bad_files {
                 eprintln!("skipped {}: {e}", f.display());
             }
             for r in &report.rejected {
                 eprintln!("rejected room {} ({}): {}", r.room, r.file.display(), r.reason);
             }
-            hierrel_data::dataset::assign_splits(&mut set.scenes, test_fraction, seed);
-            let path = out.join(sio::SCENE_SET_FILE);
-            sio::save_scene_set(&path, &set)?;
+            let path = target.save(&mut set)?;
             println!(
-                "{} scene files, {} {room} rooms seen: {} kept, {} rejected; {} objects skipped, {} bad files -> {}",
+                "{} scene files, {} {} rooms seen: {} kept, {} rejected; {} objects skipped, {} bad files -> {}",
                 report.files,
                 report.rooms_seen,
+                target.room,
                 set.scenes.len(),
                 report.rejected.len(),
                 report.objects_skipped,
@@ -344,15 +356,13 @@ fn run(cli: Cli) -> Result<()> {
                 path.display()
             );
         }
-        Cmd::Data(DataCmd::ImportAtiss { dir, room, test_fraction, seed, out }) => {
-            check_fraction(test_fraction)?;
-            let (mut set, errors) = hierrel_data::atiss::import(&dir, room)?;
+        Cmd::Data(DataCmd::ImportAtiss { dir, target }) => {
+            check_fraction(target.test_fraction)?;
+            let (mut set, errors) = hierrel_data::atiss::import(&dir, target.room)?;
             for e in &errors {
                 eprintln!("skipped: {e}");
             }
-            hierrel_data::dataset::assign_splits(&mut set.scenes, test_fraction, seed);
-            let path = out.join(sio::SCENE_SET_FILE);
-            sio::save_scene_set(&path, &set)?;
+            let path = target.save(&mut set)?;
             println!("{} rooms kept, {} skipped -> {}", set.scenes.len(), errors.len(), path.display());
         }
         Cmd::Data(DataCmd::ExportAtiss { dir, out }) => {
