@@ -11,7 +11,8 @@ for room in bedroom livingroom diningroom; do
   "$bin" data synth --room "$room" --count "$n" --seed 2026 --out "$out/$room"
   "$bin" render topdown "$out/$room" --style fid --out "$out/$room/fid"
   "$bin" render topdown "$out/$room" --style view --size 420 --out "$out/$room/view" --sheet "$out/$room-sheet.png"
+  "$bin" export "$out/$room" --all --library assets/library --out "$out/$room/glb"
 done
 echo
-echo "demo: rooms in $out/<room>/scenes.json; look at the contact sheets:"
+echo "demo: rooms in $out/<room>/scenes.json, glTF rooms in $out/<room>/glb/; look at the contact sheets:"
 ls -1 "$out"/*-sheet.png

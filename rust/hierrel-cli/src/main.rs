@@ -30,6 +30,72 @@ enum Cmd {
     Render(RenderCmd),
     /// Hierarchical relationship triplets: draw one room's, or `stats` / `extract` a data set's.
     Triplets(TripletsArgs),
+    /// Furniture mesh libraries.
+    #[command(subcommand)]
+    Library(LibraryCmd),
+    /// Write a room as glTF 2.0 binary (.glb) with retrieved furniture meshes.
+    Export {
+        /// A scene file, scene-set file or data-set folder.
+        scene: PathBuf,
+        /// The .glb to write (for one room), or a folder (with --all).
+        #[arg(long)]
+        out: PathBuf,
+        /// Which room of a set.
+        #[arg(long, default_value_t = 0)]
+        index: usize,
+        /// Export every room of the input into the --out folder.
+        #[arg(long)]
+        all: bool,
+        #[command(flatten)]
+        lib: LibraryChoice,
+        /// Retrieval: feature, size or feature-size.
+        #[arg(long, default_value = "feature")]
+        retrieval: hierrel_mesh::RetrievalMode,
+    },
+}
+
+#[derive(Subcommand)]
+enum LibraryCmd {
+    /// Write the procedural library (models/*.glb + index.json).
+    Build {
+        #[arg(long, default_value = "assets/library")]
+        out: PathBuf,
+    },
+    /// List a library's models per class.
+    Info {
+        #[command(flatten)]
+        lib: LibraryChoice,
+    },
+}
+
+/// Which furniture library to use.
+#[derive(clap::Args)]
+struct LibraryChoice {
+    /// A library folder with index.json (default: the procedural library, built in memory).
+    #[arg(long)]
+    library: Option<PathBuf>,
+    /// A real 3D-FUTURE folder (model_info.json + model folders) instead.
+    #[arg(long, conflicts_with = "library")]
+    future: Option<PathBuf>,
+    /// Room type for the 3D-FUTURE category mapping.
+    #[arg(long, default_value = "bedroom")]
+    future_room: RoomType,
+}
+
+impl LibraryChoice {
+    fn open(&self) -> Result<hierrel_mesh::Library> {
+        let (lib, warnings) = match (&self.library, &self.future) {
+            (Some(dir), _) => hierrel_mesh::Library::open(dir).map_err(anyhow::Error::msg)?,
+            (None, Some(dir)) => {
+                hierrel_mesh::Library::open_future(dir, self.future_room).map_err(anyhow::Error::msg)?
+            }
+            (None, None) => (hierrel_mesh::Library::procedural(), Vec::new()),
+        };
+        for w in &warnings {
+            eprintln!("warning: {w}");
+        }
+        Ok(lib)
+    }
 }
 
 #[derive(clap::Args)]
@@ -113,6 +179,9 @@ enum DataCmd {
         seed: u64,
         #[arg(long, default_value_t = 0.2)]
         test_fraction: f64,
+        /// Object features: `library` (the procedural mesh library's variants) or `zero`.
+        #[arg(long, default_value = "library")]
+        features: String,
         #[arg(long)]
         out: PathBuf,
     },
@@ -304,13 +373,22 @@ fn main() {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.cmd {
-        Cmd::Data(DataCmd::Synth { room, count, seed, test_fraction, out }) => {
+        Cmd::Data(DataCmd::Synth { room, count, seed, test_fraction, features, out }) => {
             check_fraction(test_fraction)?;
             let count = count.unwrap_or_else(|| synth::default_count(room));
             let table = future::shipped_extent_table()?;
             let t0 = std::time::Instant::now();
-            let set = synth::synthesize(&synth::SynthConfig { room, count, seed, test_fraction }, &table)
-                .map_err(anyhow::Error::msg)?;
+            let variants = match features.as_str() {
+                "library" => Some(hierrel_mesh::shape_variants()),
+                "zero" => None,
+                other => bail!("--features: expected 'library' or 'zero', found '{other}'"),
+            };
+            let set = synth::synthesize_with(
+                &synth::SynthConfig { room, count, seed, test_fraction },
+                &table,
+                variants.as_ref(),
+            )
+            .map_err(anyhow::Error::msg)?;
             let dt = t0.elapsed().as_secs_f64();
             let path = out.join(sio::SCENE_SET_FILE);
             sio::save_scene_set(&path, &set)?;
@@ -394,6 +472,50 @@ fn run(cli: Cli) -> Result<()> {
             println!("{} models read, {} rows skipped -> {}", recs.len(), skipped, out.display());
         }
         Cmd::Triplets(args) => triplets(args)?,
+        Cmd::Library(LibraryCmd::Build { out }) => {
+            let t = std::time::Instant::now();
+            let index = hierrel_mesh::library::build_procedural(&out).map_err(anyhow::Error::msg)?;
+            println!("{} models -> {} ({:.2} s)", index.models.len(), out.display(), t.elapsed().as_secs_f64());
+        }
+        Cmd::Library(LibraryCmd::Info { lib }) => {
+            let lib = lib.open()?;
+            println!("{}: {} models", lib.name, lib.models.len());
+            for c in hierrel_scene::classes::all_classes() {
+                let ids: Vec<&str> = lib.class_models(c).iter().map(|&i| lib.models[i].model_id.as_str()).collect();
+                println!("  {c:20} {:3}  {}", ids.len(), ids.join(" "));
+            }
+        }
+        Cmd::Export { scene, out, index, all, lib, retrieval } => {
+            let lib = lib.open()?;
+            let scenes = sio::load_scenes(&scene)?;
+            let chosen: Vec<&hierrel_scene::Scene> = if all {
+                scenes.iter().collect()
+            } else {
+                match scenes.get(index) {
+                    Some(s) => vec![s],
+                    None => bail!("{}: --index {index}: expected a room index below {}", scene.display(), scenes.len()),
+                }
+            };
+            let pb = progress(chosen.len(), "export");
+            for s in &chosen {
+                let (bytes, report) = hierrel_mesh::export::export_glb(s, &lib, retrieval);
+                for w in &report.warnings {
+                    pb.suspend(|| eprintln!("warning: {}: {w}", s.id));
+                }
+                let path = if all { out.join(format!("{}.glb", s.id)) } else { out.clone() };
+                sio::atomic_write(&path, &bytes)?;
+                pb.inc(1);
+                if !all {
+                    pb.suspend(|| {
+                        println!("{}: {} objects -> {} ({} bytes)", s.id, s.objects.len(), path.display(), bytes.len())
+                    });
+                }
+            }
+            pb.finish_and_clear();
+            if all {
+                println!("{} rooms -> {}", chosen.len(), out.display());
+            }
+        }
         Cmd::Render(RenderCmd::Topdown { input, out, style, size, limit, sheet }) => {
             let mut scenes = sio::load_scenes(&input)?;
             if let Some(l) = limit {

@@ -52,15 +52,43 @@ fn room_rng(seed: u64, index: u64) -> ChaCha8Rng {
     ChaCha8Rng::seed_from_u64(seed ^ z ^ (z >> 31))
 }
 
-/// Generates a whole set: `count` rooms, the last `test_fraction` of a seeded
-/// shuffle marked as test, the rest as train.
+/// Shape variants per class (model id, 32-d feature), e.g. the procedural mesh
+/// library's: each generated object is built as one of its class's variants.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShapeVariants {
+    pub source: FeatureSource,
+    pub by_class: std::collections::BTreeMap<String, Vec<(String, [f32; 32])>>,
+}
+
+/// Generates a whole set with zero features (see [`synthesize_with`]).
 pub fn synthesize(cfg: &SynthConfig, table: &ExtentTable) -> Result<SceneSet, String> {
+    synthesize_with(cfg, table, None)
+}
+
+/// Generates a whole set: `count` rooms, the last `test_fraction` of a seeded
+/// shuffle marked as test, the rest as train. With `variants`, every object is
+/// built as a variant of its class drawn from the room's stream — its `model_id`
+/// and `feature` are the variant's — and the set records the variants' source;
+/// without, features are zero (`FeatureSource::Zero`).
+pub fn synthesize_with(
+    cfg: &SynthConfig,
+    table: &ExtentTable,
+    variants: Option<&ShapeVariants>,
+) -> Result<SceneSet, String> {
     let sizes = SizeSampler::new(table, cfg.room)?;
-    let mut scenes: Vec<Scene> = (0..cfg.count).map(|i| generate_room(cfg.room, cfg.seed, i as u64, &sizes)).collect();
+    if let Some(v) = variants {
+        for c in cfg.room.classes() {
+            if v.by_class.get(*c).is_none_or(|m| m.is_empty()) {
+                return Err(format!("shape variants {:?} have no model of {} class '{c}'", v.source, cfg.room));
+            }
+        }
+    }
+    let mut scenes: Vec<Scene> =
+        (0..cfg.count).map(|i| generate_room(cfg.room, cfg.seed, i as u64, &sizes, variants)).collect();
     crate::dataset::assign_splits(&mut scenes, cfg.test_fraction, cfg.seed);
     Ok(SceneSet {
         room_type: cfg.room,
-        feature_source: FeatureSource::Zero,
+        feature_source: variants.map(|v| v.source.clone()).unwrap_or_default(),
         provenance: format!("hierrel synth {} count={} seed={}", cfg.room, cfg.count, cfg.seed),
         scenes,
     })
@@ -394,7 +422,13 @@ fn walls_of(poly: &[DVec2]) -> Vec<Wall> {
 /// Generates room `index` of a set with `seed`. Rooms that would fail the ATISS
 /// filters — fewer than three objects, or a bedroom whose bed did not fit (rare,
 /// tiny rooms) — are drawn again from the same stream.
-pub fn generate_room(kind: RoomType, seed: u64, index: u64, sizes: &SizeSampler) -> Scene {
+pub fn generate_room(
+    kind: RoomType,
+    seed: u64,
+    index: u64,
+    sizes: &SizeSampler,
+    variants: Option<&ShapeVariants>,
+) -> Scene {
     let mut rng = room_rng(seed, index);
     let prefix = match kind {
         RoomType::Bedroom => "Bedroom",
@@ -405,14 +439,24 @@ pub fn generate_room(kind: RoomType, seed: u64, index: u64, sizes: &SizeSampler)
         let room = furnish(kind, &mut rng, sizes);
         let has_bed = room.objects.iter().any(|o| matches!(o.class.as_str(), "double_bed" | "single_bed" | "kids_bed"));
         if room.objects.len() >= 3 && (kind != RoomType::Bedroom || has_bed) {
+            let mut objects = room.objects;
+            if let Some(v) = variants {
+                for o in &mut objects {
+                    if let Some(models) = v.by_class.get(&o.class).filter(|m| !m.is_empty()) {
+                        let (id, f) = &models[rng.gen_range(0..models.len())];
+                        o.model_id = Some(id.clone());
+                        o.feature = *f;
+                    }
+                }
+            }
             return Scene {
                 id: format!("{prefix}-synth-{seed}-{index:05}"),
                 room_type: kind,
                 floor: room.floor,
                 doors: vec![room.door],
                 ceiling_height: room.height as f32,
-                objects: room.objects,
-                feature_source: FeatureSource::Zero,
+                objects,
+                feature_source: variants.map(|v| v.source.clone()).unwrap_or_default(),
                 split: None,
             };
         }

@@ -1,0 +1,159 @@
+//! The procedural library, 3D-FUTURE folders, retrieval, and glTF export read back
+//! with the `gltf` crate.
+
+use hierrel_data::future::shipped_extent_table;
+use hierrel_data::synth::{synthesize_with, SynthConfig};
+use hierrel_mesh::export::export_glb;
+use hierrel_mesh::glb::read_glb;
+use hierrel_mesh::library::{build_procedural, procedural_models, Library};
+use hierrel_mesh::RetrievalMode;
+use hierrel_scene::{FeatureSource, RoomType};
+use std::fs;
+use std::path::PathBuf;
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("hierrel-mesh-{name}-{}", std::process::id()));
+    let _ = fs::remove_dir_all(&d);
+    fs::create_dir_all(&d).expect("mkdir");
+    d
+}
+
+#[test]
+fn every_class_has_distinct_variants() {
+    let models = procedural_models();
+    for c in hierrel_scene::classes::all_classes() {
+        let v: Vec<_> = models.iter().filter(|m| m.class == c).collect();
+        assert!(v.len() >= 2, "{c} has {} variants", v.len());
+        for (i, a) in v.iter().enumerate() {
+            let (lo, hi) = a
+                .mesh
+                .iter()
+                .filter_map(|(t, _)| t.bounds())
+                .fold((glam::Vec3::splat(9.0), glam::Vec3::splat(-9.0)), |(l, h), (a, b)| (l.min(a), h.max(b)));
+            let unit_lo = glam::Vec3::new(-0.5, 0.0, -0.5);
+            let unit_hi = glam::Vec3::new(0.5, 1.0, 0.5);
+            assert!(
+                (lo - unit_lo).abs().max_element() < 1e-5 && (hi - unit_hi).abs().max_element() < 1e-5,
+                "{}",
+                a.model_id
+            );
+            for b in &v[i + 1..] {
+                let d: f32 = a.feature.iter().zip(b.feature).map(|(x, y)| (x - y).abs()).sum();
+                assert!(d > 0.5, "{} and {} have near-identical features ({d})", a.model_id, b.model_id);
+            }
+        }
+    }
+    let again = procedural_models();
+    assert!(models.iter().zip(&again).all(|(a, b)| a.model_id == b.model_id && a.feature == b.feature));
+}
+
+#[test]
+fn built_library_loads_and_reports_broken_models() {
+    let dir = tmp("lib");
+    let index = build_procedural(&dir).expect("build");
+    let (lib, warnings) = Library::open(&dir).expect("open");
+    assert!(warnings.is_empty(), "{warnings:?}");
+    assert_eq!(lib.models.len(), index.models.len());
+    let mem = Library::procedural();
+    for (a, b) in lib.meshes.iter().zip(&mem.meshes) {
+        assert_eq!(a.len(), b.len());
+        assert_eq!(a[0].0.positions, b[0].0.positions);
+    }
+    // Break one model and delete another: both reported, the rest loads.
+    fs::write(dir.join(&index.models[0].file), b"glTF garbage").expect("write");
+    fs::remove_file(dir.join(&index.models[5].file)).expect("rm");
+    let (lib, warnings) = Library::open(&dir).expect("open");
+    assert_eq!(lib.models.len(), index.models.len() - 2);
+    assert_eq!(warnings.len(), 2);
+    assert!(warnings.iter().any(|w| w.contains(&index.models[0].model_id)));
+    assert!(Library::open(&dir.join("nowhere")).unwrap_err().contains("index.json"));
+    let _ = fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn retrieval_finds_the_model_itself_and_handles_empty_classes() {
+    let lib = Library::procedural();
+    for (i, m) in lib.models.iter().enumerate() {
+        assert_eq!(lib.retrieve(&m.class, &m.feature, [1.0; 3], RetrievalMode::Feature), Some(i), "{}", m.model_id);
+    }
+    assert_eq!(lib.retrieve("spaceship", &[0.0; 32], [1.0; 3], RetrievalMode::Feature), None);
+    assert!(lib.retrieve("sofa", &[0.0; 32], [2.0, 0.8, 0.9], RetrievalMode::Size).is_some());
+}
+
+#[test]
+fn exported_room_reads_back_with_boxes_where_the_objects_are() {
+    let table = shipped_extent_table().expect("table");
+    let variants = hierrel_mesh::shape_variants();
+    let cfg = SynthConfig { room: RoomType::LivingRoom, count: 12, seed: 3, test_fraction: 0.2 };
+    let set = synthesize_with(&cfg, &table, Some(&variants)).expect("synth");
+    assert!(matches!(set.feature_source, FeatureSource::MeshLibrary { .. }));
+    let lib = Library::procedural();
+    let scene = set.scenes.iter().max_by_key(|s| s.objects.len()).expect("a room");
+    let (bytes, report) = export_glb(scene, &lib, RetrievalMode::Feature);
+    assert!(report.warnings.is_empty());
+    // The model used is the one the object was built with.
+    for (o, m) in scene.objects.iter().zip(&report.models) {
+        assert_eq!(o.model_id.as_ref(), m.as_ref());
+    }
+    let g = gltf::Gltf::from_slice(&bytes).expect("valid glb");
+    let root = g.document.scenes().next().expect("scene").nodes().next().expect("root");
+    let kids: Vec<_> = root.children().collect();
+    assert_eq!(kids.len(), scene.objects.len() + 2);
+    assert_eq!(kids[0].name(), Some("floor"));
+    assert_eq!(kids[1].name(), Some("walls"));
+    for (k, o) in kids[2..].iter().zip(&scene.objects) {
+        let extras: serde_json::Value = serde_json::from_str(k.extras().as_ref().expect("extras").get()).expect("json");
+        assert_eq!(extras["class"], o.class.as_str());
+        assert_eq!(extras["feature"].as_array().expect("feature").len(), 32);
+        // The node's mesh, in the object's frame, spans exactly the object's box.
+        let (t, r, s) = k.transform().decomposed();
+        let (q, tv, sv) = (glam::Quat::from_array(r), glam::Vec3::from(t), glam::Vec3::from(s));
+        let mut lo = glam::Vec3::splat(f32::MAX);
+        let mut hi = glam::Vec3::splat(f32::MIN);
+        for p in k.mesh().expect("mesh").primitives() {
+            let b = p.bounding_box();
+            for corner in 0..8 {
+                let c = glam::Vec3::new(
+                    if corner & 1 == 0 { b.min[0] } else { b.max[0] },
+                    if corner & 2 == 0 { b.min[1] } else { b.max[1] },
+                    if corner & 4 == 0 { b.min[2] } else { b.max[2] },
+                );
+                let local = q.inverse() * (tv + q * (c * sv) - glam::Vec3::from(o.position));
+                lo = lo.min(local);
+                hi = hi.max(local);
+            }
+        }
+        let size = glam::Vec3::from(o.size);
+        assert!(
+            (hi - size).abs().max_element() < 1e-3 && (lo + size).abs().max_element() < 1e-3,
+            "{}: {lo} {hi} vs {size}",
+            o.class
+        );
+    }
+    assert!(read_glb(&bytes).expect("read").len() > scene.objects.len());
+}
+
+#[test]
+fn future_folder_library() {
+    let dir = tmp("future");
+    let obj = "mtllib model.mtl\nv -1 0 -0.5\nv 1 0 -0.5\nv 1 1 -0.5\nv -1 1 -0.5\nv -1 0 0.5\nv 1 0 0.5\nv 1 1 0.5\nv -1 1 0.5\n\
+               f 1/1/1 2/1/1 3/1/1 4/1/1\nf 5 8 7 6\nf 1 5 6 2\nf 4 3 7 8\nf 1 4 8 5\nf -7 -6 -2 -3\n";
+    for id in ["sofa-a", "bed-a"] {
+        fs::create_dir_all(dir.join(id)).expect("mkdir");
+        fs::write(dir.join(id).join("raw_model.obj"), obj).expect("obj");
+    }
+    fs::create_dir_all(dir.join("broken")).expect("mkdir");
+    fs::write(dir.join("broken").join("raw_model.obj"), "v 0 0 0\nf 1 2 3\n").expect("obj");
+    let info = r#"[{"model_id": "sofa-a", "category": "Three-Seat / Multi-seat Sofa", "super-category": "Sofa", "style": null, "theme": null, "material": null},
+                  {"model_id": "bed-a", "category": "King-size Bed"}, {"model_id": "broken", "category": "Wardrobe"},
+                  {"model_id": "lamp", "category": "Floor Lamp"}, {"category": "Wardrobe"}]"#;
+    fs::write(dir.join("model_info.json"), info).expect("info");
+    let (lib, warnings) = Library::open_future(&dir, RoomType::Bedroom).expect("open");
+    assert_eq!(lib.models.len(), 2);
+    assert_eq!(warnings.len(), 2, "{warnings:?}");
+    let sofa = &lib.models[lib.find("sofa-a").expect("sofa")];
+    assert_eq!(sofa.class, "sofa");
+    assert_eq!(sofa.extents, [2.0, 1.0, 1.0]);
+    assert!(sofa.feature.iter().all(|v| *v > 0.99), "{:?}", sofa.feature);
+    let _ = fs::remove_dir_all(&dir);
+}
