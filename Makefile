@@ -9,7 +9,7 @@ export LIBTORCH_USE_PYTORCH := 1
 export PATH := $(VENV)/bin:$(PATH)
 CARGO ?= cargo
 
-.PHONY: setup build demo test lint rust-test py-test bench clean-out
+.PHONY: setup build py-install demo test lint rust-test py-test bench clean-out
 
 setup:
 	@bash scripts/bootstrap.sh
@@ -17,17 +17,22 @@ setup:
 build: setup
 	$(CARGO) build --release -p hierrel-cli
 
+# The Python package (pyo3 + maturin), installed into .venv.
+py-install: setup
+	VIRTUAL_ENV=$(VENV) $(VENV)/bin/maturin develop --release -q -m rust/hierrel-py/Cargo.toml
+
 demo: build
 	@bash examples/demo.sh
 
 lint: setup
 	$(CARGO) fmt --all -- --check
 	$(CARGO) clippy --all-targets -- -D warnings
+	PYO3_PYTHON=$(PY) $(CARGO) clippy -p hierrel-py --features extension-module -- -D warnings
 
 rust-test: setup
 	$(CARGO) test --all-targets
 
-py-test: build
+py-test: build py-install
 	$(PY) -m pytest -q tests
 
 test: lint rust-test py-test

@@ -1,0 +1,48 @@
+"""hierrel: furnished indoor rooms with hierarchical relationship triplets.
+
+The engine is Rust (the `_hierrel` extension); this package re-exports it:
+
+* scenes — :class:`Scene` (numpy views of positions, sizes, yaws, features;
+  renders), :func:`load_scenes`, :func:`save_scenes`;
+* data — :func:`synthesize` (the procedural stand-in for 3D-FRONT),
+  :func:`import_front`, :func:`import_atiss`, :func:`export_atiss`;
+* relationships — :func:`extract_triplets` → :class:`Triplets`;
+* geometry — :class:`Library` (procedural, folder or 3D-FUTURE), retrieval by
+  feature, glTF export.
+
+Errors from the engine raise :class:`HierrelError` with the engine's message,
+which names the file, the room and the field. The module does not load libtorch,
+so it imports next to ``bpy`` in either order.
+"""
+
+from ._hierrel import (
+    HierrelError,
+    Library,
+    Scene,
+    Triplets,
+    __version__,
+    classes,
+    export_atiss,
+    extract_triplets,
+    import_atiss,
+    import_front,
+    load_scenes,
+    save_scenes,
+    synthesize,
+)
+
+__all__ = [
+    "HierrelError",
+    "Library",
+    "Scene",
+    "Triplets",
+    "__version__",
+    "classes",
+    "export_atiss",
+    "extract_triplets",
+    "import_atiss",
+    "import_front",
+    "load_scenes",
+    "save_scenes",
+    "synthesize",
+]

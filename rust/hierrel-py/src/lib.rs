@@ -1,0 +1,449 @@
+//! `hierrel._hierrel`: the Python bindings (pyo3 + maturin). The public API is the
+//! `hierrel` package (`python/hierrel/__init__.py`), which re-exports these.
+//!
+//! Every Rust error becomes `hierrel.HierrelError` carrying the Rust message (which
+//! names the file, room and field); bad arguments raise `ValueError`.
+
+use hierrel_data::{atiss, front, future, synth};
+use hierrel_mesh::{Library as RsLibrary, RetrievalMode};
+use hierrel_relations::triplet::{Kind, Layout};
+use hierrel_relations::{O2oMethod, RoomTriplets, TripletConfig};
+use hierrel_scene::io as sio;
+use hierrel_scene::{RoomType, Scene as RsScene};
+use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1};
+use pyo3::create_exception;
+use pyo3::exceptions::{PyException, PyIndexError, PyValueError};
+use pyo3::prelude::*;
+use std::path::PathBuf;
+
+create_exception!(
+    _hierrel,
+    HierrelError,
+    PyException,
+    "An error from the hierrel engine; the message names the file, room and field."
+);
+
+fn err(e: impl std::fmt::Display) -> PyErr {
+    HierrelError::new_err(e.to_string())
+}
+
+fn room_type(s: &str) -> PyResult<RoomType> {
+    s.parse::<RoomType>().map_err(PyValueError::new_err)
+}
+
+/// One room: its type, floor plan, doors and objects.
+#[pyclass(module = "hierrel", name = "Scene")]
+#[derive(Clone)]
+pub struct Scene {
+    inner: RsScene,
+}
+
+#[pymethods]
+impl Scene {
+    /// Parses a scene from its JSON text (format `hierrel.scene`).
+    #[staticmethod]
+    fn from_json(text: &str) -> PyResult<Self> {
+        sio::scene_from_json(std::path::Path::new("<string>"), text).map(|inner| Scene { inner }).map_err(err)
+    }
+
+    /// The scene as JSON text (format `hierrel.scene`, version 1).
+    fn to_json(&self) -> String {
+        sio::scene_to_json(&self.inner)
+    }
+
+    /// Writes the scene to a JSON file (atomically).
+    fn save(&self, path: PathBuf) -> PyResult<()> {
+        sio::save_scene(&path, &self.inner).map_err(err)
+    }
+
+    #[getter]
+    fn id(&self) -> String {
+        self.inner.id.clone()
+    }
+
+    #[getter]
+    fn room_type(&self) -> &'static str {
+        self.inner.room_type.name()
+    }
+
+    #[getter]
+    fn split(&self) -> Option<&'static str> {
+        self.inner.split.map(|s| match s {
+            hierrel_scene::Split::Train => "train",
+            hierrel_scene::Split::Val => "val",
+            hierrel_scene::Split::Test => "test",
+        })
+    }
+
+    #[getter]
+    fn ceiling_height(&self) -> f32 {
+        self.inner.ceiling_height
+    }
+
+    /// Number of objects.
+    fn __len__(&self) -> usize {
+        self.inner.objects.len()
+    }
+
+    /// Object classes, in slot order.
+    #[getter]
+    fn classes(&self) -> Vec<String> {
+        self.inner.objects.iter().map(|o| o.class.clone()).collect()
+    }
+
+    /// Model ids (None where unknown), in slot order.
+    #[getter]
+    fn model_ids(&self) -> Vec<Option<String>> {
+        self.inner.objects.iter().map(|o| o.model_id.clone()).collect()
+    }
+
+    /// Object centroids (N, 3), y up, metres.
+    #[getter]
+    fn positions<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f32>> {
+        let rows: Vec<Vec<f32>> = self.inner.objects.iter().map(|o| o.position.to_vec()).collect();
+        rows2(py, rows, 3)
+    }
+
+    /// Half-extents (N, 3), metres.
+    #[getter]
+    fn sizes<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f32>> {
+        rows2(py, self.inner.objects.iter().map(|o| o.size.to_vec()).collect(), 3)
+    }
+
+    /// Yaw angles (N,), radians (ATISS convention).
+    #[getter]
+    fn yaws<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f32>> {
+        PyArray1::from_vec(py, self.inner.objects.iter().map(|o| o.yaw).collect())
+    }
+
+    /// Shape features (N, 32).
+    #[getter]
+    fn features<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f32>> {
+        rows2(py, self.inner.objects.iter().map(|o| o.feature.to_vec()).collect(), 32)
+    }
+
+    /// Floor polygons as a list of (V, 2) arrays of ground-plane (x, z).
+    #[getter]
+    fn floor<'py>(&self, py: Python<'py>) -> Vec<Bound<'py, PyArray2<f32>>> {
+        self.inner.floor.polygons.iter().map(|p| rows2(py, p.iter().map(|v| v.to_vec()).collect(), 2)).collect()
+    }
+
+    /// Index pairs of colliding objects (ground-plane overlap and vertical overlap).
+    fn collisions(&self) -> Vec<(usize, usize)> {
+        self.inner.collisions(1e-4)
+    }
+
+    /// Top-down render as an (H, W, 3) uint8 array: `style` "fid" (the FID
+    /// protocol: 256², class colours, white, no floor) or "view" (floor, doors, legend).
+    #[pyo3(signature = (style="fid", size=None))]
+    fn render<'py>(&self, py: Python<'py>, style: &str, size: Option<u32>) -> PyResult<Bound<'py, PyArray3<u8>>> {
+        use hierrel_scene::render;
+        let img = match style {
+            "fid" => render::render_fid(&self.inner, size.unwrap_or(256)),
+            "view" => render::render_view(
+                &self.inner,
+                &render::ViewOptions { size: size.unwrap_or(512), ..Default::default() },
+            ),
+            other => return Err(PyValueError::new_err(format!("style: expected 'fid' or 'view', found '{other}'"))),
+        };
+        let (w, h) = (img.width() as usize, img.height() as usize);
+        let arr = PyArray1::from_vec(py, img.into_raw());
+        Ok(arr.reshape([h, w, 3])?)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Scene(id={:?}, room_type={:?}, objects={})",
+            self.inner.id,
+            self.inner.room_type.name(),
+            self.inner.objects.len()
+        )
+    }
+}
+
+fn rows2(py: Python<'_>, rows: Vec<Vec<f32>>, cols: usize) -> Bound<'_, PyArray2<f32>> {
+    let n = rows.len();
+    let flat: Vec<f32> = rows.into_iter().flatten().collect();
+    PyArray1::from_vec(py, flat).reshape([n, cols]).expect("shape matches the data")
+}
+
+fn wrap(scenes: Vec<RsScene>) -> Vec<Scene> {
+    scenes.into_iter().map(|inner| Scene { inner }).collect()
+}
+
+/// Loads rooms from a scene file, a scene-set file or a folder.
+#[pyfunction]
+fn load_scenes(path: PathBuf) -> PyResult<Vec<Scene>> {
+    sio::load_scenes(&path).map(wrap).map_err(err)
+}
+
+/// Writes rooms as a data-set folder (`scenes.json`).
+#[pyfunction]
+fn save_scenes(path: PathBuf, scenes: Vec<PyRef<'_, Scene>>) -> PyResult<()> {
+    let Some(first) = scenes.first() else { return Err(PyValueError::new_err("scenes: expected at least one room")) };
+    let set = hierrel_scene::SceneSet {
+        room_type: first.inner.room_type,
+        feature_source: first.inner.feature_source.clone(),
+        provenance: "python".into(),
+        scenes: scenes.iter().map(|s| s.inner.clone()).collect(),
+    };
+    sio::save_scene_set(&path.join(sio::SCENE_SET_FILE), &set).map_err(err)
+}
+
+/// Generates procedural rooms (the stand-in for 3D-FRONT), deterministic by seed.
+/// `features`: "library" (the procedural mesh library's variants) or "zero".
+#[pyfunction]
+#[pyo3(signature = (room, count, seed=0, test_fraction=0.2, features="library"))]
+fn synthesize(room: &str, count: usize, seed: u64, test_fraction: f64, features: &str) -> PyResult<Vec<Scene>> {
+    let room = room_type(room)?;
+    if !(0.0..=1.0).contains(&test_fraction) {
+        return Err(PyValueError::new_err(format!("test_fraction: expected a share in [0, 1], found {test_fraction}")));
+    }
+    let variants = match features {
+        "library" => Some(hierrel_mesh::shape_variants()),
+        "zero" => None,
+        other => return Err(PyValueError::new_err(format!("features: expected 'library' or 'zero', found '{other}'"))),
+    };
+    let table = future::shipped_extent_table().map_err(err)?;
+    let set =
+        synth::synthesize_with(&synth::SynthConfig { room, count, seed, test_fraction }, &table, variants.as_ref())
+            .map_err(err)?;
+    Ok(wrap(set.scenes))
+}
+
+/// Imports 3D-FRONT scenes with their 3D-FUTURE models; returns the rooms and a
+/// report dict (files, rooms_seen, rejected, bad_files, objects_skipped).
+#[pyfunction]
+fn import_front(
+    py: Python<'_>,
+    scenes_dir: PathBuf,
+    future_dir: PathBuf,
+    room: &str,
+) -> PyResult<(Vec<Scene>, Py<PyAny>)> {
+    let (set, r) = front::import(&scenes_dir, &future_dir, room_type(room)?).map_err(err)?;
+    let report = pyo3::types::PyDict::new(py);
+    report.set_item("files", r.files)?;
+    report.set_item("rooms_seen", r.rooms_seen)?;
+    report.set_item("rejected", r.rejected.iter().map(|x| (x.room.clone(), x.reason.clone())).collect::<Vec<_>>())?;
+    report.set_item(
+        "bad_files",
+        r.bad_files.iter().map(|(p, e)| (p.display().to_string(), e.clone())).collect::<Vec<_>>(),
+    )?;
+    report.set_item("objects_skipped", r.objects_skipped)?;
+    Ok((wrap(set.scenes), report.into_any().unbind()))
+}
+
+/// Reads an ATISS/DiffuScene preprocessed folder; returns rooms and the messages of
+/// the rooms skipped.
+#[pyfunction]
+fn import_atiss(dir: PathBuf, room: &str) -> PyResult<(Vec<Scene>, Vec<String>)> {
+    let (set, errors) = atiss::import(&dir, room_type(room)?).map_err(err)?;
+    Ok((wrap(set.scenes), errors.iter().map(|e| e.to_string()).collect()))
+}
+
+/// Writes rooms in the ATISS/DiffuScene layout (boxes.npz + dataset_stats.txt).
+#[pyfunction]
+fn export_atiss(scenes: Vec<PyRef<'_, Scene>>, out: PathBuf) -> PyResult<usize> {
+    let Some(first) = scenes.first() else { return Err(PyValueError::new_err("scenes: expected at least one room")) };
+    let set = hierrel_scene::SceneSet {
+        room_type: first.inner.room_type,
+        feature_source: first.inner.feature_source.clone(),
+        provenance: String::new(),
+        scenes: scenes.iter().map(|s| s.inner.clone()).collect(),
+    };
+    atiss::export(&set, &out).map_err(err)
+}
+
+/// The hierarchical relationship triplets of one room.
+#[pyclass(module = "hierrel", name = "Triplets")]
+pub struct Triplets {
+    inner: RoomTriplets,
+    layout: Layout,
+}
+
+#[pymethods]
+impl Triplets {
+    /// Regions as lists of object indices.
+    #[getter]
+    fn regions(&self) -> Vec<Vec<u16>> {
+        self.inner.regions.iter().map(|r| r.members.clone()).collect()
+    }
+
+    /// The dominant object of each region.
+    #[getter]
+    fn dominants(&self) -> Vec<u16> {
+        self.inner.regions.iter().map(|r| r.dominant).collect()
+    }
+
+    /// Objects in no region (DBSCAN noise).
+    #[getter]
+    fn noise(&self) -> Vec<u16> {
+        self.inner.noise.clone()
+    }
+
+    /// Triangles of one kind ("o2r", "o2o" or "c2c") in the room's layout, as a
+    /// (T, 3, 2) array of ground-plane (x, z).
+    fn triangles<'py>(&self, py: Python<'py>, kind: &str) -> PyResult<Bound<'py, PyArray3<f64>>> {
+        let k = parse_kind(kind)?;
+        let tris: Vec<f64> = self
+            .inner
+            .of_kind(k)
+            .flat_map(|t| self.layout.triangle(t, &self.inner.regions))
+            .flat_map(|p| [p.x, p.y])
+            .collect();
+        let n = tris.len() / 6;
+        Ok(PyArray1::from_vec(py, tris).reshape([n, 3, 2])?)
+    }
+
+    /// Number of triplets of a kind.
+    fn count(&self, kind: &str) -> PyResult<usize> {
+        Ok(self.inner.count(parse_kind(kind)?))
+    }
+
+    /// The triplets as JSON (vertex references, as cached in triplets.json).
+    fn to_json(&self) -> String {
+        serde_json::to_string(&self.inner).unwrap_or_default()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Triplets(regions={}, o2r={}, o2o={}, c2c={})",
+            self.inner.regions.len(),
+            self.inner.count(Kind::O2R),
+            self.inner.count(Kind::O2O),
+            self.inner.count(Kind::C2C)
+        )
+    }
+}
+
+fn parse_kind(kind: &str) -> PyResult<Kind> {
+    match kind {
+        "o2r" => Ok(Kind::O2R),
+        "o2o" => Ok(Kind::O2O),
+        "c2c" => Ok(Kind::C2C),
+        other => Err(PyValueError::new_err(format!("kind: expected 'o2r', 'o2o' or 'c2c', found '{other}'"))),
+    }
+}
+
+/// Extracts the triplets of a room (the paper's defaults).
+#[pyfunction]
+#[pyo3(signature = (scene, o2o="point-links", eps=1.8, min_samples=2, lambda_giou=0.02))]
+fn extract_triplets(scene: &Scene, o2o: &str, eps: f64, min_samples: usize, lambda_giou: f64) -> PyResult<Triplets> {
+    let o2o: O2oMethod = o2o.parse().map_err(PyValueError::new_err)?;
+    let cfg = TripletConfig { o2o, eps, min_samples, lambda_giou, ..Default::default() };
+    Ok(Triplets { inner: hierrel_relations::extract(&scene.inner, &cfg), layout: Layout::from_scene(&scene.inner) })
+}
+
+/// A furniture library: the procedural one, a library folder, or a 3D-FUTURE folder.
+#[pyclass(module = "hierrel", name = "Library")]
+pub struct Library {
+    inner: RsLibrary,
+    /// Messages about models that could not be loaded.
+    #[pyo3(get)]
+    warnings: Vec<String>,
+}
+
+#[pymethods]
+impl Library {
+    /// The procedural library (what `assets/library` holds), built in memory.
+    #[staticmethod]
+    fn procedural() -> Self {
+        Library { inner: RsLibrary::procedural(), warnings: Vec::new() }
+    }
+
+    /// Opens a library folder with index.json; broken models are left out and
+    /// listed in `warnings`.
+    #[staticmethod]
+    fn open(dir: PathBuf) -> PyResult<Self> {
+        let (inner, warnings) = RsLibrary::open(&dir).map_err(err)?;
+        Ok(Library { inner, warnings })
+    }
+
+    /// Opens a real 3D-FUTURE folder for a room type's classes.
+    #[staticmethod]
+    fn open_future(dir: PathBuf, room: &str) -> PyResult<Self> {
+        let (inner, warnings) = RsLibrary::open_future(&dir, room_type(room)?).map_err(err)?;
+        Ok(Library { inner, warnings })
+    }
+
+    #[getter]
+    fn name(&self) -> String {
+        self.inner.name.clone()
+    }
+
+    fn __len__(&self) -> usize {
+        self.inner.models.len()
+    }
+
+    /// Model ids of a class.
+    fn models(&self, class_name: &str) -> Vec<String> {
+        self.inner.class_models(class_name).iter().map(|&i| self.inner.models[i].model_id.clone()).collect()
+    }
+
+    /// The 32-d feature of a model.
+    fn feature<'py>(&self, py: Python<'py>, model_id: &str) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        let i = self
+            .inner
+            .find(model_id)
+            .ok_or_else(|| PyIndexError::new_err(format!("no model '{model_id}' in {}", self.inner.name)))?;
+        Ok(PyArray1::from_vec(py, self.inner.models[i].feature.to_vec()))
+    }
+
+    /// The best model id of `class_name` for a feature (32,) and full extents, by
+    /// "feature", "size" or "feature-size"; None when the class has no model.
+    #[pyo3(signature = (class_name, feature, size=(1.0, 1.0, 1.0), mode="feature"))]
+    fn retrieve(
+        &self,
+        class_name: &str,
+        feature: PyReadonlyArray1<'_, f32>,
+        size: (f32, f32, f32),
+        mode: &str,
+    ) -> PyResult<Option<String>> {
+        let mode: RetrievalMode = mode.parse().map_err(PyValueError::new_err)?;
+        let f = feature.as_slice().map_err(|e| PyValueError::new_err(format!("feature: {e}")))?;
+        if f.len() != 32 {
+            return Err(PyValueError::new_err(format!("feature: expected 32 values, found {}", f.len())));
+        }
+        let mut a = [0.0f32; 32];
+        a.copy_from_slice(f);
+        Ok(self
+            .inner
+            .retrieve(class_name, &a, [size.0, size.1, size.2], mode)
+            .map(|i| self.inner.models[i].model_id.clone()))
+    }
+
+    /// Writes `scene` as glTF 2.0 binary; returns the model id used per object (None
+    /// for a fallback box) — warnings go to `warnings`.
+    #[pyo3(signature = (scene, path, mode="feature"))]
+    fn export_glb(&mut self, scene: &Scene, path: PathBuf, mode: &str) -> PyResult<Vec<Option<String>>> {
+        let mode: RetrievalMode = mode.parse().map_err(PyValueError::new_err)?;
+        let (bytes, report) = hierrel_mesh::export::export_glb(&scene.inner, &self.inner, mode);
+        sio::atomic_write(&path, &bytes).map_err(err)?;
+        self.warnings.extend(report.warnings);
+        Ok(report.models)
+    }
+}
+
+/// Class names of a room type, in class-index order.
+#[pyfunction]
+fn classes(room: &str) -> PyResult<Vec<&'static str>> {
+    Ok(room_type(room)?.classes().to_vec())
+}
+
+#[pymodule]
+fn _hierrel(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("HierrelError", m.py().get_type::<HierrelError>())?;
+    m.add_class::<Scene>()?;
+    m.add_class::<Triplets>()?;
+    m.add_class::<Library>()?;
+    m.add_function(wrap_pyfunction!(load_scenes, m)?)?;
+    m.add_function(wrap_pyfunction!(save_scenes, m)?)?;
+    m.add_function(wrap_pyfunction!(synthesize, m)?)?;
+    m.add_function(wrap_pyfunction!(import_front, m)?)?;
+    m.add_function(wrap_pyfunction!(import_atiss, m)?)?;
+    m.add_function(wrap_pyfunction!(export_atiss, m)?)?;
+    m.add_function(wrap_pyfunction!(extract_triplets, m)?)?;
+    m.add_function(wrap_pyfunction!(classes, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

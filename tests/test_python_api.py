@@ -1,0 +1,106 @@
+"""The `hierrel` Python package (pyo3): numpy views, errors, and living beside bpy."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import hierrel
+
+
+def test_synthesize_and_numpy_views():
+    rooms = hierrel.synthesize("livingroom", 5, seed=3)
+    assert len(rooms) == 5 and all(r.room_type == "livingroom" for r in rooms)
+    r = rooms[0]
+    n = len(r)
+    assert r.positions.shape == (n, 3) and r.positions.dtype == np.float32
+    assert r.sizes.shape == (n, 3) and (r.sizes > 0).all()
+    assert r.yaws.shape == (n,)
+    assert r.features.shape == (n, 32)
+    assert all(m.startswith("hp-") for m in r.model_ids)
+    assert r.collisions() == []
+    assert set(r.classes) <= set(hierrel.classes("livingroom"))
+    # Deterministic by seed, and the same rooms as the CLI writes.
+    again = hierrel.synthesize("livingroom", 5, seed=3)
+    assert [x.to_json() for x in again] == [x.to_json() for x in rooms]
+    zero = hierrel.synthesize("livingroom", 1, seed=3, features="zero")[0]
+    assert (zero.features == 0).all()
+    np.testing.assert_array_equal(zero.positions, r.positions)
+
+
+def test_json_round_trip_and_files(tmp_path):
+    r = hierrel.synthesize("bedroom", 2, seed=9)
+    back = hierrel.Scene.from_json(r[0].to_json())
+    assert back.to_json() == r[0].to_json()
+    hierrel.save_scenes(tmp_path / "set", r)
+    loaded = hierrel.load_scenes(tmp_path / "set")
+    assert [x.id for x in loaded] == [x.id for x in r]
+    r[1].save(tmp_path / "one.json")
+    assert hierrel.load_scenes(tmp_path / "one.json")[0].id == r[1].id
+    assert hierrel.export_atiss(r, tmp_path / "atiss") == 2
+    rooms, skipped = hierrel.import_atiss(tmp_path / "atiss", "bedroom")
+    assert len(rooms) == 2 and skipped == []
+
+
+def test_errors_carry_the_engine_message(tmp_path):
+    bad = json.loads(hierrel.synthesize("bedroom", 1)[0].to_json())
+    bad["objects"][0]["size"][1] = -1.0
+    with pytest.raises(hierrel.HierrelError, match=r"objects\[0\]\.size"):
+        hierrel.Scene.from_json(json.dumps(bad))
+    (tmp_path / "t.json").write_text("{\"format\": \"hierrel.scene\", \"vers")
+    with pytest.raises(hierrel.HierrelError, match="t.json: not valid JSON"):
+        hierrel.load_scenes(tmp_path / "t.json")
+    with pytest.raises(ValueError, match="kitchen"):
+        hierrel.synthesize("kitchen", 1)
+    with pytest.raises(ValueError, match="test_fraction"):
+        hierrel.synthesize("bedroom", 1, test_fraction=2.0)
+    with pytest.raises(hierrel.HierrelError, match="index.json"):
+        hierrel.Library.open(tmp_path)
+    lib = hierrel.Library.procedural()
+    with pytest.raises(ValueError, match="32 values"):
+        lib.retrieve("sofa", np.zeros(5, dtype=np.float32))
+    with pytest.raises(ValueError, match="kind"):
+        hierrel.extract_triplets(hierrel.synthesize("bedroom", 1)[0]).triangles("o3o")
+
+
+def test_triplets_retrieval_render_export(tmp_path):
+    r = max(hierrel.synthesize("diningroom", 8, seed=2), key=len)
+    t = hierrel.extract_triplets(r)
+    assert len(t.regions) >= 1
+    for kind in ("o2r", "o2o", "c2c"):
+        tri = t.triangles(kind)
+        assert tri.shape == (t.count(kind), 3, 2)
+        a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+        area = 0.5 * np.abs((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0])
+        assert (area >= 1e-6).all()
+    lib = hierrel.Library.procedural()
+    for cls, f, mid in zip(r.classes, r.features, r.model_ids):
+        assert lib.retrieve(cls, f) == mid
+    assert lib.retrieve("spaceship", r.features[0]) is None
+    img = r.render()
+    assert img.shape == (256, 256, 3) and img.dtype == np.uint8 and (img != 255).any()
+    assert r.render("view", 300).shape[0] == 300
+    used = lib.export_glb(r, tmp_path / "room.glb")
+    assert used == r.model_ids
+    assert (tmp_path / "room.glb").read_bytes()[:4] == b"glTF"
+
+
+@pytest.mark.parametrize("order", ["hierrel, bpy", "bpy, hierrel", "torch, hierrel, bpy", "bpy, torch, hierrel"])
+def test_imports_beside_bpy(order, tmp_path):
+    code = f"""
+import {order}
+import hierrel, bpy
+r = hierrel.synthesize("bedroom", 1, seed=4)[0]
+lib = hierrel.Library.procedural()
+lib.export_glb(r, {str(tmp_path / 'r.glb')!r})
+bpy.ops.wm.read_factory_settings(use_empty=True)
+bpy.ops.import_scene.gltf(filepath={str(tmp_path / 'r.glb')!r})
+print("MESHES", sum(o.type == 'MESH' for o in bpy.context.scene.objects), len(r))
+"""
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr[-2000:]
+    line = next(l for l in p.stdout.splitlines() if l.startswith("MESHES"))
+    meshes, objects = map(int, line.split()[1:])
+    assert meshes == objects + 2
