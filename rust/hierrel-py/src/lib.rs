@@ -148,7 +148,7 @@ impl Scene {
         };
         let (w, h) = (img.width() as usize, img.height() as usize);
         let arr = PyArray1::from_vec(py, img.into_raw());
-        Ok(arr.reshape([h, w, 3])?)
+        arr.reshape([h, w, 3])
     }
 
     fn __repr__(&self) -> String {
@@ -292,7 +292,7 @@ impl Triplets {
             .flat_map(|p| [p.x, p.y])
             .collect();
         let n = tris.len() / 6;
-        Ok(PyArray1::from_vec(py, tris).reshape([n, 3, 2])?)
+        PyArray1::from_vec(py, tris).reshape([n, 3, 2])
     }
 
     /// Number of triplets of a kind.
