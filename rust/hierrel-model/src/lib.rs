@@ -1,8 +1,12 @@
 //! # hierrel-model
 //!
-//! The libtorch side of hierrel (via `tch`): device selection and the training
-//! tensors built from the data-set pipeline of `hierrel-data`.
+//! The libtorch side of hierrel (via `tch`): device selection, the training tensors
+//! built from the data-set pipeline of `hierrel-data` ([`tensors`]), noise schedules
+//! and samplers kept apart from any network ([`diffusion`]), and differentiable
+//! triangle rasterisation with soft IoU for the triplet losses ([`raster`]).
 
+pub mod diffusion;
+pub mod raster;
 pub mod tensors;
 
 pub use tensors::{default_device, RoomBatch, TensorDataset};

@@ -1,0 +1,373 @@
+//! Noise schedules and samplers, kept apart from any network (as in HF diffusers).
+//!
+//! [`NoiseSchedule`] holds `β_t` and `ᾱ_t = Π(1 − β_i)` and does the forward process
+//! and the `x̄0` recovery for ε- and v-prediction. [`Sampler`]s turn a denoiser into
+//! samples: ancestral [`Ddpm`] over all steps (the paper's) and [`Ddim`] over a
+//! chosen number of steps. [`sample`] runs the reverse process for any denoiser,
+//! with replacement inpainting of known values (scene completion, rearrangement).
+
+use rand::{Rng, SeedableRng};
+use tch::{Device, Kind, Tensor};
+
+/// Gaussian noise from a seeded ChaCha8 stream, independent of libtorch's global
+/// generator (so sampling is deterministic by seed across threads and devices).
+pub struct NoiseSource {
+    rng: rand_chacha::ChaCha8Rng,
+}
+
+impl NoiseSource {
+    pub fn new(seed: u64) -> Self {
+        Self { rng: rand_chacha::ChaCha8Rng::seed_from_u64(seed) }
+    }
+
+    /// Standard normal samples of `shape` (Box–Muller), as f32 on `device`.
+    pub fn randn(&mut self, shape: &[i64], device: Device) -> Tensor {
+        let n: i64 = shape.iter().product();
+        let mut v = Vec::with_capacity(n as usize + 1);
+        while (v.len() as i64) < n {
+            let u1: f64 = self.rng.gen::<f64>().max(1e-300);
+            let u2: f64 = self.rng.gen();
+            let r = (-2.0 * u1.ln()).sqrt();
+            let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
+            v.push((r * c) as f32);
+            v.push((r * s) as f32);
+        }
+        v.truncate(n as usize);
+        Tensor::from_slice(&v).view(shape).to_device(device)
+    }
+}
+
+/// What the network predicts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Prediction {
+    /// The added noise ε (DDPM; the paper).
+    #[default]
+    Epsilon,
+    /// `v = √ᾱ·ε − √(1−ᾱ)·x0` (Salimans & Ho).
+    V,
+}
+
+/// A discrete noise schedule over `T` steps, indexed 0..T (step 0 is the least noisy).
+#[derive(Debug, Clone, PartialEq)]
+pub struct NoiseSchedule {
+    pub betas: Vec<f64>,
+    pub alphas_cumprod: Vec<f64>,
+}
+
+impl NoiseSchedule {
+    /// Linear `β` from `beta_start` to `beta_end` over `steps` (DDPM: 1e-4 → 0.02, 1000).
+    pub fn linear(steps: usize, beta_start: f64, beta_end: f64) -> Self {
+        let steps = steps.max(1);
+        let betas: Vec<f64> = (0..steps)
+            .map(|i| {
+                if steps == 1 {
+                    beta_start
+                } else {
+                    beta_start + (beta_end - beta_start) * i as f64 / (steps - 1) as f64
+                }
+            })
+            .collect();
+        let mut acc = 1.0;
+        let alphas_cumprod = betas
+            .iter()
+            .map(|b| {
+                acc *= 1.0 - b;
+                acc
+            })
+            .collect();
+        Self { betas, alphas_cumprod }
+    }
+
+    /// The paper's schedule: linear 1e-4 → 0.02 over 1000 steps.
+    pub fn ddpm() -> Self {
+        Self::linear(1000, 1e-4, 0.02)
+    }
+
+    pub fn steps(&self) -> usize {
+        self.betas.len()
+    }
+
+    /// `ᾱ_t`; `t = -1` (before the first step) gives 1.
+    pub fn alpha_bar(&self, t: i64) -> f64 {
+        if t < 0 {
+            1.0
+        } else {
+            self.alphas_cumprod[(t as usize).min(self.steps() - 1)]
+        }
+    }
+
+    /// `ᾱ_t` gathered per batch element, shaped `[B, 1, 1]` to broadcast over
+    /// `[B, slots, dim]`.
+    fn gather(&self, t: &Tensor, device: Device) -> Tensor {
+        let table = Tensor::from_slice(&self.alphas_cumprod).to_device(device).to_kind(Kind::Float);
+        table.index_select(0, t).view([-1, 1, 1])
+    }
+
+    /// The forward process `x_t = √ᾱ_t·x0 + √(1−ᾱ_t)·ε` for per-element steps `t` ([B], int64).
+    pub fn add_noise(&self, x0: &Tensor, noise: &Tensor, t: &Tensor) -> Tensor {
+        let ab = self.gather(t, x0.device());
+        x0 * ab.sqrt() + noise * ab.neg().g_add_scalar(1.0).sqrt()
+    }
+
+    /// The training target for `prediction`.
+    pub fn target(&self, x0: &Tensor, noise: &Tensor, t: &Tensor, prediction: Prediction) -> Tensor {
+        match prediction {
+            Prediction::Epsilon => noise.shallow_clone(),
+            Prediction::V => {
+                let ab = self.gather(t, x0.device());
+                noise * ab.sqrt() - x0 * ab.neg().g_add_scalar(1.0).sqrt()
+            }
+        }
+    }
+
+    /// The denoised layout `x̄0` from `x_t` and the network output (the paper's Eq. for
+    /// x̄0 under ε-prediction; the v analogue otherwise).
+    pub fn x0_from(&self, x_t: &Tensor, out: &Tensor, t: &Tensor, prediction: Prediction) -> Tensor {
+        let ab = self.gather(t, x_t.device());
+        match prediction {
+            Prediction::Epsilon => (x_t - out * ab.neg().g_add_scalar(1.0).sqrt()) / ab.sqrt(),
+            Prediction::V => x_t * ab.sqrt() - out * ab.neg().g_add_scalar(1.0).sqrt(),
+        }
+    }
+
+    /// ε from `x_t` and the network output.
+    pub fn eps_from(&self, x_t: &Tensor, out: &Tensor, t: &Tensor, prediction: Prediction) -> Tensor {
+        match prediction {
+            Prediction::Epsilon => out.shallow_clone(),
+            Prediction::V => {
+                let ab = self.gather(t, x_t.device());
+                out * ab.sqrt() + x_t * ab.neg().g_add_scalar(1.0).sqrt()
+            }
+        }
+    }
+}
+
+/// A reverse-process sampler.
+pub trait Sampler {
+    /// The steps visited, from the noisiest down to 0.
+    fn timesteps(&self, schedule: &NoiseSchedule) -> Vec<usize>;
+    /// One step from `x_t` at `t` to the next step `t_prev` (−1 after the last),
+    /// given the predicted `x̄0` and `ε`; `noise` is fresh Gaussian noise.
+    fn step(
+        &self,
+        schedule: &NoiseSchedule,
+        t: usize,
+        t_prev: i64,
+        x_t: &Tensor,
+        x0: &Tensor,
+        eps: &Tensor,
+        noise: &Tensor,
+    ) -> Tensor;
+}
+
+/// Ancestral DDPM sampling over every step, posterior variance `β̃_t`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Ddpm;
+
+impl Sampler for Ddpm {
+    fn timesteps(&self, schedule: &NoiseSchedule) -> Vec<usize> {
+        (0..schedule.steps()).rev().collect()
+    }
+
+    fn step(
+        &self,
+        s: &NoiseSchedule,
+        t: usize,
+        _t_prev: i64,
+        x_t: &Tensor,
+        x0: &Tensor,
+        _eps: &Tensor,
+        noise: &Tensor,
+    ) -> Tensor {
+        let (ab, ab_prev) = (s.alpha_bar(t as i64), s.alpha_bar(t as i64 - 1));
+        let beta = s.betas[t];
+        let c0 = ab_prev.sqrt() * beta / (1.0 - ab);
+        let ct = (1.0 - beta).sqrt() * (1.0 - ab_prev) / (1.0 - ab);
+        let mean = x0 * c0 + x_t * ct;
+        if t == 0 {
+            mean
+        } else {
+            let var = beta * (1.0 - ab_prev) / (1.0 - ab);
+            mean + noise * var.sqrt()
+        }
+    }
+}
+
+/// DDIM over `steps` evenly spaced steps; `eta` = 0 is deterministic.
+#[derive(Debug, Clone, Copy)]
+pub struct Ddim {
+    pub steps: usize,
+    pub eta: f64,
+}
+
+impl Sampler for Ddim {
+    fn timesteps(&self, schedule: &NoiseSchedule) -> Vec<usize> {
+        let n = schedule.steps();
+        let k = self.steps.clamp(1, n);
+        let mut ts: Vec<usize> =
+            (0..k).map(|i| ((i as f64 + 0.5) * n as f64 / k as f64) as usize).map(|t| t.min(n - 1)).collect();
+        ts.dedup();
+        ts.reverse();
+        ts
+    }
+
+    fn step(
+        &self,
+        s: &NoiseSchedule,
+        t: usize,
+        t_prev: i64,
+        _x_t: &Tensor,
+        x0: &Tensor,
+        eps: &Tensor,
+        noise: &Tensor,
+    ) -> Tensor {
+        let (ab, ab_prev) = (s.alpha_bar(t as i64), s.alpha_bar(t_prev));
+        let sigma = self.eta * ((1.0 - ab_prev) / (1.0 - ab) * (1.0 - ab / ab_prev)).max(0.0).sqrt();
+        let dir = ((1.0 - ab_prev - sigma * sigma).max(0.0)).sqrt();
+        let out = x0 * ab_prev.sqrt() + eps * dir;
+        if sigma > 0.0 && t_prev >= 0 {
+            out + noise * sigma
+        } else {
+            out
+        }
+    }
+}
+
+/// Known values for inpainting: `values` where `mask` is 1 (same shape as the sample).
+pub struct Known<'a> {
+    pub values: &'a Tensor,
+    pub mask: &'a Tensor,
+}
+
+/// Runs the reverse process from Gaussian noise of `shape` with `denoise(x_t, t)`
+/// returning the network output for a `[B]` int64 step tensor. With `known`, the
+/// known entries are replaced at every step by the known values noised to the
+/// current level (replacement inpainting) and set exactly at the end. Deterministic
+/// for a given `seed` (noise from [`NoiseSource`]).
+pub fn sample(
+    schedule: &NoiseSchedule,
+    sampler: &dyn Sampler,
+    prediction: Prediction,
+    shape: &[i64],
+    device: Device,
+    seed: u64,
+    known: Option<Known<'_>>,
+    mut denoise: impl FnMut(&Tensor, &Tensor) -> Tensor,
+    mut progress: impl FnMut(usize, usize),
+) -> Tensor {
+    let mut rng = NoiseSource::new(seed);
+    let mut x = rng.randn(shape, device);
+    let ts = sampler.timesteps(schedule);
+    let b = shape[0];
+    for (k, &t) in ts.iter().enumerate() {
+        let t_prev = ts.get(k + 1).map(|p| *p as i64).unwrap_or(-1);
+        let tt = Tensor::full([b], t as i64, (Kind::Int64, device));
+        if let Some(kn) = &known {
+            let n = rng.randn(shape, device);
+            let noised = schedule.add_noise(kn.values, &n, &tt);
+            x = &x * (1.0 - kn.mask) + noised * kn.mask;
+        }
+        let out = tch::no_grad(|| denoise(&x, &tt));
+        let x0 = schedule.x0_from(&x, &out, &tt, prediction).clamp(-3.0, 3.0);
+        let eps = schedule.eps_from(&x, &out, &tt, prediction);
+        let noise = rng.randn(shape, device);
+        x = sampler.step(schedule, t, t_prev, &x, &x0, &eps, &noise);
+        progress(k + 1, ts.len());
+    }
+    if let Some(kn) = &known {
+        x = &x * (1.0 - kn.mask) + kn.values * kn.mask;
+    }
+    x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ddpm_schedule_values() {
+        let s = NoiseSchedule::ddpm();
+        assert_eq!(s.steps(), 1000);
+        assert!((s.alpha_bar(0) - (1.0 - 1e-4)).abs() < 1e-12);
+        // Known value of the DDPM linear schedule: ᾱ_T ≈ 4.04e-5.
+        assert!((s.alpha_bar(999) - 4.04e-5).abs() < 2e-6, "{}", s.alpha_bar(999));
+        assert!(s.alphas_cumprod.windows(2).all(|w| w[1] < w[0]));
+    }
+
+    #[test]
+    fn x0_recovery_is_exact_for_both_predictions() {
+        let s = NoiseSchedule::ddpm();
+        tch::manual_seed(0);
+        let x0 = Tensor::randn([4, 5, 7], (Kind::Float, Device::Cpu)).clamp(-1.0, 1.0);
+        let eps = Tensor::randn([4, 5, 7], (Kind::Float, Device::Cpu));
+        let t = Tensor::from_slice(&[0i64, 10, 500, 999]);
+        let xt = s.add_noise(&x0, &eps, &t);
+        for p in [Prediction::Epsilon, Prediction::V] {
+            let target = s.target(&x0, &eps, &t, p);
+            let back = s.x0_from(&xt, &target, &t, p);
+            let err = (back - &x0).abs().max().double_value(&[]);
+            // Float32 and 1/√ᾱ ≈ 157 at t = 999 for ε.
+            assert!(err < 2e-3, "{p:?} {err}");
+            let e = s.eps_from(&xt, &target, &t, p);
+            assert!((e - &eps).abs().max().double_value(&[]) < 1e-3);
+        }
+    }
+
+    /// An oracle denoiser that knows x0: both samplers must land on x0.
+    #[test]
+    fn samplers_reach_the_oracle_target() {
+        let s = NoiseSchedule::ddpm();
+        tch::manual_seed(1);
+        let x0 = Tensor::rand([2, 3, 4], (Kind::Float, Device::Cpu)) * 2.0 - 1.0;
+        for (name, sampler) in [("ddpm", &Ddpm as &dyn Sampler), ("ddim50", &Ddim { steps: 50, eta: 0.0 })] {
+            let mut calls = 0;
+            let out = sample(
+                &s,
+                sampler,
+                Prediction::Epsilon,
+                &[2, 3, 4],
+                Device::Cpu,
+                7,
+                None,
+                |xt, t| {
+                    calls += 1;
+                    let ab = s.gather(t, Device::Cpu);
+                    (xt - &x0 * ab.sqrt()) / ab.neg().g_add_scalar(1.0).sqrt()
+                },
+                |_, _| {},
+            );
+            assert_eq!(calls, if name == "ddpm" { 1000 } else { 50 });
+            let err = (out - &x0).abs().max().double_value(&[]);
+            assert!(err < 2e-3, "{name}: {err}");
+        }
+    }
+
+    #[test]
+    fn inpainting_keeps_known_values_and_seed_is_deterministic() {
+        let s = NoiseSchedule::linear(50, 1e-4, 0.2);
+        let known = Tensor::full([1, 4, 3], 0.5, (Kind::Float, Device::Cpu));
+        let mask = Tensor::from_slice(&[1f32, 1., 1., 0., 0., 0., 1., 0., 1., 0., 0., 0.]).view([1, 4, 3]);
+        let run = |seed| {
+            sample(
+                &s,
+                &Ddpm,
+                Prediction::Epsilon,
+                &[1, 4, 3],
+                Device::Cpu,
+                seed,
+                Some(Known { values: &known, mask: &mask }),
+                |xt, _| xt * 0.1,
+                |_, _| {},
+            )
+        };
+        let a = run(3);
+        let kept = (&a - &known) * &mask;
+        assert_eq!(kept.abs().max().double_value(&[]), 0.0);
+        assert!(a.equal(&run(3)));
+        assert!(!a.equal(&run(4)));
+        let ts = Ddim { steps: 10, eta: 0.0 }.timesteps(&s);
+        assert_eq!(ts.len(), 10);
+        assert!(ts.windows(2).all(|w| w[0] > w[1]));
+    }
+}
