@@ -147,18 +147,22 @@ impl NoiseSchedule {
 pub trait Sampler {
     /// The steps visited, from the noisiest down to 0.
     fn timesteps(&self, schedule: &NoiseSchedule) -> Vec<usize>;
-    /// One step from `x_t` at `t` to the next step `t_prev` (−1 after the last),
-    /// given the predicted `x̄0` and `ε`; `noise` is fresh Gaussian noise.
-    fn step(
-        &self,
-        schedule: &NoiseSchedule,
-        t: usize,
-        t_prev: i64,
-        x_t: &Tensor,
-        x0: &Tensor,
-        eps: &Tensor,
-        noise: &Tensor,
-    ) -> Tensor;
+    /// One step from `x_t` at `t` to the next step `t_prev` (−1 after the last).
+    fn step(&self, schedule: &NoiseSchedule, s: &Step<'_>) -> Tensor;
+}
+
+/// The state one sampler step works on.
+pub struct Step<'a> {
+    pub t: usize,
+    /// The next step, −1 after the last.
+    pub t_prev: i64,
+    pub x_t: &'a Tensor,
+    /// The predicted `x̄0`.
+    pub x0: &'a Tensor,
+    /// The predicted `ε`.
+    pub eps: &'a Tensor,
+    /// Fresh standard Gaussian noise.
+    pub noise: &'a Tensor,
 }
 
 /// Ancestral DDPM sampling over every step, posterior variance `β̃_t`.
@@ -170,16 +174,8 @@ impl Sampler for Ddpm {
         (0..schedule.steps()).rev().collect()
     }
 
-    fn step(
-        &self,
-        s: &NoiseSchedule,
-        t: usize,
-        _t_prev: i64,
-        x_t: &Tensor,
-        x0: &Tensor,
-        _eps: &Tensor,
-        noise: &Tensor,
-    ) -> Tensor {
+    fn step(&self, s: &NoiseSchedule, st: &Step<'_>) -> Tensor {
+        let (t, x_t, x0, noise) = (st.t, st.x_t, st.x0, st.noise);
         let (ab, ab_prev) = (s.alpha_bar(t as i64), s.alpha_bar(t as i64 - 1));
         let beta = s.betas[t];
         let c0 = ab_prev.sqrt() * beta / (1.0 - ab);
@@ -212,16 +208,8 @@ impl Sampler for Ddim {
         ts
     }
 
-    fn step(
-        &self,
-        s: &NoiseSchedule,
-        t: usize,
-        t_prev: i64,
-        _x_t: &Tensor,
-        x0: &Tensor,
-        eps: &Tensor,
-        noise: &Tensor,
-    ) -> Tensor {
+    fn step(&self, s: &NoiseSchedule, st: &Step<'_>) -> Tensor {
+        let (t, t_prev, x0, eps, noise) = (st.t, st.t_prev, st.x0, st.eps, st.noise);
         let (ab, ab_prev) = (s.alpha_bar(t as i64), s.alpha_bar(t_prev));
         let sigma = self.eta * ((1.0 - ab_prev) / (1.0 - ab) * (1.0 - ab / ab_prev)).max(0.0).sqrt();
         let dir = ((1.0 - ab_prev - sigma * sigma).max(0.0)).sqrt();
@@ -240,7 +228,17 @@ pub struct Known<'a> {
     pub mask: &'a Tensor,
 }
 
-/// Runs the reverse process from Gaussian noise of `shape` with `denoise(x_t, t)`
+/// What to sample: the tensor shape `[B, slots, dim]`, where, from which seed, what
+/// the network predicts, and optional known values.
+pub struct SampleSpec<'a> {
+    pub shape: Vec<i64>,
+    pub device: Device,
+    pub seed: u64,
+    pub prediction: Prediction,
+    pub known: Option<Known<'a>>,
+}
+
+/// Runs the reverse process from Gaussian noise of `spec.shape` with `denoise(x_t, t)`
 /// returning the network output for a `[B]` int64 step tensor. With `known`, the
 /// known entries are replaced at every step by the known values noised to the
 /// current level (replacement inpainting) and set exactly at the end. Deterministic
@@ -248,34 +246,31 @@ pub struct Known<'a> {
 pub fn sample(
     schedule: &NoiseSchedule,
     sampler: &dyn Sampler,
-    prediction: Prediction,
-    shape: &[i64],
-    device: Device,
-    seed: u64,
-    known: Option<Known<'_>>,
+    spec: &SampleSpec<'_>,
     mut denoise: impl FnMut(&Tensor, &Tensor) -> Tensor,
     mut progress: impl FnMut(usize, usize),
 ) -> Tensor {
-    let mut rng = NoiseSource::new(seed);
+    let (shape, device) = (spec.shape.as_slice(), spec.device);
+    let mut rng = NoiseSource::new(spec.seed);
     let mut x = rng.randn(shape, device);
     let ts = sampler.timesteps(schedule);
     let b = shape[0];
     for (k, &t) in ts.iter().enumerate() {
         let t_prev = ts.get(k + 1).map(|p| *p as i64).unwrap_or(-1);
         let tt = Tensor::full([b], t as i64, (Kind::Int64, device));
-        if let Some(kn) = &known {
+        if let Some(kn) = &spec.known {
             let n = rng.randn(shape, device);
             let noised = schedule.add_noise(kn.values, &n, &tt);
             x = &x * (1.0 - kn.mask) + noised * kn.mask;
         }
         let out = tch::no_grad(|| denoise(&x, &tt));
-        let x0 = schedule.x0_from(&x, &out, &tt, prediction).clamp(-3.0, 3.0);
-        let eps = schedule.eps_from(&x, &out, &tt, prediction);
+        let x0 = schedule.x0_from(&x, &out, &tt, spec.prediction).clamp(-3.0, 3.0);
+        let eps = schedule.eps_from(&x, &out, &tt, spec.prediction);
         let noise = rng.randn(shape, device);
-        x = sampler.step(schedule, t, t_prev, &x, &x0, &eps, &noise);
+        x = sampler.step(schedule, &Step { t, t_prev, x_t: &x, x0: &x0, eps: &eps, noise: &noise });
         progress(k + 1, ts.len());
     }
-    if let Some(kn) = &known {
+    if let Some(kn) = &spec.known {
         x = &x * (1.0 - kn.mask) + kn.values * kn.mask;
     }
     x
@@ -322,14 +317,17 @@ mod tests {
         let x0 = Tensor::rand([2, 3, 4], (Kind::Float, Device::Cpu)) * 2.0 - 1.0;
         for (name, sampler) in [("ddpm", &Ddpm as &dyn Sampler), ("ddim50", &Ddim { steps: 50, eta: 0.0 })] {
             let mut calls = 0;
+            let spec = SampleSpec {
+                shape: vec![2, 3, 4],
+                device: Device::Cpu,
+                seed: 7,
+                prediction: Prediction::Epsilon,
+                known: None,
+            };
             let out = sample(
                 &s,
                 sampler,
-                Prediction::Epsilon,
-                &[2, 3, 4],
-                Device::Cpu,
-                7,
-                None,
+                &spec,
                 |xt, t| {
                     calls += 1;
                     let ab = s.gather(t, Device::Cpu);
@@ -349,17 +347,14 @@ mod tests {
         let known = Tensor::full([1, 4, 3], 0.5, (Kind::Float, Device::Cpu));
         let mask = Tensor::from_slice(&[1f32, 1., 1., 0., 0., 0., 1., 0., 1., 0., 0., 0.]).view([1, 4, 3]);
         let run = |seed| {
-            sample(
-                &s,
-                &Ddpm,
-                Prediction::Epsilon,
-                &[1, 4, 3],
-                Device::Cpu,
+            let spec = SampleSpec {
+                shape: vec![1, 4, 3],
+                device: Device::Cpu,
                 seed,
-                Some(Known { values: &known, mask: &mask }),
-                |xt, _| xt * 0.1,
-                |_, _| {},
-            )
+                prediction: Prediction::Epsilon,
+                known: Some(Known { values: &known, mask: &mask }),
+            };
+            sample(&s, &Ddpm, &spec, |xt, _| xt * 0.1, |_, _| {})
         };
         let a = run(3);
         let kept = (&a - &known) * &mask;
