@@ -5,6 +5,7 @@
 //! and samplers kept apart from any network ([`diffusion`]), and differentiable
 //! triangle rasterisation with soft IoU for the triplet losses ([`raster`]).
 
+pub mod denoiser;
 pub mod diffusion;
 pub mod raster;
 pub mod tensors;
