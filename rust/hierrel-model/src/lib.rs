@@ -8,6 +8,7 @@
 pub mod denoiser;
 pub mod diffusion;
 pub mod raster;
+pub mod relation_loss;
 pub mod tensors;
 
 pub use tensors::{default_device, RoomBatch, TensorDataset};

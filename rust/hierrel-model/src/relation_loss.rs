@@ -1,0 +1,296 @@
+//! The relationship losses: every ground-truth triplet rebuilt from a layout tensor
+//! (`[B, slots, dim]`, normalised as in [`hierrel_data::dataset`]) by its vertex
+//! references, for the ground truth `x0` and the denoised `x̄0` alike, then compared
+//! by soft IoU of their renders ([`crate::raster`]).
+//!
+//! A [`TripletBatch`] flattens the triplets of the rooms of a batch into one
+//! index into a *vertex bank* per triangle vertex: the bank holds every slot's
+//! centroid, every slot's four footprint corners, every region's four rectangle
+//! corners (min/max over its members' centroids ± its stored padding) and every
+//! virtual apex, all computed from the layout tensor, so one `index_select` builds
+//! all triangles and gradients flow to positions, sizes and angles. Only real
+//! triplets are listed: empty slots never enter the loss.
+
+use crate::raster::{iou_loss, RasterOptions};
+use hierrel_data::dataset::Bounds;
+use hierrel_relations::triplet::{Kind as TKind, Vertex};
+use hierrel_relations::RoomTriplets;
+use tch::{Device, Kind, Tensor};
+
+/// The triplets of one batch as bank indices.
+#[derive(Debug)]
+pub struct TripletBatch {
+    slots: i64,
+    /// Regions: room index, member mask `[R, slots]`, padding `[R, 2]`.
+    region_room: Tensor,
+    region_mask: Tensor,
+    region_pad: Tensor,
+    /// Virtual apexes: (room, a, b, left).
+    virt: Tensor,
+    /// Per kind: vertex bank indices `[T, 3]`.
+    pub o2r: Tensor,
+    pub o2o: Tensor,
+    pub c2c: Tensor,
+    n_regions: i64,
+}
+
+impl TripletBatch {
+    /// Builds the batch for `rooms[i]` in slot `i`; `swap_pad[i]` when room `i` is
+    /// rotated by an odd number of quarter turns (the padded axes swap).
+    pub fn new(rooms: &[&RoomTriplets], swap_pad: &[bool], slots: usize, device: Device) -> Self {
+        let s = slots as i64;
+        let b = rooms.len() as i64;
+
+        let corner_base = b * s;
+        let region_base = corner_base + b * s * 4;
+        let mut region_room = Vec::new();
+        let mut region_mask = Vec::new();
+        let mut region_pad = Vec::new();
+        let mut region_offset = Vec::with_capacity(rooms.len());
+        for (i, r) in rooms.iter().enumerate() {
+            region_offset.push(region_room.len() as i64);
+            for g in &r.regions {
+                region_room.push(i as i64);
+                let mut m = vec![0u8; slots];
+                for &o in &g.members {
+                    if (o as usize) < slots {
+                        m[o as usize] = 1;
+                    }
+                }
+                region_mask.extend(m);
+                let p = if swap_pad.get(i).copied().unwrap_or(false) { [g.pad[1], g.pad[0]] } else { g.pad };
+                region_pad.extend(p);
+            }
+        }
+        let n_regions = region_room.len() as i64;
+        let virt_base = region_base + n_regions * 4;
+        let mut virt: Vec<i64> = Vec::new();
+        let mut lists: [Vec<i64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+        for (i, r) in rooms.iter().enumerate() {
+            let i64i = i as i64;
+            for t in &r.triplets {
+                let mut idx = [0i64; 3];
+                let mut ok = true;
+                for (k, v) in t.v.iter().enumerate() {
+                    idx[k] = match *v {
+                        Vertex::Centroid(o) if (o as i64) < s => i64i * s + o as i64,
+                        Vertex::Corner(o, c) if (o as i64) < s => {
+                            corner_base + (i64i * s + o as i64) * 4 + (c % 4) as i64
+                        }
+                        Vertex::RegionCorner(g, c) if (g as usize) < r.regions.len() => {
+                            region_base + (region_offset[i] + g as i64) * 4 + (c % 4) as i64
+                        }
+                        Vertex::Virtual { a, b: bb, left } if (a as i64) < s && (bb as i64) < s => {
+                            virt.extend([i64i, a as i64, bb as i64, left as i64]);
+                            virt_base + (virt.len() as i64 / 4 - 1)
+                        }
+                        _ => {
+                            ok = false;
+                            0
+                        }
+                    };
+                }
+                if ok {
+                    let slot = match t.kind {
+                        TKind::O2R => 0,
+                        TKind::O2O => 1,
+                        TKind::C2C => 2,
+                    };
+                    lists[slot].extend(idx);
+                }
+            }
+        }
+        let tens = |v: &Vec<i64>, cols: i64| Tensor::from_slice(v).view([-1, cols]).to_device(device);
+        Self {
+            slots: s,
+            region_room: Tensor::from_slice(&region_room).to_kind(Kind::Int64).to_device(device),
+            region_mask: Tensor::from_slice(&region_mask).view([n_regions, s]).to_kind(Kind::Bool).to_device(device),
+            region_pad: Tensor::from_slice(&region_pad).view([n_regions, 2]).to_device(device),
+            virt: tens(&virt, 4),
+            o2r: tens(&lists[0], 3),
+            o2o: tens(&lists[1], 3),
+            c2c: tens(&lists[2], 3),
+            n_regions,
+        }
+    }
+
+    /// The vertex bank of a layout tensor `[B, slots, dim]`, in metres.
+    pub fn bank(&self, x: &Tensor, bounds: &Bounds) -> Tensor {
+        let dev = x.device();
+        let un = |v: Tensor, lo: f32, hi: f32| (v + 1.0) * (0.5 * (hi - lo) as f64) + lo as f64;
+        let tb = &bounds.translations;
+        let sb = &bounds.sizes;
+        let px = un(x.select(-1, 0), tb[0], tb[3]);
+        let pz = un(x.select(-1, 2), tb[2], tb[5]);
+        let hx = un(x.select(-1, 3), sb[0], sb[3]).clamp_min(1e-4);
+        let hz = un(x.select(-1, 5), sb[2], sb[5]).clamp_min(1e-4);
+        let (c, sn) = (x.select(-1, 6), x.select(-1, 7));
+        let norm = (&c * &c + &sn * &sn).sqrt().clamp_min(1e-6);
+        let (c, sn) = (&c / &norm, &sn / &norm);
+        let centroids = Tensor::stack(&[&px, &pz], -1); // [B, S, 2]
+                                                        // Local x axis (c, −s), local z axis (s, c); corners (−,−), (+,−), (+,+), (−,+).
+        let corner = |sx: f64, sz: f64| {
+            let wx = &px + &c * &hx * sx + &sn * &hz * sz;
+            let wz = &pz - &sn * &hx * sx + &c * &hz * sz;
+            Tensor::stack(&[wx, wz], -1)
+        };
+        let corners = Tensor::stack(&[corner(-1.0, -1.0), corner(1.0, -1.0), corner(1.0, 1.0), corner(-1.0, 1.0)], 2); // [B, S, 4, 2]
+        let mut parts = vec![centroids.reshape([-1, 2]), corners.reshape([-1, 2])];
+        if self.n_regions > 0 {
+            let pr = centroids.index_select(0, &self.region_room); // [R, S, 2]
+            let m = self.region_mask.unsqueeze(-1);
+            let big = Tensor::full([1], 1e6, (x.kind(), dev));
+            let lo = pr.where_self(&m, &big).amin(&[1i64][..], false) - &self.region_pad.to_kind(x.kind());
+            let hi = pr.where_self(&m, &(-&big)).amax(&[1i64][..], false) + &self.region_pad.to_kind(x.kind());
+            let (lx, lz, hx2, hz2) = (lo.select(-1, 0), lo.select(-1, 1), hi.select(-1, 0), hi.select(-1, 1));
+            let rc = Tensor::stack(
+                &[
+                    Tensor::stack(&[&lx, &lz], -1),
+                    Tensor::stack(&[&hx2, &lz], -1),
+                    Tensor::stack(&[&hx2, &hz2], -1),
+                    Tensor::stack(&[&lx, &hz2], -1),
+                ],
+                1,
+            ); // [R, 4, 2]
+            parts.push(rc.reshape([-1, 2]));
+        }
+        if self.virt.size()[0] > 0 {
+            let flat = centroids.reshape([-1, 2]);
+            let room = self.virt.select(1, 0);
+            let a = flat.index_select(0, &(&room * self.slots + self.virt.select(1, 1)));
+            let b = flat.index_select(0, &(&room * self.slots + self.virt.select(1, 2)));
+            let d = &b - &a;
+            let side = self.virt.select(1, 3).to_kind(x.kind()) * 2.0 - 1.0;
+            let perp = Tensor::stack(&[-d.select(-1, 1), d.select(-1, 0)], -1) * side.unsqueeze(-1);
+            parts.push((&a + &b) * 0.5 + perp * (3f64.sqrt() * 0.5));
+        }
+        Tensor::cat(&parts, 0)
+    }
+
+    /// Triangles `[T, 3, 2]` of one kind from a bank.
+    pub fn triangles(&self, bank: &Tensor, kind: TKind) -> Tensor {
+        let idx = match kind {
+            TKind::O2R => &self.o2r,
+            TKind::O2O => &self.o2o,
+            TKind::C2C => &self.c2c,
+        };
+        bank.index_select(0, &idx.reshape([-1])).view([-1, 3, 2])
+    }
+}
+
+/// Weights and raster settings of the three losses (defaults: the paper's weights).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RelationLossConfig {
+    pub o2r: f64,
+    pub o2o: f64,
+    pub c2c: f64,
+    pub res: i64,
+    pub sigma_ndc: f64,
+}
+
+impl Default for RelationLossConfig {
+    fn default() -> Self {
+        Self { o2r: 0.025, o2o: 0.05, c2c: 0.04, res: 128, sigma_ndc: 1e-4 }
+    }
+}
+
+/// The three losses `[L_O2R, L_O2O, L_C2C]` between ground truth `x0` and `x̄0`
+/// (O2O and C2C centred first, O2R not), each `1 − mean soft IoU`.
+pub fn relation_losses(
+    batch: &TripletBatch,
+    x0: &Tensor,
+    x0_hat: &Tensor,
+    bounds: &Bounds,
+    cfg: &RelationLossConfig,
+) -> [Tensor; 3] {
+    let extent = {
+        let t = &bounds.translations;
+        let s = &bounds.sizes;
+        (t[3].abs().max(t[0].abs()).max(t[5].abs()).max(t[2].abs()) + s[3].max(s[5]) * 2.0) as f64
+    };
+    let gt = tch::no_grad(|| batch.bank(x0, bounds));
+    let pr = batch.bank(x0_hat, bounds);
+    let mut out = Vec::with_capacity(3);
+    for (kind, align) in [(TKind::O2R, false), (TKind::O2O, true), (TKind::C2C, true)] {
+        let (g, p) = (batch.triangles(&gt, kind), batch.triangles(&pr, kind));
+        let n = g.size()[0];
+        if n == 0 {
+            out.push(Tensor::zeros([], (x0.kind(), x0.device())));
+            continue;
+        }
+        // Centred triangles fit in a smaller window: a room's largest triangle.
+        let ext = if align { extent * 0.75 } else { extent };
+        let o = RasterOptions { res: cfg.res, extent: ext, sigma_ndc: cfg.sigma_ndc, align_translation: align };
+        out.push(iou_loss(&p, &g, &Tensor::ones([n], (x0.kind(), x0.device())), &o));
+    }
+    [out.remove(0), out.remove(0), out.remove(0)]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tensors::TensorDataset;
+    use hierrel_data::dataset::SlotLayout;
+    use hierrel_data::future::shipped_extent_table;
+    use hierrel_data::synth::{synthesize, SynthConfig};
+    use hierrel_relations::triplet::Layout;
+    use hierrel_relations::{extract, TripletConfig};
+    use hierrel_scene::{RoomType, Scene};
+
+    #[test]
+    fn rebuilt_triangles_match_the_extraction() {
+        let table = shipped_extent_table().expect("table");
+        let set =
+            synthesize(&SynthConfig { room: RoomType::LivingRoom, count: 6, seed: 2, test_fraction: 0.0 }, &table)
+                .expect("synth");
+        let scenes: Vec<&Scene> = set.scenes.iter().collect();
+        let bounds = Bounds::from_scenes(scenes.iter().copied(), false).expect("bounds");
+        let lay = SlotLayout::new(RoomType::LivingRoom);
+        let ds = TensorDataset::from_scenes(&scenes, lay, bounds.clone(), false).expect("encode");
+        let rts: Vec<RoomTriplets> = set.scenes.iter().map(|s| extract(s, &TripletConfig::default())).collect();
+        let refs: Vec<&RoomTriplets> = rts.iter().collect();
+        let batch = TripletBatch::new(&refs, &[false; 6], lay.slots, Device::Cpu);
+        let x = ds.batch(&[0, 1, 2, 3, 4, 5], Device::Cpu).x.to_kind(Kind::Double);
+        let bank = batch.bank(&x, &bounds);
+        for (kind, list) in [(TKind::O2R, &batch.o2r), (TKind::O2O, &batch.o2o), (TKind::C2C, &batch.c2c)] {
+            let tri = batch.triangles(&bank, kind);
+            let expect: Vec<f64> = rts
+                .iter()
+                .zip(&set.scenes)
+                .flat_map(|(rt, s)| {
+                    let l = Layout::from_scene(s);
+                    rt.of_kind(kind)
+                        .flat_map(move |t| l.triangle(t, &rt.regions))
+                        .flat_map(|p| [p.x, p.y])
+                        .collect::<Vec<_>>()
+                })
+                .collect();
+            assert_eq!(tri.size()[0], list.size()[0]);
+            let got: Vec<f64> = Vec::<f64>::try_from(tri.reshape([-1])).expect("values");
+            assert_eq!(got.len(), expect.len());
+            let err = got.iter().zip(&expect).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            assert!(err < 2e-4, "{kind:?}: max error {err} m");
+        }
+        // Identical layouts: losses at their floor (soft edges only), and a shifted
+        // prediction raises O2R (not centred) but not O2O/C2C (centred).
+        let cfg = RelationLossConfig { res: 48, ..Default::default() };
+        let same = relation_losses(&batch, &x, &x, &bounds, &cfg).map(|t| t.double_value(&[]));
+        let shift = Tensor::zeros_like(&x);
+        let _ = shift.narrow(-1, 0, 1).fill_(0.1);
+        let moved = relation_losses(&batch, &x, &(&x + &shift), &bounds, &cfg).map(|t| t.double_value(&[]));
+        assert!(moved[0] > same[0] + 0.05, "{moved:?} vs {same:?}");
+        assert!((moved[1] - same[1]).abs() < 1e-6 && (moved[2] - same[2]).abs() < 1e-6, "{moved:?} vs {same:?}");
+        // Gradients reach the layout.
+        let xh = (&x + Tensor::randn_like(&x) * 0.05).set_requires_grad(true);
+        let l = relation_losses(&batch, &x, &xh, &bounds, &cfg);
+        (&l[0] + &l[1] + &l[2]).backward();
+        let g = xh.grad();
+        assert!(g.abs().sum(Kind::Double).double_value(&[]) > 0.0);
+        // Feature and class columns get no gradient from geometric losses.
+        let cr = lay.class_range();
+        assert_eq!(
+            g.narrow(-1, cr.start as i64, (lay.dim() - cr.start) as i64).abs().sum(Kind::Double).double_value(&[]),
+            0.0
+        );
+    }
+}
