@@ -30,7 +30,7 @@ lint: setup
 	PYO3_PYTHON=$(PY) $(CARGO) clippy -p hierrel-py --features extension-module -- -D warnings
 
 rust-test: setup
-	$(CARGO) test --all-targets
+	$(CARGO) test --lib --bins --tests
 
 py-test: build py-install
 	$(PY) -m pytest -q tests

@@ -1,0 +1,80 @@
+//! Training-step time of the `small` denoiser at batch 128 on CPU, with and without
+//! each triplet loss (soft-IoU rasterisation at `HIERREL_RES`, default 64), and DDIM
+//! sampling latency. `cargo bench -p hierrel-model --bench train_step`.
+
+use hierrel_data::dataset::{Bounds, SlotLayout};
+use hierrel_data::future::shipped_extent_table;
+use hierrel_data::synth::{synthesize_with, SynthConfig};
+use hierrel_model::denoiser::{parameter_count, Denoiser, DenoiserConfig};
+use hierrel_model::diffusion::{sample, Ddim, NoiseSchedule, Prediction, SampleSpec};
+use hierrel_model::relation_loss::{relation_losses, RelationLossConfig, TripletBatch};
+use hierrel_model::tensors::TensorDataset;
+use hierrel_relations::{extract, RoomTriplets, TripletConfig};
+use hierrel_scene::{RoomType, Scene};
+use std::time::Instant;
+use tch::nn::OptimizerConfig;
+use tch::{nn, Device, Kind, Tensor};
+
+fn main() {
+    let res: i64 = std::env::var("HIERREL_RES").ok().and_then(|v| v.parse().ok()).unwrap_or(64);
+    let room = RoomType::Bedroom;
+    let table = shipped_extent_table().expect("table");
+    let set = synthesize_with(&SynthConfig { room, count: 512, seed: 0, test_fraction: 0.0 }, &table, Some(&hierrel_mesh::shape_variants())).expect("synth");
+    let scenes: Vec<&Scene> = set.scenes.iter().collect();
+    let bounds = Bounds::from_scenes(scenes.iter().copied(), false).expect("bounds");
+    let lay = SlotLayout::new(room);
+    let ds = TensorDataset::from_scenes(&scenes, lay, bounds.clone(), false).expect("encode");
+    let rts: Vec<RoomTriplets> = set.scenes.iter().map(|s| extract(s, &TripletConfig::default())).collect();
+    let vs = nn::VarStore::new(Device::Cpu);
+    let net = Denoiser::new(&vs.root(), lay, &DenoiserConfig::small());
+    let mut opt = nn::Adam::default().build(&vs, 2e-4).expect("adam");
+    let sched = NoiseSchedule::ddpm();
+    println!("threads: {}, small preset: {} parameters, raster {res}²", tch::get_num_threads(), parameter_count(&vs));
+    println!("| losses | median step ms | ratio to diffusion only |\n|---|---:|---:|");
+    let mut base = f64::NAN;
+    for (name, w) in [("diffusion only", [0.0, 0.0, 0.0]), ("+ O2R", [0.025, 0.0, 0.0]), ("+ O2O", [0.0, 0.05, 0.0]), ("+ C2C", [0.0, 0.0, 0.04]), ("+ all three", [0.025, 0.05, 0.04])] {
+        let cfg = RelationLossConfig { o2r: w[0], o2o: w[1], c2c: w[2], res, ..Default::default() };
+        let mut times = Vec::new();
+        for step in 0..12 {
+            let idx: Vec<usize> = (0..128).map(|k| (step * 131 + k * 7) % ds.len()).collect();
+            let t0 = Instant::now();
+            let b = ds.batch(&idx, Device::Cpu);
+            let t = Tensor::randint(1000, [128], (Kind::Int64, Device::Cpu));
+            let eps = Tensor::randn_like(&b.x);
+            let xt = sched.add_noise(&b.x, &eps, &t);
+            let out = net.forward(&xt, &t);
+            let mut loss = (&out - &eps).square().mean(Kind::Float);
+            if w.iter().any(|v| *v > 0.0) {
+                let refs: Vec<&RoomTriplets> = idx.iter().map(|&i| &rts[i]).collect();
+                let tb = TripletBatch::new(&refs, &vec![false; refs.len()], lay.slots, Device::Cpu);
+                let x0h = sched.x0_from(&xt, &out, &t, Prediction::Epsilon);
+                let l = relation_losses(&tb, &b.x, &x0h, &bounds, &cfg);
+                for (k, wk) in w.iter().enumerate() {
+                    if *wk > 0.0 {
+                        loss = loss + &l[k] * *wk;
+                    }
+                }
+            }
+            opt.zero_grad();
+            loss.backward();
+            opt.clip_grad_norm(10.0);
+            opt.step();
+            if step >= 2 {
+                times.push(t0.elapsed().as_secs_f64());
+            }
+        }
+        times.sort_by(f64::total_cmp);
+        let med = times[times.len() / 2] * 1e3;
+        if name == "diffusion only" {
+            base = med;
+        }
+        println!("| {name} | {med:.1} | {:.2} |", med / base);
+    }
+    for (steps, n) in [(50usize, 1i64), (50, 100)] {
+        let spec = SampleSpec { shape: vec![n, lay.slots as i64, lay.dim() as i64], device: Device::Cpu, seed: 1, prediction: Prediction::Epsilon, known: None };
+        let t0 = Instant::now();
+        let _ = sample(&sched, &Ddim { steps, eta: 0.0 }, &spec, |x, t| net.forward(x, t), |_, _| {});
+        let dt = t0.elapsed().as_secs_f64();
+        println!("DDIM-{steps}, {n} room(s): {:.3} s ({:.4} s per room)", dt, dt / n as f64);
+    }
+}
