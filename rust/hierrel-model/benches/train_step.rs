@@ -19,7 +19,12 @@ fn main() {
     let res: i64 = std::env::var("HIERREL_RES").ok().and_then(|v| v.parse().ok()).unwrap_or(64);
     let room = RoomType::Bedroom;
     let table = shipped_extent_table().expect("table");
-    let set = synthesize_with(&SynthConfig { room, count: 512, seed: 0, test_fraction: 0.0 }, &table, Some(&hierrel_mesh::shape_variants())).expect("synth");
+    let set = synthesize_with(
+        &SynthConfig { room, count: 512, seed: 0, test_fraction: 0.0 },
+        &table,
+        Some(&hierrel_mesh::shape_variants()),
+    )
+    .expect("synth");
     let scenes: Vec<&Scene> = set.scenes.iter().collect();
     let bounds = Bounds::from_scenes(scenes.iter().copied(), false).expect("bounds");
     let lay = SlotLayout::new(room);
@@ -32,7 +37,13 @@ fn main() {
     println!("threads: {}, small preset: {} parameters, raster {res}²", tch::get_num_threads(), parameter_count(&vs));
     println!("| losses | median step ms | ratio to diffusion only |\n|---|---:|---:|");
     let mut base = f64::NAN;
-    for (name, w) in [("diffusion only", [0.0, 0.0, 0.0]), ("+ O2R", [0.025, 0.0, 0.0]), ("+ O2O", [0.0, 0.05, 0.0]), ("+ C2C", [0.0, 0.0, 0.04]), ("+ all three", [0.025, 0.05, 0.04])] {
+    for (name, w) in [
+        ("diffusion only", [0.0, 0.0, 0.0]),
+        ("+ O2R", [0.025, 0.0, 0.0]),
+        ("+ O2O", [0.0, 0.05, 0.0]),
+        ("+ C2C", [0.0, 0.0, 0.04]),
+        ("+ all three", [0.025, 0.05, 0.04]),
+    ] {
         let cfg = RelationLossConfig { o2r: w[0], o2o: w[1], c2c: w[2], res, ..Default::default() };
         let mut times = Vec::new();
         for step in 0..12 {
@@ -71,7 +82,13 @@ fn main() {
         println!("| {name} | {med:.1} | {:.2} |", med / base);
     }
     for (steps, n) in [(50usize, 1i64), (50, 100)] {
-        let spec = SampleSpec { shape: vec![n, lay.slots as i64, lay.dim() as i64], device: Device::Cpu, seed: 1, prediction: Prediction::Epsilon, known: None };
+        let spec = SampleSpec {
+            shape: vec![n, lay.slots as i64, lay.dim() as i64],
+            device: Device::Cpu,
+            seed: 1,
+            prediction: Prediction::Epsilon,
+            known: None,
+        };
         let t0 = Instant::now();
         let _ = sample(&sched, &Ddim { steps, eta: 0.0 }, &spec, |x, t| net.forward(x, t), |_, _| {});
         let dt = t0.elapsed().as_secs_f64();
