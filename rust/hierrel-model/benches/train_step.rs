@@ -62,7 +62,7 @@ fn main() {
                 let l = relation_losses(&tb, &b.x, &x0h, &bounds, &cfg);
                 for (k, wk) in w.iter().enumerate() {
                     if *wk > 0.0 {
-                        loss = loss + &l[k] * *wk;
+                        loss += &l[k] * *wk;
                     }
                 }
             }
