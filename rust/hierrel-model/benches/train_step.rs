@@ -7,7 +7,7 @@ use hierrel_data::future::shipped_extent_table;
 use hierrel_data::synth::{synthesize_with, SynthConfig};
 use hierrel_model::denoiser::{parameter_count, Denoiser, DenoiserConfig};
 use hierrel_model::diffusion::{sample, Ddim, NoiseSchedule, Prediction, SampleSpec};
-use hierrel_model::relation_loss::{relation_losses, RelationLossConfig, TripletBatch};
+use hierrel_model::relation_loss::{relation_losses, IouMethod, RelationLossConfig, TripletBatch};
 use hierrel_model::tensors::TensorDataset;
 use hierrel_relations::{extract, RoomTriplets, TripletConfig};
 use hierrel_scene::{RoomType, Scene};
@@ -17,6 +17,8 @@ use tch::{nn, Device, Kind, Tensor};
 
 fn main() {
     let res: i64 = std::env::var("HIERREL_RES").ok().and_then(|v| v.parse().ok()).unwrap_or(64);
+    // HIERREL_IOU=exact uses the analytic triangle IoU instead of the raster.
+    let iou = if std::env::var("HIERREL_IOU").as_deref() == Ok("exact") { IouMethod::Exact } else { IouMethod::Raster };
     let room = RoomType::Bedroom;
     let table = shipped_extent_table().expect("table");
     let set = synthesize_with(
@@ -34,7 +36,11 @@ fn main() {
     let net = Denoiser::new(&vs.root(), lay, &DenoiserConfig::small());
     let mut opt = nn::Adam::default().build(&vs, 2e-4).expect("adam");
     let sched = NoiseSchedule::ddpm();
-    println!("threads: {}, small preset: {} parameters, raster {res}²", tch::get_num_threads(), parameter_count(&vs));
+    println!(
+        "threads: {}, small preset: {} parameters, IoU {iou:?} (raster {res}²)",
+        tch::get_num_threads(),
+        parameter_count(&vs)
+    );
     println!("| losses | median step ms | ratio to diffusion only |\n|---|---:|---:|");
     let mut base = f64::NAN;
     for (name, w) in [
@@ -44,7 +50,7 @@ fn main() {
         ("+ C2C", [0.0, 0.0, 0.04]),
         ("+ all three", [0.025, 0.05, 0.04]),
     ] {
-        let cfg = RelationLossConfig { o2r: w[0], o2o: w[1], c2c: w[2], res, ..Default::default() };
+        let cfg = RelationLossConfig { o2r: w[0], o2o: w[1], c2c: w[2], res, iou, ..Default::default() };
         let mut times = Vec::new();
         for step in 0..12 {
             let idx: Vec<usize> = (0..128).map(|k| (step * 131 + k * 7) % ds.len()).collect();

@@ -7,6 +7,7 @@
 
 pub mod denoiser;
 pub mod diffusion;
+pub mod exact_iou;
 pub mod raster;
 pub mod relation_loss;
 pub mod tensors;

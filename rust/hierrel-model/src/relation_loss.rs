@@ -11,7 +11,7 @@
 //! all triangles and gradients flow to positions, sizes and angles. Only real
 //! triplets are listed: empty slots never enter the loss.
 
-use crate::raster::{iou_loss, RasterOptions};
+use crate::raster::{centered, iou_loss, RasterOptions};
 use hierrel_data::dataset::Bounds;
 use hierrel_relations::triplet::{Kind as TKind, Vertex};
 use hierrel_relations::RoomTriplets;
@@ -178,19 +178,31 @@ impl TripletBatch {
     }
 }
 
-/// Weights and raster settings of the three losses (defaults: the paper's weights).
+/// How triangle IoU is computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum IouMethod {
+    /// The paper's: soft IoU of SoftRas renders on a `res × res` grid.
+    #[default]
+    Raster,
+    /// Exact IoU by polygon clipping ([`crate::exact_iou`]), no grid.
+    Exact,
+}
+
+/// Weights and settings of the three losses (defaults: the paper's weights and 128²).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RelationLossConfig {
     pub o2r: f64,
     pub o2o: f64,
     pub c2c: f64,
+    pub iou: IouMethod,
     pub res: i64,
     pub sigma_ndc: f64,
 }
 
 impl Default for RelationLossConfig {
     fn default() -> Self {
-        Self { o2r: 0.025, o2o: 0.05, c2c: 0.04, res: 128, sigma_ndc: 1e-4 }
+        Self { o2r: 0.025, o2o: 0.05, c2c: 0.04, iou: IouMethod::Raster, res: 128, sigma_ndc: 1e-4 }
     }
 }
 
@@ -218,10 +230,18 @@ pub fn relation_losses(
             out.push(Tensor::zeros([], (x0.kind(), x0.device())));
             continue;
         }
-        // Centred triangles fit in a smaller window: a room's largest triangle.
-        let ext = if align { extent * 0.75 } else { extent };
-        let o = RasterOptions { res: cfg.res, extent: ext, sigma_ndc: cfg.sigma_ndc, align_translation: align };
-        out.push(iou_loss(&p, &g, &Tensor::ones([n], (x0.kind(), x0.device())), &o));
+        match cfg.iou {
+            IouMethod::Raster => {
+                // Centred triangles fit in a smaller window: a room's largest triangle.
+                let ext = if align { extent * 0.75 } else { extent };
+                let o = RasterOptions { res: cfg.res, extent: ext, sigma_ndc: cfg.sigma_ndc, align_translation: align };
+                out.push(iou_loss(&p, &g, &Tensor::ones([n], (x0.kind(), x0.device())), &o));
+            }
+            IouMethod::Exact => {
+                let (p, g) = if align { (centered(&p), centered(&g)) } else { (p, g) };
+                out.push(1.0 - crate::exact_iou::triangle_iou(&p, &g).mean(x0.kind()));
+            }
+        }
     }
     [out.remove(0), out.remove(0), out.remove(0)]
 }
@@ -280,6 +300,12 @@ mod tests {
         let moved = relation_losses(&batch, &x, &(&x + &shift), &bounds, &cfg).map(|t| t.double_value(&[]));
         assert!(moved[0] > same[0] + 0.05, "{moved:?} vs {same:?}");
         assert!((moved[1] - same[1]).abs() < 1e-6 && (moved[2] - same[2]).abs() < 1e-6, "{moved:?} vs {same:?}");
+        // The exact IoU: 0 loss for identical layouts, same translation behaviour.
+        let ex = RelationLossConfig { iou: IouMethod::Exact, ..Default::default() };
+        let same = relation_losses(&batch, &x, &x, &bounds, &ex).map(|t| t.double_value(&[]));
+        assert!(same.iter().all(|v| v.abs() < 1e-9), "{same:?}");
+        let moved = relation_losses(&batch, &x, &(&x + &shift), &bounds, &ex).map(|t| t.double_value(&[]));
+        assert!(moved[0] > 0.05 && moved[1].abs() < 1e-9 && moved[2].abs() < 1e-9, "{moved:?}");
         // Gradients reach the layout.
         let xh = (&x + Tensor::randn_like(&x) * 0.05).set_requires_grad(true);
         let l = relation_losses(&batch, &x, &xh, &bounds, &cfg);
