@@ -204,7 +204,7 @@ pub fn rotate_quarter(scene: &Scene, quarter_turns: i32) -> Scene {
         let [x, z] = rot(o.position[0], o.position[2]);
         o.position[0] = x;
         o.position[2] = z;
-        o.yaw = crate::synth::wrap_angle(o.yaw as f64 + phi) as f32;
+        o.yaw = hierrel_scene::geometry::wrap_angle(o.yaw as f64 + phi) as f32;
     }
     for poly in &mut out.floor.polygons {
         for v in poly.iter_mut() {
@@ -267,7 +267,7 @@ mod tests {
                     assert!((a.position[k] - o.position[k]).abs() < 1e-4);
                     assert!((a.size[k] - o.size[k]).abs() < 1e-4);
                 }
-                let d = crate::synth::wrap_angle((a.yaw - o.yaw) as f64);
+                let d = hierrel_scene::geometry::wrap_angle((a.yaw - o.yaw) as f64);
                 assert!(d.abs() < 1e-4);
             }
         }

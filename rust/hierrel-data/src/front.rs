@@ -144,10 +144,6 @@ pub struct ImportReport {
     pub objects_without_latent: usize,
 }
 
-fn wrap(a: f64) -> f64 {
-    crate::synth::wrap_angle(a)
-}
-
 /// Imports the rooms of type `room` from one scene file.
 pub fn import_scene_file(
     path: &Path,
@@ -258,7 +254,7 @@ fn import_room(
         };
         let half = [0, 1, 2].map(|k| (bmax[k] - bmin[k]) * 0.5 * scale[k]);
         let local_c = [0, 1, 2].map(|k| (bmax[k] + bmin[k]) * 0.5 * scale[k]);
-        let yaw = wrap(2.0 * rot[1].atan2(rot[3]));
+        let yaw = hierrel_scene::geometry::wrap_angle(2.0 * rot[1].atan2(rot[3]));
         let (s, co) = yaw.sin_cos();
         let world =
             [pos[0] + co * local_c[0] + s * local_c[2], pos[1] + local_c[1], pos[2] - s * local_c[0] + co * local_c[2]];

@@ -193,7 +193,8 @@ pub fn report(scenes: &[Scene], room: RoomType) -> String {
             b.translations[0], b.translations[3], b.translations[1], b.translations[4], b.translations[2], b.translations[5]
         );
         let _ = writeln!(out, "| pair | rooms with both | ours | paper (3D-FRONT) |\n|---|---:|---:|---:|");
-        for r in table1(scenes, &b, room, 0.5) {
+        let rows = table1(scenes, &b, room, 0.5);
+        for r in &rows {
             let paper = r.paper.map(|p| format!("{p:.3}")).unwrap_or_else(|| "–".into());
             let _ = writeln!(out, "| {} - {} | {:.0} % | {:.3} | {} |", r.a, r.b, r.share * 100.0, r.ours, paper);
         }
@@ -201,7 +202,7 @@ pub fn report(scenes: &[Scene], room: RoomType) -> String {
             .iter()
             .filter(|(a, c, _)| {
                 let (a, c) = ordered(a, c);
-                !table1(scenes, &b, room, 0.5).iter().any(|r| r.a == a && r.b == c)
+                !rows.iter().any(|r| r.a == a && r.b == c)
             })
             .map(|(a, c, _)| format!("{a} - {c}"))
             .collect();

@@ -213,22 +213,11 @@ impl Item {
             class: self.class.to_string(),
             size: [(self.ext[0] * 0.5) as f32, (self.ext[1] * 0.5) as f32, (self.ext[2] * 0.5) as f32],
             position: [self.center.x as f32, (self.base + self.ext[1] * 0.5) as f32, self.center.y as f32],
-            yaw: wrap_angle(self.yaw) as f32,
+            yaw: hierrel_scene::geometry::wrap_angle(self.yaw) as f32,
             feature: [0.0; 32],
             model_id: None,
         }
     }
-}
-
-/// Wraps an angle to `(-π, π]`.
-pub fn wrap_angle(a: f64) -> f64 {
-    let mut a = a % (2.0 * PI);
-    if a <= -PI {
-        a += 2.0 * PI;
-    } else if a > PI {
-        a -= 2.0 * PI;
-    }
-    a
 }
 
 impl<'s> Room<'s> {
@@ -598,7 +587,7 @@ fn furnish_bedroom(room: &mut Room, rng: &mut ChaCha8Rng) {
     }
     // 5. Desk with a chair pulled up to it.
     if rng.gen_bool(0.3) {
-        add_desk(room, "desk", "chair", rng);
+        add_desk_like(room, "desk", Some("chair"), rng);
     }
     // 6. Dressing table with a dressing chair or stool.
     if rng.gen_bool(0.24) {
@@ -616,30 +605,14 @@ fn furnish_bedroom(room: &mut Room, rng: &mut ChaCha8Rng) {
         ("table", 0.07, 0.0),
         ("chair", 0.06, 0.0),
     ];
-    for (class, p, clear) in extras {
-        if rng.gen_bool(p) {
-            let e = sizes.sample_fitting(class, 2.2, 0.9, rng);
-            room.add_against_wall(class, e, clear, None, rng);
-        }
-    }
+    add_wall_pieces(room, &extras, (2.2, 0.9), rng);
     if rng.gen_bool(0.1) {
         add_reading_corner(room, rng);
     }
     // 8. Loose stool or coffee table somewhere free.
-    for (class, p) in [("stool", 0.05), ("coffee_table", 0.03)] {
-        if rng.gen_bool(p) {
-            let e = sizes.sample_fitting(class, 1.2, 0.8, rng);
-            add_free_standing(room, class, e, None, rng);
-        }
-    }
+    add_loose_pieces(room, &[("stool", 0.05), ("coffee_table", 0.03)], (1.2, 0.8), rng);
     // 9. Top up tiny rooms to three objects.
-    for class in ["nightstand", "cabinet", "wardrobe", "shelf"] {
-        if room.objects.len() >= 3 {
-            break;
-        }
-        let e = sizes.sample_fitting(class, 1.2, 0.6, rng);
-        room.add_against_wall(class, e, 0.3, None, rng);
-    }
+    top_up(room, &["nightstand", "cabinet", "wardrobe", "shelf"], (1.2, 0.6), rng);
 }
 
 /// A desk-like object against a wall with a seat in front, facing it.
@@ -667,8 +640,36 @@ fn add_desk_like(room: &mut Room, table: &'static str, seat: Option<&'static str
     false
 }
 
-fn add_desk(room: &mut Room, desk: &'static str, chair: &'static str, rng: &mut ChaCha8Rng) -> bool {
-    add_desk_like(room, desk, Some(chair), rng)
+/// Each `(class, probability, front clearance)` against a wall, drawn with its
+/// probability, sizes limited to `max` (width, depth).
+fn add_wall_pieces(room: &mut Room, pieces: &[(&'static str, f64, f64)], max: (f64, f64), rng: &mut ChaCha8Rng) {
+    for &(class, p, clear) in pieces {
+        if rng.gen_bool(p) {
+            let e = room.sizes.sample_fitting(class, max.0, max.1, rng);
+            room.add_against_wall(class, e, clear, None, rng);
+        }
+    }
+}
+
+/// Each `(class, probability)` free-standing somewhere free.
+fn add_loose_pieces(room: &mut Room, pieces: &[(&'static str, f64)], max: (f64, f64), rng: &mut ChaCha8Rng) {
+    for &(class, p) in pieces {
+        if rng.gen_bool(p) {
+            let e = room.sizes.sample_fitting(class, max.0, max.1, rng);
+            add_free_standing(room, class, e, None, rng);
+        }
+    }
+}
+
+/// Tops a tiny room up to three objects with wall pieces of `classes`, in order.
+fn top_up(room: &mut Room, classes: &[&'static str], max: (f64, f64), rng: &mut ChaCha8Rng) {
+    for &class in classes {
+        if room.objects.len() >= 3 {
+            break;
+        }
+        let e = room.sizes.sample_fitting(class, max.0, max.1, rng);
+        room.add_against_wall(class, e, 0.3, None, rng);
+    }
 }
 
 /// An armchair in a corner angled to the room, with a small table beside it.
@@ -751,7 +752,6 @@ fn furnish_living_dining(room: &mut Room, w: f64, d: f64, rng: &mut ChaCha8Rng) 
             add_living_group(room, &z, rng);
         }
     }
-    let sizes = room.sizes;
     // Sideboards and storage against walls, then loose pieces.
     let extras: [(&'static str, f64, f64); 9] = [
         ("console_table", 0.3, 0.3),
@@ -764,35 +764,24 @@ fn furnish_living_dining(room: &mut Room, w: f64, d: f64, rng: &mut ChaCha8Rng) 
         ("console_table", 0.08, 0.3),
         ("shelf", 0.06, 0.3),
     ];
-    for (class, p, clear) in extras {
-        if rng.gen_bool(p) {
-            let e = sizes.sample_fitting(class, 2.4, 0.7, rng);
-            room.add_against_wall(class, e, clear, None, rng);
-        }
-    }
+    add_wall_pieces(room, &extras, (2.4, 0.7), rng);
     if rng.gen_bool(0.1) {
         let chair = pick(rng, &[("lounge_chair", 0.6), ("chinese_chair", 0.2), ("dining_chair", 0.2)]);
-        add_desk(room, "desk", chair, rng);
+        add_desk_like(room, "desk", Some(chair), rng);
     }
     if rng.gen_bool(0.12) {
         add_reading_corner(room, rng);
     }
-    for (class, p) in [("stool", 0.1), ("lazy_sofa", 0.06), ("chinese_chair", 0.05), ("lounge_chair", 0.08)] {
-        if rng.gen_bool(p) {
-            let e = sizes.sample_fitting(class, 1.4, 1.2, rng);
-            add_free_standing(room, class, e, None, rng);
-        }
-    }
+    add_loose_pieces(
+        room,
+        &[("stool", 0.1), ("lazy_sofa", 0.06), ("chinese_chair", 0.05), ("lounge_chair", 0.08)],
+        (1.4, 1.2),
+        rng,
+    );
     if rng.gen_bool(0.25) {
         room.hang_lamp("ceiling_lamp", whole.center(), rng);
     }
-    for class in ["console_table", "cabinet", "shelf", "bookshelf"] {
-        if room.objects.len() >= 3 {
-            break;
-        }
-        let e = sizes.sample_fitting(class, 1.5, 0.6, rng);
-        room.add_against_wall(class, e, 0.3, None, rng);
-    }
+    top_up(room, &["console_table", "cabinet", "shelf", "bookshelf"], (1.5, 0.6), rng);
 }
 
 /// Sofa facing a TV stand across a coffee table, with armchairs and side tables.

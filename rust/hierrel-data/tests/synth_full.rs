@@ -62,7 +62,7 @@ fn front_round_trip_at_real_size() {
                 );
                 assert!((x.size[k] - y.size[k]).abs() < 1e-4);
             }
-            assert!(hierrel_data::synth::wrap_angle((x.yaw - y.yaw) as f64).abs() < 1e-4);
+            assert!(hierrel_scene::geometry::wrap_angle((x.yaw - y.yaw) as f64).abs() < 1e-4);
         }
         assert!((a.floor.area() - b.floor.area()).abs() < 1e-3);
     }

@@ -2,7 +2,7 @@
 //! invalidated when the data (hash of `scenes.json`) or the parameters change.
 
 use crate::{extract, RoomTriplets, TripletConfig};
-use hierrel_scene::io::{atomic_write, load_scene_set, IoError, SCENE_SET_FILE};
+use hierrel_scene::io::{atomic_write, scene_set_from_json, IoError, SCENE_SET_FILE};
 use hierrel_scene::Scene;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -68,7 +68,10 @@ pub fn load_or_build(dir: &Path, cfg: &TripletConfig) -> Result<(TripletSet, Cac
             }
         }
     }
-    let scenes = load_scene_set(&data_path)?.scenes;
+    // Parse the bytes already read for the hash, not the file a second time.
+    let text = std::str::from_utf8(&bytes)
+        .map_err(|e| IoError::Syntax { path: data_path.clone(), msg: format!("not UTF-8 text: {e}") })?;
+    let scenes = scene_set_from_json(&data_path, text)?.scenes;
     let set = TripletSet {
         format: TRIPLETS_FORMAT.into(),
         version: TRIPLETS_VERSION,

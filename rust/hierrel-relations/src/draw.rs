@@ -5,7 +5,7 @@
 use crate::triplet::{Kind, Layout};
 use crate::RoomTriplets;
 use glam::DVec2;
-use hierrel_scene::render::{draw_line, draw_text, fill_polygon, render_view, ViewOptions, Viewport};
+use hierrel_scene::render::{draw_line, draw_text, fill_polygon, render_view, view_viewport, ViewOptions};
 use hierrel_scene::Scene;
 use image::RgbImage;
 
@@ -25,9 +25,7 @@ pub fn kind_color(k: Kind) -> [u8; 3] {
 pub fn draw(scene: &Scene, rt: &RoomTriplets, kinds: &[Kind], size: u32) -> RgbImage {
     let mut img =
         render_view(scene, &ViewOptions { size, title: Some(scene.id.clone()), legend: false, ..Default::default() });
-    let (lo, hi) = scene.floor.bounds();
-    let extent = (hi - lo).max_element().max(1.0) * 1.12;
-    let vp = Viewport { origin: (lo + hi) * 0.5 - DVec2::splat(extent * 0.5), scale: size as f64 / extent };
+    let vp = view_viewport(scene, size.max(64));
     let layout = Layout::from_scene(scene);
     // Region rectangles, tinted with 45 % opacity.
     for (i, r) in rt.regions.iter().enumerate() {

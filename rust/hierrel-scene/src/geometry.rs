@@ -79,6 +79,18 @@ impl OrientedBox {
     }
 }
 
+/// Wraps an angle to `(-π, π]`.
+pub fn wrap_angle(a: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let mut a = a % TAU;
+    if a <= -PI {
+        a += TAU;
+    } else if a > PI {
+        a -= TAU;
+    }
+    a
+}
+
 /// Axis-aligned bounds `(min, max)` of a point set; `(+inf, -inf)` for an empty one.
 pub fn bounds(points: &[DVec2]) -> (DVec2, DVec2) {
     points

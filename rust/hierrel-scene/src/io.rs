@@ -114,7 +114,10 @@ fn from_value<T: DeserializeOwned>(path: &Path, v: Value) -> Result<T, IoError> 
 
 /// Parses and validates a scene file's text.
 pub fn scene_from_json(path: &Path, text: &str) -> Result<Scene, IoError> {
-    let mut v = parse_value(path, text)?;
+    scene_from_value(path, parse_value(path, text)?)
+}
+
+fn scene_from_value(path: &Path, mut v: Value) -> Result<Scene, IoError> {
     check_envelope(path, &mut v, SCENE_FORMAT)?;
     let scene: Scene = from_value(path, v)?;
     scene.validate().map_err(|source| IoError::Invalid { path: path.into(), source })?;
@@ -124,7 +127,10 @@ pub fn scene_from_json(path: &Path, text: &str) -> Result<Scene, IoError> {
 /// Parses and validates a scene-set file's text; every scene must be of the set's
 /// room type.
 pub fn scene_set_from_json(path: &Path, text: &str) -> Result<SceneSet, IoError> {
-    let mut v = parse_value(path, text)?;
+    scene_set_from_value(path, parse_value(path, text)?)
+}
+
+fn scene_set_from_value(path: &Path, mut v: Value) -> Result<SceneSet, IoError> {
     check_envelope(path, &mut v, SCENE_SET_FORMAT)?;
     let set: SceneSet = from_value(path, v)?;
     for (i, s) in set.scenes.iter().enumerate() {
@@ -172,12 +178,11 @@ pub fn load_scenes(path: &Path) -> Result<Vec<Scene>, IoError> {
         }
         return Ok(out);
     }
-    let text = read(path)?;
-    let is_set = parse_value(path, &text)?.get("format").and_then(Value::as_str).is_some_and(|f| f == SCENE_SET_FORMAT);
-    if is_set {
-        Ok(scene_set_from_json(path, &text)?.scenes)
+    let v = parse_value(path, &read(path)?)?;
+    if v.get("format").and_then(Value::as_str) == Some(SCENE_SET_FORMAT) {
+        Ok(scene_set_from_value(path, v)?.scenes)
     } else {
-        Ok(vec![scene_from_json(path, &text)?])
+        Ok(vec![scene_from_value(path, v)?])
     }
 }
 

@@ -149,13 +149,18 @@ fn darker(c: [u8; 3]) -> [u8; 3] {
     [c[0] / 2, c[1] / 2, c[2] / 2]
 }
 
+/// The viewport of the human view: the floor's bounding square plus 12 %, on
+/// `size` pixels (also used by pictures drawn over that view).
+pub fn view_viewport(scene: &Scene, size: u32) -> Viewport {
+    let (lo, hi) = scene.floor.bounds();
+    let extent = (hi - lo).max_element().max(1.0) * 1.12;
+    Viewport { origin: (lo + hi) * 0.5 - DVec2::splat(extent * 0.5), scale: size as f64 / extent }
+}
+
 /// The human view (see the module docs).
 pub fn render_view(scene: &Scene, opts: &ViewOptions) -> RgbImage {
     let size = opts.size.max(64);
-    let (lo, hi) = scene.floor.bounds();
-    let extent = (hi - lo).max_element().max(1.0) * 1.12;
-    let center = (lo + hi) * 0.5;
-    let vp = Viewport { origin: center - DVec2::splat(extent * 0.5), scale: size as f64 / extent };
+    let vp = view_viewport(scene, size);
     let mut classes: Vec<&str> = scene.objects.iter().map(|o| o.class.as_str()).collect();
     classes.sort();
     classes.dedup();
