@@ -218,12 +218,6 @@ pub fn rotate_quarter(scene: &Scene, quarter_turns: i32) -> Scene {
     out
 }
 
-/// The rooms of `split` (validation counts as training for the bounds, as in
-/// DiffuScene's `dataset_stats.txt`).
-pub fn split_of(scenes: &[Scene], split: Split) -> Vec<&Scene> {
-    scenes.iter().filter(|s| s.split == Some(split)).collect()
-}
-
 /// Marks the last `test_fraction` of a seeded shuffle of `scenes` as test and the
 /// rest as train (the paper: 80/20).
 pub fn assign_splits(scenes: &mut [Scene], test_fraction: f64, seed: u64) {

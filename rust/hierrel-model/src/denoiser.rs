@@ -183,10 +183,7 @@ impl Denoiser {
         let mut skips = Vec::new();
         for (l, &c) in chans.iter().enumerate() {
             let blocks = (0..cfg.blocks)
-                .map(|k| {
-                    let b = ResBlock::new(p / format!("down{l}_{k}"), if k == 0 { c_in } else { c }, c, cond, g);
-                    b
-                })
+                .map(|k| ResBlock::new(p / format!("down{l}_{k}"), if k == 0 { c_in } else { c }, c, cond, g))
                 .collect();
             down.push((blocks, Attention::new(p / format!("down{l}_attn"), c, cfg.heads, g, true)));
             skips.push(c);

@@ -72,11 +72,6 @@ impl OrientedBox {
     pub fn aabb(&self) -> (DVec2, DVec2) {
         bounds(&self.corners())
     }
-
-    /// The same box grown by `margin` on every side.
-    pub fn inflated(&self, margin: f64) -> Self {
-        Self { half: self.half + DVec2::splat(margin), ..*self }
-    }
 }
 
 /// Wraps an angle to `(-π, π]`.

@@ -83,19 +83,6 @@ impl SceneObject {
         (y - h, y + h)
     }
 
-    /// The eight box corners (x, y, z): the footprint's corners at the bottom, then
-    /// at the top.
-    pub fn corners_3d(&self) -> [[f64; 3]; 8] {
-        let (lo, hi) = self.vertical_range();
-        let c = self.footprint().corners();
-        let mut out = [[0.0; 3]; 8];
-        for (i, p) in c.iter().enumerate() {
-            out[i] = [p.x, lo, p.y];
-            out[i + 4] = [p.x, hi, p.y];
-        }
-        out
-    }
-
     /// True when the two boxes interpenetrate: ground-plane overlap (rotated IoU > 0)
     /// and vertical overlap, each beyond `tol` (metres of overlap / square metres).
     pub fn collides(&self, other: &SceneObject, tol: f64) -> bool {
