@@ -9,6 +9,8 @@ use hierrel_scene::RoomType;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 
+mod model_cmds;
+
 #[derive(Parser)]
 #[command(
     name = "hierrel",
@@ -33,6 +35,14 @@ enum Cmd {
     /// Furniture mesh libraries.
     #[command(subcommand)]
     Library(LibraryCmd),
+    /// Train a layout diffusion model from a TOML configuration.
+    Train(model_cmds::TrainArgs),
+    /// Generate rooms with a trained model (unconditional, floor-conditioned,
+    /// rearrangement with --objects, completion with --keep).
+    Generate(model_cmds::GenerateArgs),
+    /// Trained models: inspect, pack a training run for shipping.
+    #[command(subcommand)]
+    Model(model_cmds::ModelCmd),
     /// Write a room as glTF 2.0 binary (.glb) with retrieved furniture meshes.
     Export {
         /// A scene file, scene-set file or data-set folder.
@@ -472,6 +482,9 @@ fn run(cli: Cli) -> Result<()> {
             println!("{} models read, {} rows skipped -> {}", recs.len(), skipped, out.display());
         }
         Cmd::Triplets(args) => triplets(args)?,
+        Cmd::Train(a) => model_cmds::train(a)?,
+        Cmd::Generate(a) => model_cmds::generate_cmd(a)?,
+        Cmd::Model(c) => model_cmds::model_cmd(c)?,
         Cmd::Library(LibraryCmd::Build { out }) => {
             let t = std::time::Instant::now();
             let index = hierrel_mesh::library::build_procedural(&out).map_err(anyhow::Error::msg)?;

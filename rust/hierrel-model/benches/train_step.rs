@@ -59,7 +59,7 @@ fn main() {
             let t = Tensor::randint(1000, [128], (Kind::Int64, Device::Cpu));
             let eps = Tensor::randn_like(&b.x);
             let xt = sched.add_noise(&b.x, &eps, &t);
-            let out = net.forward(&xt, &t);
+            let out = net.forward(&xt, &t, None);
             let mut loss = (&out - &eps).square().mean(Kind::Float);
             if w.iter().any(|v| *v > 0.0) {
                 let refs: Vec<&RoomTriplets> = idx.iter().map(|&i| &rts[i]).collect();
@@ -96,7 +96,7 @@ fn main() {
             known: None,
         };
         let t0 = Instant::now();
-        let _ = sample(&sched, &Ddim { steps, eta: 0.0 }, &spec, |x, t| net.forward(x, t), |_, _| {});
+        let _ = sample(&sched, &Ddim { steps, eta: 0.0 }, &spec, |x, t| net.forward(x, t, None), |_, _| {});
         let dt = t0.elapsed().as_secs_f64();
         println!("DDIM-{steps}, {n} room(s): {:.3} s ({:.4} s per room)", dt, dt / n as f64);
     }

@@ -224,8 +224,15 @@ impl Denoiser {
         }
     }
 
-    /// `x_t` `[B, slots, dim]`, steps `[B]` (int64) → network output of the same shape.
-    pub fn forward(&self, x: &Tensor, t: &Tensor) -> Tensor {
+    /// Width of the context vector [`Denoiser::forward`] accepts (added to the time
+    /// embedding: the floor-plan feature).
+    pub fn context_dim(&self) -> i64 {
+        self.embed
+    }
+
+    /// `x_t` `[B, slots, dim]`, steps `[B]` (int64) and an optional context `[B, embed]`
+    /// (the floor-plan feature) → network output of the same shape as `x_t`.
+    pub fn forward(&self, x: &Tensor, t: &Tensor, context: Option<&Tensor>) -> Tensor {
         let (b, s, _) = x.size3().unwrap_or((1, 1, 1));
         let cr = self.layout.class_range();
         let fr = self.layout.feature_range();
@@ -237,8 +244,11 @@ impl Denoiser {
             ],
             -1,
         );
-        let temb =
-            self.time_mlp.forward(&timestep_embedding(t, self.embed)).unsqueeze(1).expand([b, s, self.embed], false);
+        let mut temb = self.time_mlp.forward(&timestep_embedding(t, self.embed));
+        if let Some(c) = context {
+            temb += c;
+        }
+        let temb = temb.unsqueeze(1).expand([b, s, self.embed], false);
         let semb = self.slot_emb.narrow(0, 0, s).unsqueeze(0).expand([b, s, self.embed], false);
         let cond = Tensor::cat(&[temb, semb], -1);
         let mut h = self.inp.forward(&h);
@@ -292,13 +302,13 @@ mod tests {
             if preset == DenoiserConfig::small() {
                 let x = Tensor::randn([3, lay.slots as i64, lay.dim() as i64], (Kind::Float, Device::Cpu));
                 let t = Tensor::from_slice(&[0i64, 500, 999]);
-                let y = net.forward(&x, &t);
+                let y = net.forward(&x, &t, None);
                 assert_eq!(y.size(), x.size());
                 assert!(y.isfinite().all().int64_value(&[]) == 1);
                 // Slots talk to each other through attention: changing one slot changes the others' outputs.
                 let x2 = x.copy();
                 let _ = x2.get(0).get(0).fill_(3.0);
-                let y2 = net.forward(&x2, &t);
+                let y2 = net.forward(&x2, &t, None);
                 let d = (y2.get(0).get(1) - y.get(0).get(1)).abs().max().double_value(&[]);
                 assert!(d > 0.0);
             }

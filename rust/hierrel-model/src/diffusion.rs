@@ -37,6 +37,27 @@ impl NoiseSource {
     }
 }
 
+/// Noise for a batch whose row `i` comes from its own stream seeded `seed + i`, so
+/// a sample does not depend on the batch it was drawn in.
+struct RowNoise {
+    rows: Vec<NoiseSource>,
+    shape: Vec<i64>,
+}
+
+impl RowNoise {
+    fn new(seed: u64, shape: &[i64]) -> Self {
+        let b = shape.first().copied().unwrap_or(1).max(0) as u64;
+        Self { rows: (0..b).map(|i| NoiseSource::new(seed.wrapping_add(i))).collect(), shape: shape.to_vec() }
+    }
+
+    fn randn(&mut self, device: Device) -> Tensor {
+        let mut row_shape = self.shape.clone();
+        row_shape[0] = 1;
+        let parts: Vec<Tensor> = self.rows.iter_mut().map(|r| r.randn(&row_shape, device)).collect();
+        Tensor::cat(&parts, 0)
+    }
+}
+
 /// What the network predicts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
@@ -241,8 +262,8 @@ pub struct SampleSpec<'a> {
 /// Runs the reverse process from Gaussian noise of `spec.shape` with `denoise(x_t, t)`
 /// returning the network output for a `[B]` int64 step tensor. With `known`, the
 /// known entries are replaced at every step by the known values noised to the
-/// current level (replacement inpainting) and set exactly at the end. Deterministic
-/// for a given `seed` (noise from [`NoiseSource`]).
+/// current level (replacement inpainting) and set exactly at the end. Deterministic:
+/// row `i` of the batch draws its noise from [`NoiseSource`] seeded `seed + i`.
 pub fn sample(
     schedule: &NoiseSchedule,
     sampler: &dyn Sampler,
@@ -251,22 +272,22 @@ pub fn sample(
     mut progress: impl FnMut(usize, usize),
 ) -> Tensor {
     let (shape, device) = (spec.shape.as_slice(), spec.device);
-    let mut rng = NoiseSource::new(spec.seed);
-    let mut x = rng.randn(shape, device);
+    let mut rng = RowNoise::new(spec.seed, shape);
+    let mut x = rng.randn(device);
     let ts = sampler.timesteps(schedule);
     let b = shape[0];
     for (k, &t) in ts.iter().enumerate() {
         let t_prev = ts.get(k + 1).map(|p| *p as i64).unwrap_or(-1);
         let tt = Tensor::full([b], t as i64, (Kind::Int64, device));
         if let Some(kn) = &spec.known {
-            let n = rng.randn(shape, device);
+            let n = rng.randn(device);
             let noised = schedule.add_noise(kn.values, &n, &tt);
             x = &x * (1.0 - kn.mask) + noised * kn.mask;
         }
         let out = tch::no_grad(|| denoise(&x, &tt));
         let x0 = schedule.x0_from(&x, &out, &tt, spec.prediction).clamp(-3.0, 3.0);
         let eps = schedule.eps_from(&x, &out, &tt, spec.prediction);
-        let noise = rng.randn(shape, device);
+        let noise = rng.randn(device);
         x = sampler.step(schedule, &Step { t, t_prev, x_t: &x, x0: &x0, eps: &eps, noise: &noise });
         progress(k + 1, ts.len());
     }

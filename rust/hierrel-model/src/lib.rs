@@ -8,8 +8,12 @@
 pub mod denoiser;
 pub mod diffusion;
 pub mod exact_iou;
+pub mod floor;
+pub mod generate;
+pub mod model;
 pub mod raster;
 pub mod relation_loss;
 pub mod tensors;
+pub mod train;
 
 pub use tensors::{default_device, RoomBatch, TensorDataset};

@@ -11,11 +11,33 @@
 //! all triangles and gradients flow to positions, sizes and angles. Only real
 //! triplets are listed: empty slots never enter the loss.
 
-use crate::raster::{centered, iou_loss, RasterOptions};
+use crate::raster::{centered, grid, iou_loss, soft_coverage, RasterOptions};
 use hierrel_data::dataset::Bounds;
 use hierrel_relations::triplet::{Kind as TKind, Vertex};
 use hierrel_relations::RoomTriplets;
 use tch::{Device, Kind, Tensor};
+
+/// Positions and half-extents of a layout tensor `[B, slots, dim]` in metres
+/// (`[B, slots, 3]` each; half-extents at least 0.1 mm).
+pub struct MetricBoxes {
+    pub position: Tensor,
+    pub half: Tensor,
+}
+
+/// Undoes the bounds normalisation of the box part of `x`.
+pub fn metric_boxes(x: &Tensor, bounds: &Bounds) -> MetricBoxes {
+    let un = |v: Tensor, lo: f32, hi: f32| (v + 1.0) * (0.5 * (hi - lo) as f64) + lo as f64;
+    let (tb, sb) = (&bounds.translations, &bounds.sizes);
+    let position =
+        Tensor::stack(&(0..3).map(|k| un(x.select(-1, k), tb[k as usize], tb[k as usize + 3])).collect::<Vec<_>>(), -1);
+    let half = Tensor::stack(
+        &(0..3)
+            .map(|k| un(x.select(-1, 3 + k), sb[k as usize], sb[k as usize + 3]).clamp_min(1e-4))
+            .collect::<Vec<_>>(),
+        -1,
+    );
+    MetricBoxes { position, half }
+}
 
 /// The triplets of one batch as bank indices.
 #[derive(Debug)]
@@ -117,13 +139,9 @@ impl TripletBatch {
     /// The vertex bank of a layout tensor `[B, slots, dim]`, in metres.
     pub fn bank(&self, x: &Tensor, bounds: &Bounds) -> Tensor {
         let dev = x.device();
-        let un = |v: Tensor, lo: f32, hi: f32| (v + 1.0) * (0.5 * (hi - lo) as f64) + lo as f64;
-        let tb = &bounds.translations;
-        let sb = &bounds.sizes;
-        let px = un(x.select(-1, 0), tb[0], tb[3]);
-        let pz = un(x.select(-1, 2), tb[2], tb[5]);
-        let hx = un(x.select(-1, 3), sb[0], sb[3]).clamp_min(1e-4);
-        let hz = un(x.select(-1, 5), sb[2], sb[5]).clamp_min(1e-4);
+        let m = metric_boxes(x, bounds);
+        let (px, pz) = (m.position.select(-1, 0), m.position.select(-1, 2));
+        let (hx, hz) = (m.half.select(-1, 0), m.half.select(-1, 2));
         let (c, sn) = (x.select(-1, 6), x.select(-1, 7));
         let norm = (&c * &c + &sn * &sn).sqrt().clamp_min(1e-6);
         let (c, sn) = (&c / &norm, &sn / &norm);
@@ -189,25 +207,133 @@ pub enum IouMethod {
     Exact,
 }
 
-/// Weights and settings of the three losses (defaults: the paper's weights and 128²).
+/// How a rebuilt triangle is compared with its ground truth (the paper's ablation
+/// "IoU vs MSE vs pairwise").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum LossForm {
+    /// `1 − IoU` (the paper's), by [`IouMethod`].
+    #[default]
+    Iou,
+    /// Pixel-level mean squared error of the two soft renders.
+    Mse,
+    /// Mean absolute change of the triangle's three pairwise vertex distances, metres.
+    Pairwise,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// Weights and settings of the three losses (defaults: the paper's weights, IoU by
+/// 128² renders, O2O and C2C centred, no rotation alignment).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RelationLossConfig {
     pub o2r: f64,
     pub o2o: f64,
     pub c2c: f64,
+    #[serde(default)]
+    pub form: LossForm,
+    #[serde(default)]
     pub iou: IouMethod,
+    #[serde(default = "default_res")]
     pub res: i64,
+    #[serde(default = "default_sigma")]
     pub sigma_ndc: f64,
+    /// Centre O2O and C2C triangles before comparing (translation invariance; the
+    /// paper's choice). O2R triangles are never centred.
+    #[serde(default = "yes")]
+    pub align_translation: bool,
+    /// Rotate each predicted O2O/C2C triangle so the edge that is longest in the
+    /// ground truth has the ground truth's direction (rotation invariance; the
+    /// paper found it does not help).
+    #[serde(default)]
+    pub align_rotation: bool,
+    /// Weight of DiffuScene's box-IoU collision term ([`box_collision_loss`]; its
+    /// paper uses 0.1), a baseline regulariser, not a triplet loss. 0 = off.
+    #[serde(default)]
+    pub collision: f64,
+}
+
+fn default_res() -> i64 {
+    128
+}
+
+fn default_sigma() -> f64 {
+    1e-4
 }
 
 impl Default for RelationLossConfig {
     fn default() -> Self {
-        Self { o2r: 0.025, o2o: 0.05, c2c: 0.04, iou: IouMethod::Raster, res: 128, sigma_ndc: 1e-4 }
+        Self {
+            o2r: 0.025,
+            o2o: 0.05,
+            c2c: 0.04,
+            form: LossForm::Iou,
+            iou: IouMethod::Raster,
+            res: 128,
+            sigma_ndc: 1e-4,
+            align_translation: true,
+            align_rotation: false,
+            collision: 0.0,
+        }
     }
 }
 
-/// The three losses `[L_O2R, L_O2O, L_C2C]` between ground truth `x0` and `x̄0`
-/// (O2O and C2C centred first, O2R not), each `1 − mean soft IoU`.
+impl RelationLossConfig {
+    /// No triplet loss at all (the ablation baseline).
+    pub fn none() -> Self {
+        Self { o2r: 0.0, o2o: 0.0, c2c: 0.0, ..Self::default() }
+    }
+
+    pub fn weights(&self) -> [f64; 3] {
+        [self.o2r, self.o2o, self.c2c]
+    }
+
+    pub fn any(&self) -> bool {
+        self.weights().iter().any(|w| *w != 0.0)
+    }
+}
+
+/// `pred` rotated about its centroid so that the edge longest in `gt` points the
+/// same way in both (`[T, 3, 2]`).
+pub fn rotation_aligned(pred: &Tensor, gt: &Tensor) -> Tensor {
+    let edges = |t: &Tensor| {
+        Tensor::stack(
+            &[t.select(1, 1) - t.select(1, 0), t.select(1, 2) - t.select(1, 1), t.select(1, 0) - t.select(1, 2)],
+            1,
+        )
+    };
+    let (ge, pe) = (edges(gt), edges(pred));
+    let k = ge.square().sum_dim_intlist(-1, false, gt.kind()).argmax(-1, true); // [T, 1]
+    let pick = |e: &Tensor| e.gather(1, &k.unsqueeze(-1).expand([-1, 1, 2], false), false).squeeze_dim(1); // [T, 2]
+    let (g, p) = (pick(&ge), pick(&pe));
+    let ang = g.select(-1, 1).atan2(&g.select(-1, 0)) - p.select(-1, 1).atan2(&p.select(-1, 0));
+    let (c, s) = (ang.cos().view([-1, 1]), ang.sin().view([-1, 1]));
+    let ctr = pred.mean_dim(1, true, pred.kind());
+    let d = pred - &ctr;
+    let (dx, dy) = (d.select(-1, 0), d.select(-1, 1));
+    Tensor::stack(&[&dx * &c - &dy * &s, &dx * &s + &dy * &c], -1) + ctr
+}
+
+/// Mean absolute difference of the three vertex-to-vertex distances.
+fn pairwise_distance_loss(pred: &Tensor, gt: &Tensor) -> Tensor {
+    let lens = |t: &Tensor| {
+        Tensor::stack(
+            &[t.select(1, 1) - t.select(1, 0), t.select(1, 2) - t.select(1, 1), t.select(1, 0) - t.select(1, 2)],
+            1,
+        )
+        .square()
+        .sum_dim_intlist(-1, false, t.kind())
+        .clamp_min(1e-12)
+        .sqrt()
+    };
+    (lens(pred) - lens(gt)).abs().mean(pred.kind())
+}
+
+/// The three losses `[L_O2R, L_O2O, L_C2C]` between ground truth `x0` and `x̄0`,
+/// unweighted (each `1 − mean IoU` for the IoU form).
 pub fn relation_losses(
     batch: &TripletBatch,
     x0: &Tensor,
@@ -223,27 +349,57 @@ pub fn relation_losses(
     let gt = tch::no_grad(|| batch.bank(x0, bounds));
     let pr = batch.bank(x0_hat, bounds);
     let mut out = Vec::with_capacity(3);
-    for (kind, align) in [(TKind::O2R, false), (TKind::O2O, true), (TKind::C2C, true)] {
-        let (g, p) = (batch.triangles(&gt, kind), batch.triangles(&pr, kind));
+    for kind in [TKind::O2R, TKind::O2O, TKind::C2C] {
+        let (mut g, mut p) = (batch.triangles(&gt, kind), batch.triangles(&pr, kind));
         let n = g.size()[0];
-        if n == 0 {
+        if n == 0 || cfg.weights()[kind as usize] == 0.0 {
             out.push(Tensor::zeros([], (x0.kind(), x0.device())));
             continue;
         }
-        match cfg.iou {
-            IouMethod::Raster => {
-                // Centred triangles fit in a smaller window: a room's largest triangle.
-                let ext = if align { extent * 0.75 } else { extent };
-                let o = RasterOptions { res: cfg.res, extent: ext, sigma_ndc: cfg.sigma_ndc, align_translation: align };
-                out.push(iou_loss(&p, &g, &Tensor::ones([n], (x0.kind(), x0.device())), &o));
-            }
-            IouMethod::Exact => {
-                let (p, g) = if align { (centered(&p), centered(&g)) } else { (p, g) };
-                out.push(1.0 - crate::exact_iou::triangle_iou(&p, &g).mean(x0.kind()));
-            }
+        let relational = kind != TKind::O2R;
+        let centred = relational && cfg.align_translation;
+        if centred {
+            (g, p) = (centered(&g), centered(&p));
         }
+        if relational && cfg.align_rotation {
+            p = rotation_aligned(&p, &g);
+        }
+        // Centred triangles fit in a smaller window: a room's largest triangle.
+        let ext = if centred { extent * 0.75 } else { extent };
+        let raster = RasterOptions { res: cfg.res, extent: ext, sigma_ndc: cfg.sigma_ndc, align_translation: false };
+        out.push(match (cfg.form, cfg.iou) {
+            (LossForm::Iou, IouMethod::Raster) => {
+                iou_loss(&p, &g, &Tensor::ones([n], (x0.kind(), x0.device())), &raster)
+            }
+            (LossForm::Iou, IouMethod::Exact) => 1.0 - crate::exact_iou::triangle_iou(&p, &g).mean(x0.kind()),
+            (LossForm::Mse, _) => {
+                let grid = grid(cfg.res, ext, x0.kind(), x0.device());
+                let cov = |t: &Tensor| soft_coverage(t, &grid, cfg.sigma_ndc, ext);
+                (cov(&p) - cov(&g)).square().mean(x0.kind())
+            }
+            (LossForm::Pairwise, _) => pairwise_distance_loss(&p, &g),
+        });
     }
     [out.remove(0), out.remove(0), out.remove(0)]
+}
+
+/// DiffuScene's collision term: the mean axis-aligned 3D IoU over pairs of real
+/// objects (`real [B, slots]`, from the ground truth) in `x̄0`, each room weighted
+/// by its `ᾱ_t` (`alpha_bar [B]`), so nearly clean layouts count most.
+pub fn box_collision_loss(x0_hat: &Tensor, real: &Tensor, alpha_bar: &Tensor, bounds: &Bounds) -> Tensor {
+    let m = metric_boxes(x0_hat, bounds);
+    let (lo, hi) = (&m.position - &m.half, &m.position + &m.half); // [B, S, 3]
+    let inter = (hi.unsqueeze(2).minimum(&hi.unsqueeze(1)) - lo.unsqueeze(2).maximum(&lo.unsqueeze(1)))
+        .clamp_min(0.0)
+        .prod_dim_int(-1, false, x0_hat.kind()); // [B, S, S]
+    let vol = (&m.half * 2.0).prod_dim_int(-1, false, x0_hat.kind()); // [B, S]
+    let union = (vol.unsqueeze(2) + vol.unsqueeze(1) - &inter).clamp_min(1e-9);
+    let s = real.size()[1];
+    let upper = Tensor::ones([s, s], (Kind::Bool, x0_hat.device())).triu(1);
+    let pairs = (real.unsqueeze(2).logical_and(&real.unsqueeze(1))).logical_and(&upper).to_kind(x0_hat.kind());
+    let per_room = (inter / union * &pairs).sum_dim_intlist(&[1i64, 2][..], false, x0_hat.kind())
+        / pairs.sum_dim_intlist(&[1i64, 2][..], false, x0_hat.kind()).clamp_min(1.0);
+    (per_room * alpha_bar.to_kind(x0_hat.kind())).mean(x0_hat.kind())
 }
 
 #[cfg(test)]
@@ -318,5 +474,106 @@ mod tests {
             g.narrow(-1, cr.start as i64, (lay.dim() - cr.start) as i64).abs().sum(Kind::Double).double_value(&[]),
             0.0
         );
+    }
+
+    fn tri(v: &[f64]) -> Tensor {
+        Tensor::from_slice(v).view([-1, 3, 2])
+    }
+
+    #[test]
+    fn rotation_alignment_and_pairwise_distances() {
+        let g = tri(&[0.0, 0.0, 2.0, 0.0, 0.5, 1.0]);
+        // The same triangle turned by 40° about some point and moved.
+        let (c, s) = (40f64.to_radians().cos(), 40f64.to_radians().sin());
+        let v: Vec<f64> = [0.0, 0.0, 2.0, 0.0, 0.5, 1.0]
+            .chunks(2)
+            .flat_map(|p| [c * p[0] - s * p[1] + 3.0, s * p[0] + c * p[1] - 1.0])
+            .collect();
+        let p = tri(&v);
+        let back = centered(&rotation_aligned(&p, &g));
+        let err = (back - centered(&g)).abs().max().double_value(&[]);
+        assert!(err < 1e-9, "{err}");
+        assert!(pairwise_distance_loss(&p, &g).double_value(&[]) < 1e-9);
+        let stretched = &g * 1.5;
+        // Edge lengths 2, √1.25·… grow by half: mean change = 0.5 × mean length.
+        let mean_len = (2.0 + 1.25f64.sqrt() + (2.25f64 + 1.0).sqrt()) / 3.0;
+        let l = pairwise_distance_loss(&stretched, &g).double_value(&[]);
+        assert!((l - 0.5 * mean_len).abs() < 1e-9, "{l}");
+    }
+
+    /// Finite differences for the pairwise loss, the rotation alignment (through the
+    /// exact IoU) and DiffuScene's collision term.
+    #[test]
+    fn alternative_losses_have_correct_gradients() {
+        let g = tri(&[0.0, 0.0, 2.0, 0.1, 0.5, 1.0]);
+        let base = [0.1, -0.1, 1.8, 0.3, 0.7, 1.1];
+        type Loss<'a> = Box<dyn Fn(&Tensor) -> Tensor + 'a>;
+        let fns: [(&str, Loss); 2] = [
+            ("pairwise", Box::new(|p: &Tensor| pairwise_distance_loss(p, &g))),
+            (
+                "rotation-aligned exact IoU",
+                Box::new(|p: &Tensor| {
+                    1.0 - crate::exact_iou::triangle_iou(&centered(&rotation_aligned(p, &g)), &centered(&g))
+                        .mean(Kind::Double)
+                }),
+            ),
+        ];
+        for (name, f) in &fns {
+            let x = tri(&base).set_requires_grad(true);
+            f(&x).backward();
+            let grad: Vec<f64> = Vec::<f64>::try_from(x.grad().reshape([-1])).expect("grad");
+            for k in 0..6 {
+                let h = 1e-6;
+                let (mut a, mut b) = (base, base);
+                a[k] += h;
+                b[k] -= h;
+                let fd = (f(&tri(&a)).double_value(&[]) - f(&tri(&b)).double_value(&[])) / (2.0 * h);
+                assert!((fd - grad[k]).abs() < 1e-5 + 1e-4 * fd.abs(), "{name} {k}: {} vs {fd}", grad[k]);
+            }
+        }
+        // Collision: two rooms of 3 slots; room 0 has two overlapping boxes, room 1 none.
+        let bounds = Bounds {
+            translations: [-2.0, 0.0, -2.0, 2.0, 2.0, 2.0],
+            sizes: [0.1, 0.1, 0.1, 1.0, 1.0, 1.0],
+            angles: [-3.15, 3.15],
+            features: [-1.0, 1.0],
+        };
+        let mut v = vec![0.0f64; 2 * 3 * 8];
+        let boxes =
+            [[-0.1, 0.0, 0.0, 0.0, 0.0, 0.0], [0.1, 0.05, 0.1, 0.2, 0.0, -0.1], [0.9, 0.0, 0.9, -0.5, -0.5, -0.5]];
+        for r in 0..2 {
+            for (i, bx) in boxes.iter().enumerate() {
+                let row = &mut v[(r * 3 + i) * 8..(r * 3 + i + 1) * 8];
+                row[..6].copy_from_slice(bx);
+                row[6] = 1.0;
+                if r == 1 {
+                    row[0] += i as f64 * 0.9 - 0.9;
+                }
+            }
+        }
+        let real = Tensor::from_slice(&[true, true, true, true, true, false]).view([2, 3]);
+        let ab = Tensor::from_slice(&[1.0f64, 0.5]);
+        let x = Tensor::from_slice(&v).view([2, 3, 8]);
+        let l = box_collision_loss(&x, &real, &ab, &bounds).double_value(&[]);
+        assert!(l > 0.01, "{l}");
+        let per_room = |r: i64| {
+            box_collision_loss(&x.narrow(0, r, 1), &real.narrow(0, r, 1), &ab.narrow(0, r, 1), &bounds)
+                .double_value(&[])
+        };
+        assert!(per_room(1).abs() < 1e-12, "room 1 has no overlap: {}", per_room(1));
+        let xg = x.copy().set_requires_grad(true);
+        box_collision_loss(&xg, &real, &ab, &bounds).backward();
+        let grad = xg.grad();
+        let h = 1e-6;
+        for (r, i, k) in [(0i64, 0i64, 0i64), (0, 1, 2), (0, 1, 3), (0, 0, 4)] {
+            let bump = |d: f64| {
+                let y = x.copy();
+                let _ = y.get(r).get(i).get(k).g_add_scalar_(d);
+                box_collision_loss(&y, &real, &ab, &bounds).double_value(&[])
+            };
+            let fd = (bump(h) - bump(-h)) / (2.0 * h);
+            let an = grad.get(r).get(i).get(k).double_value(&[]);
+            assert!((fd - an).abs() < 1e-5 + 1e-4 * fd.abs(), "slot {r},{i},{k}: {an} vs {fd}");
+        }
     }
 }

@@ -30,6 +30,9 @@ pub struct TensorDataset {
     mask: Vec<bool>,
     /// Room id of each entry (repeated per rotation when augmented).
     pub ids: Vec<String>,
+    /// Entries per room: 4 with rotation augmentation (entry `i·4 + k` is room `i`
+    /// turned by `k` quarter turns), else 1.
+    pub turns: usize,
 }
 
 impl TensorDataset {
@@ -54,7 +57,7 @@ impl TensorDataset {
                 ids.push(s.id.clone());
             }
         }
-        Ok(Self { layout, bounds, data, mask, ids })
+        Ok(Self { layout, bounds, data, mask, ids, turns })
     }
 
     pub fn len(&self) -> usize {

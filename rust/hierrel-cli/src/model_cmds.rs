@@ -1,0 +1,272 @@
+//! `hierrel train`, `hierrel generate` and `hierrel model`.
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Subcommand};
+use hierrel_model::generate::{generate, Request, SamplerChoice, Task};
+use hierrel_model::model::{resolve_model, LayoutModel, CARD_FILE};
+use hierrel_model::train::{Trainer, CONFIG_FILE, CURVE_FILE, LOG_FILE};
+use hierrel_scene::io as sio;
+use hierrel_scene::render::{self, ViewOptions};
+use hierrel_scene::{RoomType, Scene};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::{Path, PathBuf};
+
+#[derive(Args)]
+pub struct TrainArgs {
+    /// The TOML training configuration.
+    #[arg(long)]
+    config: PathBuf,
+    /// The run folder (default: out/train/<name>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Continue the checkpoint in the run folder.
+    #[arg(long)]
+    resume: bool,
+    /// Train on CPU even when a GPU is visible.
+    #[arg(long)]
+    cpu: bool,
+}
+
+#[derive(Args)]
+pub struct GenerateArgs {
+    /// A model folder or the name of a shipped model (assets/models/NAME). Default:
+    /// <room>-uncond, or <room>-floor with --floor.
+    #[arg(long)]
+    model: Option<String>,
+    /// Room type (checked against the model's).
+    #[arg(long)]
+    room: Option<RoomType>,
+    #[arg(long, default_value_t = 1)]
+    count: usize,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Floor plans: a scene file or folder; room i takes the floor of scene i mod N.
+    #[arg(long)]
+    floor: Option<PathBuf>,
+    /// Rearrangement: re-place the objects of this scene file (its first room).
+    #[arg(long, conflicts_with = "keep")]
+    objects: Option<PathBuf>,
+    /// Completion: keep the objects of this scene file (its first room), add the rest.
+    #[arg(long)]
+    keep: Option<PathBuf>,
+    /// ddpm (all steps, the paper's) or ddim.
+    #[arg(long, default_value = "ddim")]
+    sampler: String,
+    /// DDIM steps.
+    #[arg(long, default_value_t = 50)]
+    steps: usize,
+    /// Rooms sampled together.
+    #[arg(long, default_value_t = 64)]
+    batch: usize,
+    /// Output folder: one <id>.json and <id>.png per room, and sheet.png.
+    #[arg(long)]
+    out: PathBuf,
+    /// Skip the PNG renders.
+    #[arg(long)]
+    no_render: bool,
+    /// Sample on CPU even when a GPU is visible.
+    #[arg(long)]
+    cpu: bool,
+}
+
+#[derive(Subcommand)]
+pub enum ModelCmd {
+    /// Print a model's card: room, classes, size, training.
+    Info { model: String },
+    /// Copy a training run's final checkpoint into a model folder (float16 weights,
+    /// card, config, log and loss curve), as the shipped models are made.
+    Pack {
+        run: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Keep float32 weights.
+        #[arg(long)]
+        full: bool,
+    },
+}
+
+fn device(cpu: bool) -> tch::Device {
+    if cpu {
+        tch::Device::Cpu
+    } else {
+        hierrel_model::default_device()
+    }
+}
+
+pub fn train(a: TrainArgs) -> Result<()> {
+    let cfg = hierrel_model::train::TrainConfig::load(&a.config)?;
+    let dir = a.out.unwrap_or_else(|| PathBuf::from("out/train").join(&cfg.name));
+    let dev = device(a.cpu);
+    let mut tr = Trainer::open(&a.config, &dir, a.resume, dev)?;
+    let total = tr.cfg.train.steps;
+    let turns = if tr.cfg.data.rotations { 4 } else { 1 };
+    println!(
+        "{}: {} {} rooms ×{} rotations = {} entries, {} parameters, {:?}, {} threads, run folder {}",
+        tr.cfg.name,
+        tr.entries() / turns,
+        tr.cfg.data.room,
+        turns,
+        tr.entries(),
+        tr.model.card.parameters,
+        dev,
+        tch::get_num_threads(),
+        dir.display()
+    );
+    if tr.step > 0 {
+        println!("resuming at step {}", tr.step);
+    }
+    let pb = ProgressBar::new(total);
+    pb.set_style(
+        ProgressStyle::with_template("train [{bar:40}] {pos}/{len} {msg} eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    pb.set_position(tr.step);
+    let mut rate = 0.0f64;
+    tr.run(|r| {
+        rate = if rate == 0.0 { r.seconds } else { 0.95 * rate + 0.05 * r.seconds };
+        pb.set_position(r.step);
+        pb.set_message(format!("loss {:.4} (diff {:.4}) {:.2} steps/s", r.loss, r.diffusion, 1.0 / rate.max(1e-9)));
+    })?;
+    pb.finish_and_clear();
+    let last = hierrel_model::train::read_log(&dir.join(LOG_FILE))?;
+    let tail: Vec<_> = last.iter().rev().take(100).collect();
+    let mean = tail.iter().map(|r| r.diffusion).sum::<f64>() / tail.len().max(1) as f64;
+    println!(
+        "done: {} steps, mean diffusion loss of the last {} steps {:.4}; checkpoint {}, curve {}",
+        tr.step,
+        tail.len(),
+        mean,
+        dir.join("checkpoint").display(),
+        dir.join(CURVE_FILE).display()
+    );
+    Ok(())
+}
+
+/// The first room of a scene file, for --objects / --keep.
+fn given_objects(path: &Path, room: RoomType) -> Result<Vec<hierrel_scene::SceneObject>> {
+    let scenes = sio::load_scenes(path)?;
+    let Some(s) = scenes.into_iter().next() else { bail!("{}: no rooms", path.display()) };
+    if s.room_type != room {
+        bail!("{}: room '{}' is a {}, the model generates {room}", path.display(), s.id, s.room_type);
+    }
+    Ok(s.objects)
+}
+
+pub fn generate_cmd(a: GenerateArgs) -> Result<()> {
+    let name = match (&a.model, a.room) {
+        (Some(m), _) => m.clone(),
+        (None, Some(r)) => format!("{}-{}", r, if a.floor.is_some() { "floor" } else { "uncond" }),
+        (None, None) => bail!("--model or --room: expected at least one"),
+    };
+    let dir = resolve_model(&name)?;
+    let model = LayoutModel::load(&dir, device(a.cpu))?;
+    let room = model.card.room_type;
+    if let Some(r) = a.room {
+        if r != room {
+            bail!("--room {r}: the model '{}' ({}) generates {room}", name, dir.display());
+        }
+    }
+    let sampler = match a.sampler.as_str() {
+        "ddpm" => SamplerChoice::Ddpm,
+        "ddim" => SamplerChoice::Ddim { steps: a.steps.max(1) },
+        other => bail!("--sampler: expected 'ddpm' or 'ddim', found '{other}'"),
+    };
+    let floors: Vec<Scene> = match &a.floor {
+        Some(p) => {
+            let s = sio::load_scenes(p)?;
+            if s.is_empty() {
+                bail!("{}: no rooms to take a floor plan from", p.display());
+            }
+            s
+        }
+        None => Vec::new(),
+    };
+    let task = match (&a.objects, &a.keep) {
+        (Some(p), _) => Task::Rearrange(given_objects(p, room)?),
+        (_, Some(p)) => Task::Complete(given_objects(p, room)?),
+        _ => Task::Unconditional,
+    };
+    let req = Request {
+        count: a.count,
+        seed: a.seed,
+        sampler,
+        floors: floors.iter().map(|s| s.floor.clone()).collect(),
+        task,
+        batch: a.batch,
+        id_prefix: format!("{}_s{}", model.card.name, a.seed),
+    };
+    let pb = crate::progress(a.count, "generate");
+    let t0 = std::time::Instant::now();
+    let mut scenes = generate(&model, &req, |done, _| pb.set_position(done as u64))?;
+    pb.finish_and_clear();
+    let dt = t0.elapsed().as_secs_f64();
+    for (i, s) in scenes.iter_mut().enumerate() {
+        if let Some(src) = (!floors.is_empty()).then(|| &floors[i % floors.len()]) {
+            s.doors = src.doors.clone();
+        }
+    }
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let mut views = Vec::new();
+    for s in &scenes {
+        sio::save_scene(&a.out.join(format!("{}.json", s.id)), s)?;
+        if !a.no_render {
+            let img =
+                render::render_view(s, &ViewOptions { size: 420, title: Some(s.id.clone()), ..Default::default() });
+            crate::save_png(&img, &a.out.join(format!("{}.png", s.id)))?;
+            views.push(img);
+        }
+    }
+    if !views.is_empty() {
+        crate::save_png(&render::contact_sheet(&views, 5, 2100), &a.out.join("sheet.png"))?;
+    }
+    let objs: usize = scenes.iter().map(|s| s.objects.len()).sum();
+    println!(
+        "{} {room} rooms ({} objects) from {} with {} in {:.2} s ({:.3} s per room) -> {}",
+        scenes.len(),
+        objs,
+        model.card.name,
+        match sampler {
+            SamplerChoice::Ddpm => format!("DDPM-{}", model.schedule.steps()),
+            SamplerChoice::Ddim { steps } => format!("DDIM-{steps}"),
+        },
+        dt,
+        dt / scenes.len().max(1) as f64,
+        a.out.display()
+    );
+    Ok(())
+}
+
+pub fn model_cmd(c: ModelCmd) -> Result<()> {
+    match c {
+        ModelCmd::Info { model } => {
+            let dir = resolve_model(&model)?;
+            let m = LayoutModel::load(&dir, tch::Device::Cpu)?;
+            let c = &m.card;
+            println!("{} ({})", c.name, dir.display());
+            println!("  room: {}, {} classes, {} slots × {} numbers", c.room_type, c.classes.len(), c.slots, c.dim);
+            println!(
+                "  network: {} parameters, preset {}, {:?}-prediction, {}",
+                c.parameters,
+                c.model.preset,
+                c.model.prediction,
+                if m.floor_conditioned() { "floor-conditioned" } else { "unconditional" }
+            );
+            println!("  trained: {} steps", c.step);
+            println!("  features: {:?}", c.feature_source);
+        }
+        ModelCmd::Pack { run, out, full } => {
+            let m = LayoutModel::load(&run, tch::Device::Cpu)?;
+            m.save(&out, !full)?;
+            for f in [CONFIG_FILE, LOG_FILE, CURVE_FILE] {
+                let src = run.join(f);
+                if src.is_file() {
+                    let bytes = std::fs::read(&src).with_context(|| format!("reading {}", src.display()))?;
+                    sio::atomic_write(&out.join(f), &bytes)?;
+                }
+            }
+            println!("{} (step {}) -> {} ({})", m.card.name, m.card.step, out.display(), out.join(CARD_FILE).display());
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,258 @@
+//! Generation with a trained model: the four tasks of the paper (unconditional,
+//! floor-conditioned, rearrangement, completion) as sampling with known values.
+//!
+//! * **Unconditional**: every slot from noise.
+//! * **Floor-conditioned**: the same with the floor mask as context (the model must
+//!   have been trained floor-conditioned); the floor becomes the room's floor.
+//! * **Rearrangement**: the given objects' classes, sizes and features are known
+//!   (and the remaining slots known empty); positions and angles are generated.
+//! * **Completion**: the given objects are known completely; the other slots are
+//!   generated (they may stay empty).
+//!
+//! Room `i` of a request is sampled from seed `seed + i`, so a room does not depend
+//! on how many others are generated with it.
+
+use crate::diffusion::{sample, Ddim, Ddpm, Known, SampleSpec, Sampler};
+use crate::floor::floor_mask;
+use crate::model::{LayoutModel, ModelError};
+use hierrel_data::dataset::SlotLayout;
+use hierrel_scene::{FeatureSource, FloorPlan, Scene, SceneObject};
+use tch::{Kind, Tensor};
+
+/// Which sampler to run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SamplerChoice {
+    /// Ancestral DDPM over every step (the paper's).
+    Ddpm,
+    /// Deterministic DDIM over `steps` steps.
+    Ddim { steps: usize },
+}
+
+impl std::str::FromStr for SamplerChoice {
+    type Err = String;
+    /// `ddpm`, `ddim` (50 steps) or `ddim:K`.
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "ddpm" => Ok(Self::Ddpm),
+            "ddim" => Ok(Self::Ddim { steps: 50 }),
+            _ => match s.strip_prefix("ddim:").and_then(|k| k.parse().ok()) {
+                Some(k) if k > 0 => Ok(Self::Ddim { steps: k }),
+                _ => Err(format!("unknown sampler '{s}': expected ddpm, ddim or ddim:STEPS")),
+            },
+        }
+    }
+}
+
+/// What to generate.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Task {
+    Unconditional,
+    /// Re-place these objects (classes, sizes, features kept).
+    Rearrange(Vec<SceneObject>),
+    /// Keep these objects and add the rest.
+    Complete(Vec<SceneObject>),
+}
+
+/// A generation request.
+#[derive(Debug, Clone)]
+pub struct Request {
+    pub count: usize,
+    pub seed: u64,
+    pub sampler: SamplerChoice,
+    /// Floor plans (required by floor-conditioned models, refused by the others):
+    /// room `i` gets `floors[i % floors.len()]`.
+    pub floors: Vec<FloorPlan>,
+    pub task: Task,
+    /// Rooms sampled together (memory/speed trade-off; results do not depend on it).
+    pub batch: usize,
+    /// Prefix of the room ids (`<prefix>_0000`, ...).
+    pub id_prefix: String,
+}
+
+impl Default for Request {
+    fn default() -> Self {
+        Self {
+            count: 1,
+            seed: 0,
+            sampler: SamplerChoice::Ddim { steps: 50 },
+            floors: Vec::new(),
+            task: Task::Unconditional,
+            batch: 64,
+            id_prefix: "room".into(),
+        }
+    }
+}
+
+/// The known values of a task as `[slots, dim]` values and 0/1 mask (normalised).
+/// Known values and their 0/1 mask, `slots × dim` each.
+type KnownRows = (Vec<f32>, Vec<f32>);
+
+fn known_rows(model: &LayoutModel, task: &Task) -> Result<Option<KnownRows>, ModelError> {
+    let lay: SlotLayout = model.layout;
+    let (objects, whole) = match task {
+        Task::Unconditional => return Ok(None),
+        Task::Rearrange(o) => (o, false),
+        Task::Complete(o) => (o, true),
+    };
+    let what = if whole { "completion" } else { "rearrangement" };
+    if objects.is_empty() {
+        return Err(ModelError::Invalid(format!("{what}: expected at least one given object, found none")));
+    }
+    if objects.len() > lay.slots {
+        return Err(ModelError::Invalid(format!(
+            "{what}: at most {} objects for {}, found {}",
+            lay.slots,
+            lay.room,
+            objects.len()
+        )));
+    }
+    let probe = Scene {
+        id: what.into(),
+        room_type: lay.room,
+        floor: FloorPlan::from_polygon(&[
+            glam::DVec2::new(-1.0, -1.0),
+            glam::DVec2::new(1.0, -1.0),
+            glam::DVec2::new(1.0, 1.0),
+        ]),
+        doors: Vec::new(),
+        ceiling_height: 2.8,
+        objects: objects.clone(),
+        feature_source: FeatureSource::default(),
+        split: None,
+    };
+    probe.validate().map_err(|e| ModelError::Invalid(format!("{what}: {e}")))?;
+    let (values, _) =
+        lay.encode(&probe, &model.card.bounds).map_err(|e| ModelError::Invalid(format!("{what}: {e}")))?;
+    let dim = lay.dim();
+    let mut mask = vec![0f32; lay.slots * dim];
+    for (i, row) in mask.chunks_mut(dim).enumerate() {
+        if i < objects.len() {
+            if whole {
+                row.fill(1.0);
+            } else {
+                // Class, size and feature known; translation and angle generated.
+                row[SlotLayout::SIZE].fill(1.0);
+                row[lay.class_range()].fill(1.0);
+                row[lay.feature_range()].fill(1.0);
+            }
+        } else if !whole {
+            // Rearrangement keeps the object set: the other slots stay empty.
+            row.fill(1.0);
+        }
+    }
+    Ok(Some((values, mask)))
+}
+
+/// The bounding rectangle of the objects' footprints (the floor of a room generated
+/// without a floor plan).
+pub fn footprint_rectangle(objects: &[SceneObject]) -> FloorPlan {
+    let pts: Vec<glam::DVec2> = objects.iter().flat_map(|o| o.footprint().corners()).collect();
+    let (lo, hi) = if pts.is_empty() {
+        (glam::DVec2::splat(-1.0), glam::DVec2::splat(1.0))
+    } else {
+        hierrel_scene::geometry::bounds(&pts)
+    };
+    let hi = hi.max(lo + glam::DVec2::splat(0.1));
+    FloorPlan::from_polygon(&[lo, glam::DVec2::new(hi.x, lo.y), hi, glam::DVec2::new(lo.x, hi.y)])
+}
+
+/// Generates `req.count` rooms; `progress(done_rooms, total_rooms)`.
+pub fn generate(
+    model: &LayoutModel,
+    req: &Request,
+    mut progress: impl FnMut(usize, usize),
+) -> Result<Vec<Scene>, ModelError> {
+    let lay = model.layout;
+    let name = &model.card.name;
+    let masks: Vec<Vec<u8>> = match (req.floors.is_empty(), model.floor_conditioned()) {
+        (false, true) => {
+            let masks: Vec<Vec<u8>> = req.floors.iter().map(|f| floor_mask(f, lay.room)).collect();
+            if let Some(i) = masks.iter().position(|m| m.iter().all(|v| *v == 0)) {
+                return Err(ModelError::Invalid(format!(
+                    "floor {i}: the floor plan covers none of the ±{} m square the model sees (is it centred?)",
+                    lay.room.render_half_extent()
+                )));
+            }
+            masks
+        }
+        (true, true) => {
+            return Err(ModelError::Invalid(format!(
+                "model '{name}' is floor-conditioned: a floor plan is required (--floor FILE)"
+            )))
+        }
+        (false, false) => {
+            return Err(ModelError::Invalid(format!(
+                "model '{name}' is unconditional: it cannot use a floor plan (use a floor-conditioned model)"
+            )))
+        }
+        (true, false) => Vec::new(),
+    };
+    let known = known_rows(model, &req.task)?;
+    let sampler: Box<dyn Sampler> = match req.sampler {
+        SamplerChoice::Ddpm => Box::new(Ddpm),
+        SamplerChoice::Ddim { steps } => Box::new(Ddim { steps, eta: 0.0 }),
+    };
+    let device = model.device();
+    let (s, d) = (lay.slots as i64, lay.dim() as i64);
+    let mut out = Vec::with_capacity(req.count);
+    let batch = req.batch.max(1);
+    let mut start = 0;
+    while start < req.count {
+        let n = batch.min(req.count - start);
+        let kn = known.as_ref().map(|(v, m)| {
+            let v = Tensor::from_slice(v).view([1, s, d]).expand([n as i64, s, d], false).to_device(device);
+            let m = Tensor::from_slice(m).view([1, s, d]).expand([n as i64, s, d], false).to_device(device);
+            (v, m)
+        });
+        let floor = (!masks.is_empty()).then(|| {
+            model.floor_tensor(&(start..start + n).map(|i| masks[i % masks.len()].clone()).collect::<Vec<_>>())
+        });
+        let spec = SampleSpec {
+            shape: vec![n as i64, s, d],
+            device,
+            seed: req.seed.wrapping_add(start as u64),
+            prediction: model.prediction(),
+            known: kn.as_ref().map(|(v, m)| Known { values: v, mask: m }),
+        };
+        let x =
+            sample(&model.schedule, sampler.as_ref(), &spec, |xt, t| model.forward(xt, t, floor.as_ref()), |_, _| {});
+        let x = x.to_device(tch::Device::Cpu).to_kind(Kind::Float).contiguous();
+        let flat: Vec<f32> = Vec::<f32>::try_from(x.flatten(0, -1))?;
+        for (i, row) in flat.chunks_exact((s * d) as usize).enumerate() {
+            let mut objects = lay.decode(row, &model.card.bounds);
+            match &req.task {
+                // Given objects come back exactly as given.
+                Task::Complete(given) | Task::Rearrange(given) => {
+                    for (o, g) in objects.iter_mut().zip(given) {
+                        if matches!(req.task, Task::Complete(_)) {
+                            *o = g.clone();
+                        } else {
+                            let (position, yaw) = (o.position, o.yaw);
+                            *o = SceneObject { position, yaw, ..g.clone() };
+                        }
+                    }
+                }
+                Task::Unconditional => {}
+            }
+            let k = start + i;
+            let floor = if req.floors.is_empty() {
+                footprint_rectangle(&objects)
+            } else {
+                req.floors[k % req.floors.len()].clone()
+            };
+            out.push(Scene {
+                id: format!("{}_{:04}", req.id_prefix, k),
+                room_type: lay.room,
+                floor,
+                doors: Vec::new(),
+                ceiling_height: 2.8,
+                objects,
+                feature_source: model.card.feature_source.clone(),
+                split: None,
+            });
+        }
+        start += n;
+        progress(start, req.count);
+    }
+    Ok(out)
+}

@@ -1,0 +1,341 @@
+//! A trained layout model: the denoiser (and floor encoder when floor-conditioned)
+//! with everything needed to use it — room type, class list, slot layout,
+//! normalisation bounds, noise schedule and prediction type — saved as a model
+//! folder: `model.safetensors` (weights) beside `model.json` (the card).
+
+use crate::denoiser::{parameter_count, Denoiser, DenoiserConfig};
+use crate::diffusion::{NoiseSchedule, Prediction};
+use crate::floor::{FloorEncoder, FLOOR_RES};
+use hierrel_data::dataset::{Bounds, SlotLayout};
+use hierrel_scene::io::atomic_write;
+use hierrel_scene::RoomType;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use tch::{nn, Device, Kind, Tensor};
+
+pub const MODEL_FORMAT: &str = "hierrel.model";
+pub const MODEL_VERSION: u32 = 1;
+pub const WEIGHTS_FILE: &str = "model.safetensors";
+pub const CARD_FILE: &str = "model.json";
+
+/// Errors of loading, saving and using models; each names the file and what was
+/// expected.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    #[error("{path}: {message}")]
+    File { path: PathBuf, message: String },
+    #[error("{0}")]
+    Invalid(String),
+    #[error(transparent)]
+    Torch(#[from] tch::TchError),
+    #[error(transparent)]
+    Io(#[from] hierrel_scene::io::IoError),
+}
+
+impl ModelError {
+    pub fn file(path: &Path, message: impl Into<String>) -> Self {
+        ModelError::File { path: path.to_path_buf(), message: message.into() }
+    }
+}
+
+/// The architecture and diffusion settings of a model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelConfig {
+    /// Denoiser preset (`small` or `paper`); `denoiser` overrides it when given.
+    #[serde(default = "default_preset")]
+    pub preset: String,
+    #[serde(default)]
+    pub denoiser: Option<DenoiserConfig>,
+    #[serde(default)]
+    pub prediction: Prediction,
+    /// Condition on the 64×64 floor mask.
+    #[serde(default)]
+    pub floor_conditioned: bool,
+    /// Diffusion steps of the linear schedule (1e-4 → 0.02).
+    #[serde(default = "default_steps")]
+    pub diffusion_steps: usize,
+}
+
+fn default_preset() -> String {
+    "small".into()
+}
+
+fn default_steps() -> usize {
+    1000
+}
+
+impl Default for ModelConfig {
+    fn default() -> Self {
+        Self {
+            preset: default_preset(),
+            denoiser: None,
+            prediction: Prediction::Epsilon,
+            floor_conditioned: false,
+            diffusion_steps: 1000,
+        }
+    }
+}
+
+impl ModelConfig {
+    /// The denoiser sizes: the explicit table, else the preset.
+    pub fn denoiser_config(&self) -> Result<DenoiserConfig, ModelError> {
+        match &self.denoiser {
+            Some(d) => Ok(d.clone()),
+            None => DenoiserConfig::preset(&self.preset).ok_or_else(|| {
+                ModelError::Invalid(format!("model.preset: expected 'small' or 'paper', found '{}'", self.preset))
+            }),
+        }
+    }
+
+    pub fn schedule(&self) -> NoiseSchedule {
+        NoiseSchedule::linear(self.diffusion_steps, 1e-4, 0.02)
+    }
+}
+
+/// `model.json`: what a model folder holds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModelCard {
+    pub format: String,
+    pub version: u32,
+    /// Short name (`bedroom-uncond`, ...).
+    pub name: String,
+    pub room_type: RoomType,
+    /// The class list in one-hot order (the empty class follows).
+    pub classes: Vec<String>,
+    pub slots: usize,
+    pub dim: usize,
+    pub bounds: Bounds,
+    pub model: ModelConfig,
+    /// Training steps done.
+    pub step: u64,
+    pub parameters: i64,
+    /// Where the training rooms' object features came from (generated rooms carry it).
+    #[serde(default)]
+    pub feature_source: hierrel_scene::FeatureSource,
+    /// The training configuration (TOML text) for the record.
+    #[serde(default)]
+    pub training: String,
+}
+
+/// A denoiser with its card, on a device.
+pub struct LayoutModel {
+    pub vs: nn::VarStore,
+    pub net: Denoiser,
+    pub floor: Option<FloorEncoder>,
+    pub card: ModelCard,
+    pub schedule: NoiseSchedule,
+    pub layout: SlotLayout,
+}
+
+impl LayoutModel {
+    /// A freshly initialised model (weights from libtorch's generator; seed it with
+    /// `tch::manual_seed` first for a reproducible start).
+    pub fn new(
+        name: &str,
+        room: RoomType,
+        bounds: Bounds,
+        cfg: &ModelConfig,
+        device: Device,
+    ) -> Result<Self, ModelError> {
+        if cfg.diffusion_steps < 2 {
+            return Err(ModelError::Invalid(format!(
+                "model.diffusion_steps: expected at least 2, found {}",
+                cfg.diffusion_steps
+            )));
+        }
+        let dcfg = cfg.denoiser_config()?;
+        if dcfg.base % dcfg.heads != 0 || dcfg.base % dcfg.groups.max(1) != 0 || dcfg.mults.is_empty() {
+            return Err(ModelError::Invalid(format!(
+                "model.denoiser: base ({}) must be a multiple of heads ({}) and groups ({}), with at least one level",
+                dcfg.base, dcfg.heads, dcfg.groups
+            )));
+        }
+        let layout = SlotLayout::new(room);
+        let vs = nn::VarStore::new(device);
+        let net = Denoiser::new(&(vs.root() / "denoiser"), layout, &dcfg);
+        let floor = cfg.floor_conditioned.then(|| FloorEncoder::new(vs.root() / "floor", net.context_dim()));
+        let card = ModelCard {
+            format: MODEL_FORMAT.into(),
+            version: MODEL_VERSION,
+            name: name.into(),
+            room_type: room,
+            classes: room.classes().iter().map(|c| c.to_string()).collect(),
+            slots: layout.slots,
+            dim: layout.dim(),
+            bounds,
+            model: cfg.clone(),
+            step: 0,
+            parameters: parameter_count(&vs),
+            feature_source: Default::default(),
+            training: String::new(),
+        };
+        Ok(Self { vs, net, floor, schedule: cfg.schedule(), layout, card })
+    }
+
+    pub fn floor_conditioned(&self) -> bool {
+        self.floor.is_some()
+    }
+
+    pub fn prediction(&self) -> Prediction {
+        self.card.model.prediction
+    }
+
+    pub fn device(&self) -> Device {
+        self.vs.device()
+    }
+
+    /// Network output for `x_t` at steps `t`, with floor masks `[B, 1, 64, 64]` for a
+    /// floor-conditioned model.
+    pub fn forward(&self, x: &Tensor, t: &Tensor, floor: Option<&Tensor>) -> Tensor {
+        let ctx = match (&self.floor, floor) {
+            (Some(enc), Some(m)) => Some(enc.forward(m)),
+            _ => None,
+        };
+        self.net.forward(x, t, ctx.as_ref())
+    }
+
+    /// Writes `model.safetensors` and `model.json` into `dir` (each atomically; the
+    /// card last, so a card always describes complete weights). With `half`, the
+    /// weights are stored as float16 (the shipped models), read back as float32.
+    pub fn save(&self, dir: &Path, half: bool) -> Result<(), ModelError> {
+        std::fs::create_dir_all(dir).map_err(|e| ModelError::file(dir, e.to_string()))?;
+        let weights = dir.join(WEIGHTS_FILE);
+        let tmp = dir.join(format!(".{WEIGHTS_FILE}.tmp"));
+        let mut named: Vec<(String, Tensor)> = self.vs.variables().into_iter().collect();
+        named.sort_by(|a, b| a.0.cmp(&b.0));
+        let named: Vec<(String, Tensor)> = named
+            .into_iter()
+            .map(|(n, t)| (n, if half { t.to_kind(Kind::Half) } else { t.shallow_clone() }.to_device(Device::Cpu)))
+            .collect();
+        Tensor::write_safetensors(&named, &tmp)?;
+        std::fs::rename(&tmp, &weights).map_err(|e| ModelError::file(&weights, e.to_string()))?;
+        let card = serde_json::to_string_pretty(&self.card).map_err(|e| ModelError::Invalid(e.to_string()))?;
+        atomic_write(&dir.join(CARD_FILE), card.as_bytes())?;
+        Ok(())
+    }
+
+    /// Loads a model folder (`model.json` + `model.safetensors`), or a training run
+    /// folder (its `checkpoint/`).
+    pub fn load(path: &Path, device: Device) -> Result<Self, ModelError> {
+        let dir = if path.join(CARD_FILE).is_file() { path.to_path_buf() } else { path.join("checkpoint") };
+        let card_path = dir.join(CARD_FILE);
+        if !card_path.is_file() {
+            return Err(ModelError::file(
+                path,
+                format!(
+                    "not a model folder: expected {CARD_FILE} and {WEIGHTS_FILE} (or a training run with checkpoint/)"
+                ),
+            ));
+        }
+        let text = std::fs::read_to_string(&card_path).map_err(|e| ModelError::file(&card_path, e.to_string()))?;
+        let de = &mut serde_json::Deserializer::from_str(&text);
+        let card: ModelCard = serde_path_to_error::deserialize(de)
+            .map_err(|e| ModelError::file(&card_path, format!("field '{}': {}", e.path(), e.inner())))?;
+        if card.format != MODEL_FORMAT || card.version > MODEL_VERSION {
+            return Err(ModelError::file(
+                &card_path,
+                format!(
+                    "field 'format'/'version': expected {MODEL_FORMAT} version ≤ {MODEL_VERSION}, found {} version {}",
+                    card.format, card.version
+                ),
+            ));
+        }
+        let room = card.room_type;
+        let expect: Vec<String> = room.classes().iter().map(|c| c.to_string()).collect();
+        if card.classes != expect {
+            return Err(ModelError::file(
+                &card_path,
+                format!(
+                    "field 'classes': expected the {} {room} classes of this build, found {:?}",
+                    expect.len(),
+                    card.classes
+                ),
+            ));
+        }
+        let mut m = Self::new(&card.name, room, card.bounds.clone(), &card.model, device)
+            .map_err(|e| ModelError::file(&card_path, e.to_string()))?;
+        let weights = dir.join(WEIGHTS_FILE);
+        let tensors = Tensor::read_safetensors(&weights).map_err(|e| ModelError::file(&weights, e.to_string()))?;
+        let mut vars = m.vs.variables();
+        let n_expected = vars.len();
+        let mut seen = 0;
+        tch::no_grad(|| -> Result<(), ModelError> {
+            for (name, t) in &tensors {
+                let Some(v) = vars.get_mut(name) else {
+                    return Err(ModelError::file(
+                        &weights,
+                        format!("unexpected tensor '{name}' for this architecture"),
+                    ));
+                };
+                if v.size() != t.size() {
+                    return Err(ModelError::file(
+                        &weights,
+                        format!("tensor '{name}': expected shape {:?}, found {:?}", v.size(), t.size()),
+                    ));
+                }
+                v.copy_(&t.to_kind(Kind::Float).to_device(device));
+                seen += 1;
+            }
+            Ok(())
+        })?;
+        if seen != n_expected {
+            return Err(ModelError::file(&weights, format!("expected {n_expected} tensors, found {seen}")));
+        }
+        m.card = ModelCard { parameters: parameter_count(&m.vs), ..card };
+        Ok(m)
+    }
+
+    /// The floor masks of `floors` as a `[B, 1, 64, 64]` float tensor on the model's device.
+    pub fn floor_tensor(&self, masks: &[Vec<u8>]) -> Tensor {
+        let flat: Vec<u8> = masks.iter().flatten().copied().collect();
+        let r = FLOOR_RES as i64;
+        Tensor::from_slice(&flat).view([masks.len() as i64, 1, r, r]).to_kind(Kind::Float).to_device(self.device())
+    }
+}
+
+/// Folders searched for a model given by name: `$HIERREL_MODELS`, `./assets/models`,
+/// and `assets/models` above the running executable (a cargo `target/` build).
+pub fn model_search_path() -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    if let Some(p) = std::env::var_os("HIERREL_MODELS") {
+        out.extend(std::env::split_paths(&p));
+    }
+    out.push(PathBuf::from("assets/models"));
+    if let Ok(exe) = std::env::current_exe() {
+        for dir in exe.ancestors().skip(1).take(4) {
+            out.push(dir.join("assets/models"));
+        }
+    }
+    out
+}
+
+/// A model folder from a path or a shipped model's name.
+pub fn resolve_model(name_or_path: &str) -> Result<PathBuf, ModelError> {
+    let p = Path::new(name_or_path);
+    if p.exists() {
+        return Ok(p.to_path_buf());
+    }
+    let search = model_search_path();
+    for dir in &search {
+        let c = dir.join(name_or_path);
+        if c.join(CARD_FILE).is_file() {
+            return Ok(c);
+        }
+    }
+    let known: Vec<String> = search
+        .iter()
+        .filter_map(|d| std::fs::read_dir(d).ok())
+        .flatten()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.path().join(CARD_FILE).is_file())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    Err(ModelError::file(
+        p,
+        format!(
+            "no such model folder, and no shipped model of that name (known: {})",
+            if known.is_empty() { "none found".into() } else { known.join(", ") }
+        ),
+    ))
+}

@@ -1,0 +1,597 @@
+//! Training: a TOML configuration, the data (a scene folder or the built-in
+//! generator), triplets extracted once per training room, and a loop of
+//! `L = L_diffusion + λ_O2R·L_O2R + λ_O2O·L_O2O + λ_C2C·L_C2C (+ λ_col·L_col)` steps
+//! with Adam and gradient clipping.
+//!
+//! A run folder holds `config.toml` (the configuration as given), `log.jsonl` (one
+//! line per step), `loss.png` (the curves) and `checkpoint/` (`model.safetensors`,
+//! `model.json`, `optimizer.safetensors`). Checkpoints are written to
+//! `checkpoint.new/` and swapped in by renames, so a kill at any moment leaves a
+//! complete checkpoint; [`Trainer::open`] with `resume` continues from it, cutting the
+//! log back to the checkpoint's step so the curve continues the old one. Every step
+//! draws its batch, diffusion steps and noise from a ChaCha stream seeded by the run
+//! seed and the step number, so a resumed run sees the same batches as an
+//! uninterrupted one.
+
+use crate::diffusion::NoiseSource;
+use crate::floor::floor_mask;
+use crate::model::{LayoutModel, ModelConfig, ModelError, CARD_FILE};
+use crate::relation_loss::{box_collision_loss, relation_losses, RelationLossConfig, TripletBatch};
+use crate::tensors::TensorDataset;
+use hierrel_data::dataset::{rotate_quarter, Bounds};
+use hierrel_relations::{extract, RoomTriplets, TripletConfig};
+use hierrel_scene::io::atomic_write;
+use hierrel_scene::plot::{LinePlot, Series, PALETTE};
+use hierrel_scene::{RoomType, Scene, Split};
+use rand::{Rng, SeedableRng};
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use tch::{Device, Kind, Tensor};
+
+pub const CONFIG_FILE: &str = "config.toml";
+pub const LOG_FILE: &str = "log.jsonl";
+pub const CURVE_FILE: &str = "loss.png";
+pub const OPTIMIZER_FILE: &str = "optimizer.safetensors";
+
+/// Where the training rooms come from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DataConfig {
+    pub room: RoomType,
+    /// A scene file or folder (relative paths are relative to the config file).
+    /// Without it, rooms come from the built-in generator.
+    #[serde(default)]
+    pub dataset: Option<PathBuf>,
+    /// Generator: number of rooms (default: the paper's count for the room type).
+    #[serde(default)]
+    pub synth_count: Option<usize>,
+    #[serde(default)]
+    pub synth_seed: u64,
+    /// Generator: object features from the mesh library (`library`) or zeros (`zero`).
+    #[serde(default = "library")]
+    pub features: String,
+    /// Share of generated rooms held out as test (never trained on).
+    #[serde(default = "test_fraction")]
+    pub test_fraction: f64,
+    /// DiffuScene's augmentation: every room also in its three quarter turns.
+    #[serde(default = "yes")]
+    pub rotations: bool,
+}
+
+fn library() -> String {
+    "library".into()
+}
+fn test_fraction() -> f64 {
+    0.2
+}
+fn yes() -> bool {
+    true
+}
+
+/// Optimisation settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainParams {
+    pub steps: u64,
+    pub batch: usize,
+    pub lr: f64,
+    pub grad_clip: f64,
+    pub seed: u64,
+    pub checkpoint_every: u64,
+    /// Cosine decay of the learning rate from `lr` to `lr · lr_final_ratio` over
+    /// `steps` (1 = constant, DiffuScene's choice).
+    pub lr_final_ratio: f64,
+    /// CPU threads for libtorch; 0 = all.
+    pub threads: usize,
+}
+
+impl Default for TrainParams {
+    fn default() -> Self {
+        Self {
+            steps: 10_000,
+            batch: 128,
+            lr: 2e-4,
+            grad_clip: 10.0,
+            seed: 0,
+            checkpoint_every: 500,
+            lr_final_ratio: 1.0,
+            threads: 0,
+        }
+    }
+}
+
+/// A whole training configuration (`hierrel train --config FILE`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainConfig {
+    /// The model's name (`bedroom-uncond`, ...).
+    pub name: String,
+    pub data: DataConfig,
+    #[serde(default)]
+    pub model: ModelConfig,
+    #[serde(default)]
+    pub train: TrainParams,
+    /// Triplet-loss weights and form; `[losses]` absent = the paper's three losses.
+    #[serde(default)]
+    pub losses: RelationLossConfig,
+    #[serde(default)]
+    pub triplets: TripletConfig,
+}
+
+impl TrainConfig {
+    /// Parses TOML text; errors name the file, the field and what was expected.
+    pub fn from_toml(path: &Path, text: &str) -> Result<Self, ModelError> {
+        let cfg: TrainConfig =
+            toml::from_str(text).map_err(|e| ModelError::file(path, e.to_string().trim().to_string()))?;
+        cfg.check().map_err(|m| ModelError::file(path, m))?;
+        Ok(cfg)
+    }
+
+    pub fn load(path: &Path) -> Result<Self, ModelError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ModelError::file(path, e.to_string()))?;
+        Self::from_toml(path, &text)
+    }
+
+    fn check(&self) -> Result<(), String> {
+        let t = &self.train;
+        if t.batch == 0 {
+            return Err("field 'train.batch': expected at least 1".into());
+        }
+        if !(t.lr.is_finite() && t.lr > 0.0) {
+            return Err(format!("field 'train.lr': expected a positive number, found {}", t.lr));
+        }
+        if !(0.0..=1.0).contains(&t.lr_final_ratio) {
+            return Err(format!("field 'train.lr_final_ratio': expected 0 ≤ r ≤ 1, found {}", t.lr_final_ratio));
+        }
+        if t.checkpoint_every == 0 {
+            return Err("field 'train.checkpoint_every': expected at least 1".into());
+        }
+        if !(0.0..1.0).contains(&self.data.test_fraction) {
+            return Err(format!("field 'data.test_fraction': expected 0 ≤ f < 1, found {}", self.data.test_fraction));
+        }
+        if !["library", "zero"].contains(&self.data.features.as_str()) {
+            return Err(format!("field 'data.features': expected 'library' or 'zero', found '{}'", self.data.features));
+        }
+        if self.name.trim().is_empty() || self.name.contains(['/', '\\']) {
+            return Err(format!("field 'name': expected a plain model name, found '{}'", self.name));
+        }
+        let l = &self.losses;
+        if l.weights().iter().chain([&l.collision]).any(|w| !w.is_finite() || *w < 0.0) || l.res < 4 {
+            return Err("field 'losses': expected non-negative finite weights and res ≥ 4".into());
+        }
+        Ok(())
+    }
+
+    /// The rooms to train on: the non-test rooms of the data set or of the generator.
+    pub fn training_scenes(&self, config_dir: &Path) -> Result<Vec<Scene>, ModelError> {
+        let d = &self.data;
+        let scenes = match &d.dataset {
+            Some(p) => {
+                let p = if p.is_absolute() { p.clone() } else { config_dir.join(p) };
+                hierrel_scene::io::load_scenes(&p)?
+            }
+            None => {
+                let table = hierrel_data::future::shipped_extent_table()
+                    .map_err(|e| ModelError::Invalid(format!("size table: {e}")))?;
+                let variants = (d.features == "library").then(hierrel_mesh::shape_variants);
+                let count = d.synth_count.unwrap_or_else(|| hierrel_data::synth::default_count(d.room));
+                let cfg = hierrel_data::synth::SynthConfig {
+                    room: d.room,
+                    count,
+                    seed: d.synth_seed,
+                    test_fraction: d.test_fraction,
+                };
+                hierrel_data::synth::synthesize_with(&cfg, &table, variants.as_ref())
+                    .map_err(ModelError::Invalid)?
+                    .scenes
+            }
+        };
+        let train: Vec<Scene> =
+            scenes.into_iter().filter(|s| s.split != Some(Split::Test) && s.room_type == d.room).collect();
+        if train.is_empty() {
+            return Err(ModelError::Invalid(format!("data: no {} training rooms (non-test) found", d.room)));
+        }
+        Ok(train)
+    }
+}
+
+/// One step's numbers (one line of `log.jsonl`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StepLog {
+    pub step: u64,
+    /// The weighted total.
+    pub loss: f64,
+    pub diffusion: f64,
+    /// Unweighted triplet losses (0 when off).
+    pub o2r: f64,
+    pub o2o: f64,
+    pub c2c: f64,
+    pub collision: f64,
+    pub seconds: f64,
+    #[serde(default)]
+    pub lr: f64,
+}
+
+/// Adam with its moments held as named tensors, so they can be checkpointed.
+struct Adam {
+    names: Vec<String>,
+    params: Vec<Tensor>,
+    m: Vec<Tensor>,
+    v: Vec<Tensor>,
+    t: i64,
+    lr: f64,
+}
+
+impl Adam {
+    fn new(model: &LayoutModel, lr: f64) -> Self {
+        let mut named: Vec<(String, Tensor)> = model.vs.variables().into_iter().collect();
+        named.sort_by(|a, b| a.0.cmp(&b.0));
+        let m = named.iter().map(|(_, p)| p.zeros_like()).collect();
+        let v = named.iter().map(|(_, p)| p.zeros_like()).collect();
+        let (names, params) = named.into_iter().unzip();
+        Self { names, params, m, v, t: 0, lr }
+    }
+
+    fn zero_grad(&mut self) {
+        for p in &mut self.params {
+            let mut g = p.grad();
+            if g.defined() {
+                let _ = g.zero_();
+            }
+        }
+    }
+
+    /// Clips the global gradient norm to `clip`, then one Adam step (β 0.9/0.999).
+    fn step(&mut self, clip: f64) {
+        let (b1, b2, eps): (f64, f64, f64) = (0.9, 0.999, 1e-8);
+        tch::no_grad(|| {
+            let grads: Vec<Tensor> = self.params.iter().map(|p| p.grad()).collect();
+            let sq: f64 =
+                grads.iter().filter(|g| g.defined()).map(|g| g.square().sum(Kind::Double).double_value(&[])).sum();
+            let norm = sq.sqrt();
+            let scale = if clip > 0.0 && norm > clip { clip / (norm + 1e-6) } else { 1.0 };
+            self.t += 1;
+            let (c1, c2) = (1.0 - b1.powi(self.t as i32), 1.0 - b2.powi(self.t as i32));
+            for ((p, g), (m, v)) in self.params.iter_mut().zip(&grads).zip(self.m.iter_mut().zip(self.v.iter_mut())) {
+                if !g.defined() {
+                    continue;
+                }
+                let g = g * scale;
+                let _ = m.g_mul_scalar_(b1).g_add_(&(&g * (1.0 - b1)));
+                let _ = v.g_mul_scalar_(b2).g_add_(&(g.square() * (1.0 - b2)));
+                let upd = (&*m / c1) / ((&*v / c2).sqrt() + eps) * self.lr;
+                let _ = p.g_sub_(&upd);
+            }
+        });
+    }
+
+    fn save(&self, path: &Path) -> Result<(), ModelError> {
+        let mut named: Vec<(String, Tensor)> = Vec::with_capacity(2 * self.names.len() + 1);
+        for (n, (m, v)) in self.names.iter().zip(self.m.iter().zip(&self.v)) {
+            named.push((format!("m.{n}"), m.to_device(Device::Cpu)));
+            named.push((format!("v.{n}"), v.to_device(Device::Cpu)));
+        }
+        named.push(("t".into(), Tensor::from_slice(&[self.t])));
+        Tensor::write_safetensors(&named, path)?;
+        Ok(())
+    }
+
+    fn load(&mut self, path: &Path) -> Result<(), ModelError> {
+        let tensors = Tensor::read_safetensors(path).map_err(|e| ModelError::file(path, e.to_string()))?;
+        let map: std::collections::HashMap<String, Tensor> = tensors.into_iter().collect();
+        let get = |k: &str, like: &Tensor| -> Result<Tensor, ModelError> {
+            let t = map.get(k).ok_or_else(|| ModelError::file(path, format!("missing tensor '{k}'")))?;
+            if t.size() != like.size() {
+                return Err(ModelError::file(path, format!("tensor '{k}': expected shape {:?}", like.size())));
+            }
+            Ok(t.to_device(like.device()))
+        };
+        for i in 0..self.names.len() {
+            self.m[i] = get(&format!("m.{}", self.names[i]), &self.params[i])?;
+            self.v[i] = get(&format!("v.{}", self.names[i]), &self.params[i])?;
+        }
+        self.t =
+            map.get("t").map(|t| t.int64_value(&[0])).ok_or_else(|| ModelError::file(path, "missing tensor 't'"))?;
+        Ok(())
+    }
+}
+
+/// A training run in progress.
+pub struct Trainer {
+    pub cfg: TrainConfig,
+    pub model: LayoutModel,
+    pub dir: PathBuf,
+    /// Steps done.
+    pub step: u64,
+    adam: Adam,
+    data: TensorDataset,
+    triplets: Vec<RoomTriplets>,
+    /// Per data entry, the floor mask (floor-conditioned models only).
+    floors: Vec<Vec<u8>>,
+    config_text: String,
+}
+
+fn io(path: &Path) -> impl Fn(std::io::Error) -> ModelError + '_ {
+    move |e| ModelError::file(path, e.to_string())
+}
+
+impl Trainer {
+    /// Opens the run folder `dir` for the configuration in `config_path`: a new run,
+    /// or, with `resume`, the continuation of the checkpoint there (the configuration
+    /// must match the one it was trained with, except `train.steps`). A folder with a
+    /// checkpoint is never overwritten without `resume`.
+    pub fn open(config_path: &Path, dir: &Path, resume: bool, device: Device) -> Result<Self, ModelError> {
+        let text = std::fs::read_to_string(config_path).map_err(io(config_path))?;
+        let cfg = TrainConfig::from_toml(config_path, &text)?;
+        if cfg.train.threads > 0 {
+            tch::set_num_threads(cfg.train.threads as i32);
+        }
+        let ckpt = dir.join("checkpoint");
+        let old = dir.join("checkpoint.old");
+        if !ckpt.join(CARD_FILE).is_file() && old.join(CARD_FILE).is_file() {
+            // Killed between the two renames of a checkpoint swap.
+            std::fs::rename(&old, &ckpt).map_err(io(&old))?;
+        }
+        let has_ckpt = ckpt.join(CARD_FILE).is_file();
+        if has_ckpt && !resume {
+            return Err(ModelError::file(
+                dir,
+                "this run folder already holds a checkpoint: pass --resume to continue it, or choose another --out",
+            ));
+        }
+        let config_dir = config_path.parent().unwrap_or(Path::new("."));
+        let scenes = cfg.training_scenes(config_dir)?;
+        let refs: Vec<&Scene> = scenes.iter().collect();
+        let triplets: Vec<RoomTriplets> = scenes.iter().map(|s| extract(s, &cfg.triplets)).collect();
+        let (mut model, step) = if has_ckpt {
+            let m = LayoutModel::load(&ckpt, device)?;
+            let stored: TrainConfig = toml::from_str(&m.card.training)
+                .map_err(|e| ModelError::file(&ckpt.join(CARD_FILE), format!("field 'training': {e}")))?;
+            let comparable =
+                |c: &TrainConfig| TrainConfig { train: TrainParams { steps: 0, ..c.train.clone() }, ..c.clone() };
+            if comparable(&stored) != comparable(&cfg) {
+                return Err(ModelError::file(
+                    config_path,
+                    format!(
+                        "differs from the configuration the checkpoint in {} was trained with (only train.steps may change on --resume)",
+                        ckpt.display()
+                    ),
+                ));
+            }
+            let step = m.card.step;
+            (m, step)
+        } else {
+            let bounds = Bounds::from_scenes(refs.iter().copied(), cfg.data.rotations)
+                .ok_or_else(|| ModelError::Invalid("data: the training rooms hold no objects".into()))?;
+            tch::manual_seed(cfg.train.seed as i64);
+            (LayoutModel::new(&cfg.name, cfg.data.room, bounds, &cfg.model, device)?, 0)
+        };
+        model.card.training = text.clone();
+        model.card.feature_source = scenes[0].feature_source.clone();
+        let data = TensorDataset::from_scenes(&refs, model.layout, model.card.bounds.clone(), cfg.data.rotations)
+            .map_err(|e| ModelError::Invalid(format!("data: {e}")))?;
+        let floors = if model.floor_conditioned() {
+            let room = cfg.data.room;
+            scenes
+                .iter()
+                .flat_map(|s| {
+                    (0..data.turns as i32).map(move |k| {
+                        floor_mask(&if k == 0 { s.floor.clone() } else { rotate_quarter(s, k).floor }, room)
+                    })
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let mut adam = Adam::new(&model, cfg.train.lr);
+        if has_ckpt {
+            adam.load(&ckpt.join(OPTIMIZER_FILE))?;
+        }
+        std::fs::create_dir_all(dir).map_err(io(dir))?;
+        atomic_write(&dir.join(CONFIG_FILE), text.as_bytes())?;
+        let log = dir.join(LOG_FILE);
+        if has_ckpt {
+            truncate_log(&log, step)?;
+        } else if log.exists() {
+            std::fs::remove_file(&log).map_err(io(&log))?;
+        }
+        Ok(Self { cfg, model, dir: dir.to_path_buf(), step, adam, data, triplets, floors, config_text: text })
+    }
+
+    /// Number of training entries (rooms × rotations).
+    pub fn entries(&self) -> usize {
+        self.data.len()
+    }
+
+    /// One optimisation step; returns its numbers (not yet logged).
+    pub fn train_step(&mut self) -> StepLog {
+        let t0 = std::time::Instant::now();
+        let p = &self.cfg.train;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(p.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ self.step);
+        let n = self.data.len();
+        let idx: Vec<usize> = (0..p.batch).map(|_| rng.gen_range(0..n)).collect();
+        let device = self.model.device();
+        let steps = self.model.schedule.steps() as i64;
+        let t: Vec<i64> = (0..p.batch).map(|_| rng.gen_range(0..steps)).collect();
+        let t = Tensor::from_slice(&t).to_device(device);
+        let b = self.data.batch(&idx, device);
+        let noise = NoiseSource::new(rng.gen()).randn(&b.x.size(), device);
+        let xt = self.model.schedule.add_noise(&b.x, &noise, &t);
+        let floor = (!self.floors.is_empty())
+            .then(|| self.model.floor_tensor(&idx.iter().map(|&i| self.floors[i].clone()).collect::<Vec<_>>()));
+        let out = self.model.forward(&xt, &t, floor.as_ref());
+        let pred = self.model.prediction();
+        let target = self.model.schedule.target(&b.x, &noise, &t, pred);
+        let diffusion = (&out - &target).square().mean(Kind::Float);
+        // A fresh tensor: tch's `+=` is in place, and a shallow clone would alter `diffusion`.
+        let mut loss = &diffusion * 1.0;
+        let lc = &self.cfg.losses;
+        let mut parts = [0.0f64; 4];
+        if lc.any() || lc.collision > 0.0 {
+            let x0h = self.model.schedule.x0_from(&xt, &out, &t, pred);
+            if lc.any() {
+                let turns = self.data.turns;
+                let rooms: Vec<&RoomTriplets> = idx.iter().map(|&i| &self.triplets[i / turns]).collect();
+                let swap: Vec<bool> = idx.iter().map(|&i| (i % turns) % 2 == 1).collect();
+                let tb = TripletBatch::new(&rooms, &swap, self.model.layout.slots, device);
+                let l = relation_losses(&tb, &b.x, &x0h, &self.model.card.bounds, lc);
+                for (k, (lk, w)) in l.iter().zip(lc.weights()).enumerate() {
+                    if w > 0.0 {
+                        loss += lk * w;
+                        parts[k] = lk.double_value(&[]);
+                    }
+                }
+            }
+            if lc.collision > 0.0 {
+                let ab = Tensor::from_slice(&self.model.schedule.alphas_cumprod)
+                    .to_kind(Kind::Float)
+                    .to_device(device)
+                    .index_select(0, &t);
+                let c = box_collision_loss(&x0h, &b.mask, &ab, &self.model.card.bounds);
+                parts[3] = c.double_value(&[]);
+                loss += c * lc.collision;
+            }
+        }
+        let progress = self.step as f64 / p.steps.max(1) as f64;
+        let r = p.lr_final_ratio.clamp(0.0, 1.0);
+        self.adam.lr = p.lr * (r + (1.0 - r) * 0.5 * (1.0 + (std::f64::consts::PI * progress.min(1.0)).cos()));
+        self.adam.zero_grad();
+        loss.backward();
+        self.adam.step(p.grad_clip);
+        self.step += 1;
+        StepLog {
+            step: self.step,
+            loss: loss.double_value(&[]),
+            diffusion: diffusion.double_value(&[]),
+            o2r: parts[0],
+            o2o: parts[1],
+            c2c: parts[2],
+            collision: parts[3],
+            seconds: t0.elapsed().as_secs_f64(),
+            lr: self.adam.lr,
+        }
+    }
+
+    /// Writes the checkpoint (weights, card, optimizer state) and swaps it in.
+    pub fn checkpoint(&mut self) -> Result<(), ModelError> {
+        self.model.card.step = self.step;
+        self.model.card.training = self.config_text.clone();
+        let new = self.dir.join("checkpoint.new");
+        if new.exists() {
+            std::fs::remove_dir_all(&new).map_err(io(&new))?;
+        }
+        self.model.save(&new, false)?;
+        self.adam.save(&new.join(OPTIMIZER_FILE))?;
+        let cur = self.dir.join("checkpoint");
+        let old = self.dir.join("checkpoint.old");
+        if old.exists() {
+            std::fs::remove_dir_all(&old).map_err(io(&old))?;
+        }
+        if cur.exists() {
+            std::fs::rename(&cur, &old).map_err(io(&cur))?;
+        }
+        std::fs::rename(&new, &cur).map_err(io(&new))?;
+        if old.exists() {
+            std::fs::remove_dir_all(&old).map_err(io(&old))?;
+        }
+        Ok(())
+    }
+
+    /// Trains to `train.steps`, logging every step, checkpointing every
+    /// `checkpoint_every` steps and at the end, and redrawing the loss curve at each
+    /// checkpoint. `progress` sees every step's numbers.
+    pub fn run(&mut self, mut progress: impl FnMut(&StepLog)) -> Result<(), ModelError> {
+        let log_path = self.dir.join(LOG_FILE);
+        let mut log = std::fs::OpenOptions::new().create(true).append(true).open(&log_path).map_err(io(&log_path))?;
+        while self.step < self.cfg.train.steps {
+            let rec = self.train_step();
+            if !rec.loss.is_finite() {
+                return Err(ModelError::Invalid(format!(
+                    "step {}: the loss is not finite ({}); the last checkpoint is kept — lower train.lr",
+                    rec.step, rec.loss
+                )));
+            }
+            let line = serde_json::to_string(&rec).map_err(|e| ModelError::Invalid(e.to_string()))?;
+            writeln!(log, "{line}").map_err(io(&log_path))?;
+            progress(&rec);
+            if self.step.is_multiple_of(self.cfg.train.checkpoint_every) || self.step == self.cfg.train.steps {
+                log.flush().map_err(io(&log_path))?;
+                self.checkpoint()?;
+                write_curve(&self.dir)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Reads `log.jsonl`; lines that do not parse (a line cut by a kill) are skipped.
+pub fn read_log(path: &Path) -> Result<Vec<StepLog>, ModelError> {
+    if !path.exists() {
+        return Ok(Vec::new());
+    }
+    let text = std::fs::read_to_string(path).map_err(io(path))?;
+    Ok(text.lines().filter_map(|l| serde_json::from_str(l).ok()).collect())
+}
+
+/// Keeps only the log lines of steps up to `step` (atomically).
+fn truncate_log(path: &Path, step: u64) -> Result<(), ModelError> {
+    let kept: Vec<String> =
+        read_log(path)?.into_iter().filter(|r| r.step <= step).filter_map(|r| serde_json::to_string(&r).ok()).collect();
+    let mut text = kept.join("\n");
+    if !text.is_empty() {
+        text.push('\n');
+    }
+    atomic_write(path, text.as_bytes())?;
+    Ok(())
+}
+
+/// Exponential moving average of `(step, value)` points (smoothing 0.98 per step).
+fn ema(points: impl Iterator<Item = (f64, f64)>) -> Vec<(f64, f64)> {
+    let mut acc: Option<f64> = None;
+    points
+        .map(|(x, y)| {
+            let a = acc.map_or(y, |a| 0.98 * a + 0.02 * y);
+            acc = Some(a);
+            (x, a)
+        })
+        .collect()
+}
+
+/// Draws `loss.png` from the run's `log.jsonl`: the diffusion loss and every
+/// active triplet/collision loss (unweighted), smoothed, on a log scale.
+pub fn write_curve(dir: &Path) -> Result<(), ModelError> {
+    let log = read_log(&dir.join(LOG_FILE))?;
+    let mut series = Vec::new();
+    type Get = fn(&StepLog) -> f64;
+    let parts: [(&str, Get); 5] = [
+        ("diffusion", |r| r.diffusion),
+        ("O2R", |r| r.o2r),
+        ("O2O", |r| r.o2o),
+        ("C2C", |r| r.c2c),
+        ("collision", |r| r.collision),
+    ];
+    for (i, (name, get)) in parts.iter().enumerate() {
+        if log.iter().any(|r| get(r) > 0.0) {
+            series.push(Series {
+                label: name.to_string(),
+                color: PALETTE[i],
+                points: ema(log.iter().map(|r| (r.step as f64, get(r)))),
+            });
+        }
+    }
+    let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let plot = LinePlot {
+        title: format!("{name}: training losses (EMA 0.98, unweighted)"),
+        x_label: "step".into(),
+        y_label: "loss".into(),
+        series,
+        log_y: true,
+    };
+    let img = plot.render(720, 420);
+    let mut bytes = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+        .map_err(|e| ModelError::Invalid(e.to_string()))?;
+    atomic_write(&dir.join(super::train::CURVE_FILE), &bytes)?;
+    Ok(())
+}

@@ -1,0 +1,226 @@
+//! Training, checkpoints, resume and the four generation tasks on tiny configs.
+
+use hierrel_model::generate::{generate, Request, SamplerChoice, Task};
+use hierrel_model::model::{LayoutModel, ModelError};
+use hierrel_model::train::{read_log, TrainConfig, Trainer};
+use hierrel_scene::{FloorPlan, RoomType};
+use std::path::{Path, PathBuf};
+use tch::Device;
+
+fn tiny(name: &str, steps: u64, floor: bool, extra: &str) -> String {
+    format!(
+        r#"
+name = "{name}"
+[data]
+room = "bedroom"
+synth_count = 24
+synth_seed = 3
+[model]
+floor_conditioned = {floor}
+diffusion_steps = 50
+[model.denoiser]
+part_dim = 16
+base = 16
+mults = [1]
+blocks = 1
+heads = 2
+embed = 16
+groups = 4
+[train]
+steps = {steps}
+batch = 4
+lr = 1e-3
+seed = 7
+checkpoint_every = 2
+threads = 1
+[losses]
+o2r = 0.025
+o2o = 0.05
+c2c = 0.04
+res = 16
+{extra}
+"#
+    )
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("hierrel-train-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("tmp");
+    d
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).expect("write");
+    p
+}
+
+fn weights(m: &LayoutModel) -> Vec<f32> {
+    let mut v: Vec<(String, tch::Tensor)> = m.vs.variables().into_iter().collect();
+    v.sort_by(|a, b| a.0.cmp(&b.0));
+    v.iter().flat_map(|(_, t)| Vec::<f32>::try_from(t.flatten(0, -1)).expect("values")).collect()
+}
+
+#[test]
+fn interrupted_training_resumes_to_the_same_weights_and_log() {
+    let d = tmp("resume");
+    let full = write(&d, "full.toml", &tiny("t", 6, false, ""));
+    let mut a = Trainer::open(&full, &d.join("a"), false, Device::Cpu).expect("open a");
+    a.run(|_| {}).expect("run a");
+    // Run b: killed while step 3 is being reported (checkpoint at 2; step 3 logged
+    // but lost), then resumed.
+    let mut b = Trainer::open(&full, &d.join("b"), false, Device::Cpu).expect("open b");
+    let killed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        b.run(|r| {
+            assert!(r.loss.is_finite() && r.diffusion > 0.0 && r.o2r > 0.0 && r.o2o > 0.0 && r.c2c > 0.0, "{r:?}");
+            assert!(r.loss > r.diffusion, "the weighted triplet losses are part of the total: {r:?}");
+            if r.step == 3 {
+                panic!("killed");
+            }
+        })
+    }));
+    assert!(killed.is_err());
+    assert_eq!(read_log(&d.join("b/log.jsonl")).expect("log").len(), 3);
+    drop(b);
+    // A folder with a checkpoint is not overwritten without --resume.
+    let e = Trainer::open(&full, &d.join("b"), false, Device::Cpu).err().expect("refused");
+    assert!(e.to_string().contains("--resume"), "{e}");
+    // A changed configuration is refused on resume.
+    let other = write(&d, "other.toml", &tiny("t", 6, false, "").replace("lr = 1e-3", "lr = 5e-4"));
+    let e = Trainer::open(&other, &d.join("b"), true, Device::Cpu).err().expect("refused");
+    assert!(e.to_string().contains("differs"), "{e}");
+    let mut b = Trainer::open(&full, &d.join("b"), true, Device::Cpu).expect("resume b");
+    assert_eq!(b.step, 2);
+    b.run(|_| {}).expect("run b");
+    assert_eq!(weights(&a.model), weights(&b.model), "resumed weights differ from the uninterrupted run");
+    let (la, lb) = (read_log(&d.join("a/log.jsonl")).expect("log"), read_log(&d.join("b/log.jsonl")).expect("log"));
+    assert_eq!(la.iter().map(|r| r.step).collect::<Vec<_>>(), (1..=6).collect::<Vec<_>>());
+    assert_eq!(lb.iter().map(|r| r.step).collect::<Vec<_>>(), (1..=6).collect::<Vec<_>>());
+    for (x, y) in la.iter().zip(&lb) {
+        assert_eq!(x.loss, y.loss, "step {}", x.step);
+    }
+    assert!(d.join("a/loss.png").is_file());
+    // The checkpoint loads as a model (run folder or checkpoint folder) with its card.
+    let m = LayoutModel::load(&d.join("a"), Device::Cpu).expect("load");
+    assert_eq!(m.card.step, 6);
+    assert_eq!(weights(&m), weights(&a.model));
+    // Float16 packing loads back within half precision.
+    m.save(&d.join("packed"), true).expect("pack");
+    let p = LayoutModel::load(&d.join("packed"), Device::Cpu).expect("load packed");
+    let err = weights(&p).iter().zip(weights(&m)).map(|(x, y)| (x - y).abs() / (1.0 + y.abs())).fold(0.0, f32::max);
+    assert!(err < 1e-3, "{err}");
+}
+
+#[test]
+fn bad_configurations_and_model_folders_are_named() {
+    let d = tmp("bad");
+    let cases = [
+        (tiny("t", 2, false, "").replace("lr = 1e-3", "lr = -1"), "train.lr"),
+        (tiny("t", 2, false, "").replace("batch = 4", "batch = 0"), "train.batch"),
+        (tiny("t", 2, false, "").replace("room = \"bedroom\"", "room = \"kitchen\""), "kitchen"),
+        (tiny("t", 2, false, "bogus = 1"), "bogus"),
+        (tiny("t", 2, false, "form = \"l2\""), "form"),
+    ];
+    for (text, needle) in cases {
+        let p = write(&d, "bad.toml", &text);
+        let e = TrainConfig::load(&p).err().unwrap_or_else(|| panic!("accepted: {needle}"));
+        let msg = e.to_string();
+        assert!(msg.contains("bad.toml") && msg.contains(needle), "{needle}: {msg}");
+    }
+    let e = LayoutModel::load(&d, Device::Cpu).err().expect("not a model");
+    assert!(e.to_string().contains("model.json"), "{e}");
+    std::fs::create_dir_all(d.join("m")).expect("dir");
+    std::fs::write(d.join("m/model.json"), "{\"format\": \"hierrel.model\"}").expect("write");
+    let e = LayoutModel::load(&d.join("m"), Device::Cpu).err().expect("bad card");
+    assert!(matches!(e, ModelError::File { .. }) && e.to_string().contains("model.json"), "{e}");
+}
+
+fn trained(d: &Path, name: &str, floor: bool) -> LayoutModel {
+    let cfg = write(d, &format!("{name}.toml"), &tiny(name, 4, floor, "iou = \"exact\"\ncollision = 0.1"));
+    let mut t = Trainer::open(&cfg, &d.join(name), false, Device::Cpu).expect("open");
+    t.run(|r| assert!(r.collision >= 0.0)).expect("run");
+    LayoutModel::load(&d.join(name), Device::Cpu).expect("load")
+}
+
+#[test]
+fn the_four_tasks() {
+    let d = tmp("tasks");
+    let m = trained(&d, "u", false);
+    let req = Request { count: 3, seed: 11, sampler: SamplerChoice::Ddim { steps: 8 }, ..Default::default() };
+    let a = generate(&m, &req, |_, _| {}).expect("generate");
+    assert_eq!(a.len(), 3);
+    for s in &a {
+        assert_eq!(s.room_type, RoomType::Bedroom);
+        assert!(s.objects.len() <= 12);
+        s.validate().expect("valid scene");
+    }
+    // Deterministic by seed, and room i does not depend on the batch it was drawn in.
+    let b = generate(&m, &Request { batch: 1, ..req.clone() }, |_, _| {}).expect("generate");
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(x.objects.len(), y.objects.len());
+        for (o, p) in x.objects.iter().zip(&y.objects) {
+            assert_eq!(o.class, p.class);
+            assert!((o.position[0] - p.position[0]).abs() < 1e-4);
+        }
+    }
+    let later = generate(&m, &Request { count: 1, seed: 12, ..req.clone() }, |_, _| {}).expect("generate");
+    assert_eq!(later[0].objects.len(), a[1].objects.len());
+    let ddpm = generate(&m, &Request { count: 1, sampler: SamplerChoice::Ddpm, ..req.clone() }, |_, _| {});
+    assert_eq!(ddpm.expect("ddpm").len(), 1);
+    // Rearrangement keeps classes, sizes and features and the object count.
+    let given = hierrel_data::synth::synthesize(
+        &hierrel_data::synth::SynthConfig { room: RoomType::Bedroom, count: 1, seed: 9, test_fraction: 0.0 },
+        &hierrel_data::future::shipped_extent_table().expect("table"),
+    )
+    .expect("synth")
+    .scenes
+    .remove(0);
+    let r = generate(&m, &Request { task: Task::Rearrange(given.objects.clone()), ..req.clone() }, |_, _| {})
+        .expect("rearrange");
+    for s in &r {
+        assert_eq!(s.objects.len(), given.objects.len());
+        for (o, g) in s.objects.iter().zip(&given.objects) {
+            assert_eq!((&o.class, o.size, o.feature), (&g.class, g.size, g.feature));
+        }
+    }
+    // Completion keeps the given objects exactly and may add more.
+    let keep: Vec<_> = given.objects.iter().take(2).cloned().collect();
+    let c = generate(&m, &Request { task: Task::Complete(keep.clone()), ..req.clone() }, |_, _| {}).expect("complete");
+    for s in &c {
+        assert_eq!(&s.objects[..2], &keep[..]);
+    }
+    // Errors: no objects, too many, unknown class, floor for an unconditional model.
+    let bad = |task: Task, floors: Vec<FloorPlan>| {
+        generate(&m, &Request { task, floors, ..req.clone() }, |_, _| {}).expect_err("refused").to_string()
+    };
+    assert!(bad(Task::Complete(vec![]), vec![]).contains("at least one"));
+    assert!(bad(Task::Rearrange(vec![given.objects[0].clone(); 13]), vec![]).contains("at most 12"));
+    let mut odd = given.objects[0].clone();
+    odd.class = "piano".into();
+    assert!(bad(Task::Complete(vec![odd]), vec![]).contains("piano"));
+    assert!(bad(Task::Unconditional, vec![given.floor.clone()]).contains("unconditional"));
+    // Floor-conditioned: requires a floor, uses it as the room's floor (an L works).
+    let f = trained(&d, "f", true);
+    assert!(generate(&f, &req, |_, _| {}).expect_err("needs floor").to_string().contains("floor-conditioned"));
+    let l = FloorPlan::from_polygon(&[
+        glam::DVec2::new(-2.0, -2.0),
+        glam::DVec2::new(2.0, -2.0),
+        glam::DVec2::new(2.0, 0.0),
+        glam::DVec2::new(0.0, 0.0),
+        glam::DVec2::new(0.0, 2.0),
+        glam::DVec2::new(-2.0, 2.0),
+    ]);
+    let g = generate(&f, &Request { floors: vec![l.clone(), given.floor.clone()], ..req.clone() }, |_, _| {})
+        .expect("floor-conditioned");
+    assert_eq!(g[0].floor, l);
+    assert_eq!(g[1].floor, given.floor);
+    assert_eq!(g[2].floor, l);
+    let far = FloorPlan::from_polygon(&[
+        glam::DVec2::new(40.0, 40.0),
+        glam::DVec2::new(44.0, 40.0),
+        glam::DVec2::new(44.0, 44.0),
+    ]);
+    let e = generate(&f, &Request { floors: vec![far], ..req }, |_, _| {}).expect_err("off-grid floor");
+    assert!(e.to_string().contains("centred"), "{e}");
+}
