@@ -9,6 +9,7 @@ use hierrel_scene::RoomType;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 
+mod eval_cmds;
 mod model_cmds;
 
 #[derive(Parser)]
@@ -40,6 +41,10 @@ enum Cmd {
     /// Generate rooms with a trained model (unconditional, floor-conditioned,
     /// rearrangement with --objects, completion with --keep).
     Generate(model_cmds::GenerateArgs),
+    /// Score generated rooms against a reference set with every metric of the paper.
+    Eval(eval_cmds::EvalArgs),
+    /// Backbone features of PNG images (as used by FID/KID/SCA), to a .npy file.
+    Features(eval_cmds::FeaturesArgs),
     /// Trained models: inspect, pack a training run for shipping.
     #[command(subcommand)]
     Model(model_cmds::ModelCmd),
@@ -485,6 +490,8 @@ fn run(cli: Cli) -> Result<()> {
         Cmd::Train(a) => model_cmds::train(a)?,
         Cmd::Generate(a) => model_cmds::generate_cmd(a)?,
         Cmd::Model(c) => model_cmds::model_cmd(c)?,
+        Cmd::Eval(a) => eval_cmds::eval(a)?,
+        Cmd::Features(a) => eval_cmds::features(a)?,
         Cmd::Library(LibraryCmd::Build { out }) => {
             let t = std::time::Instant::now();
             let index = hierrel_mesh::library::build_procedural(&out).map_err(anyhow::Error::msg)?;

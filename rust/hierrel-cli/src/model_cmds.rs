@@ -55,6 +55,9 @@ pub struct GenerateArgs {
     /// DDIM steps.
     #[arg(long, default_value_t = 50)]
     steps: usize,
+    /// DDIM η: 0 deterministic, 1 ancestral on the respaced schedule.
+    #[arg(long, default_value_t = 0.0)]
+    eta: f64,
     /// Rooms sampled together.
     #[arg(long, default_value_t = 64)]
     batch: usize,
@@ -169,7 +172,7 @@ pub fn generate_cmd(a: GenerateArgs) -> Result<()> {
     }
     let sampler = match a.sampler.as_str() {
         "ddpm" => SamplerChoice::Ddpm,
-        "ddim" => SamplerChoice::Ddim { steps: a.steps.max(1) },
+        "ddim" => SamplerChoice::Ddim { steps: a.steps.max(1), eta: a.eta },
         other => bail!("--sampler: expected 'ddpm' or 'ddim', found '{other}'"),
     };
     let floors: Vec<Scene> = match &a.floor {
@@ -228,7 +231,7 @@ pub fn generate_cmd(a: GenerateArgs) -> Result<()> {
         model.card.name,
         match sampler {
             SamplerChoice::Ddpm => format!("DDPM-{}", model.schedule.steps()),
-            SamplerChoice::Ddim { steps } => format!("DDIM-{steps}"),
+            SamplerChoice::Ddim { steps, eta } => format!("DDIM-{steps} (η {eta})"),
         },
         dt,
         dt / scenes.len().max(1) as f64,

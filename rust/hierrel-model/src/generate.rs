@@ -20,12 +20,13 @@ use hierrel_scene::{FeatureSource, FloorPlan, Scene, SceneObject};
 use tch::{Kind, Tensor};
 
 /// Which sampler to run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum SamplerChoice {
     /// Ancestral DDPM over every step (the paper's).
     Ddpm,
-    /// Deterministic DDIM over `steps` steps.
-    Ddim { steps: usize },
+    /// DDIM over `steps` steps; `eta` 0 is deterministic, 1 is ancestral sampling on
+    /// the respaced schedule.
+    Ddim { steps: usize, eta: f64 },
 }
 
 impl std::str::FromStr for SamplerChoice {
@@ -34,9 +35,9 @@ impl std::str::FromStr for SamplerChoice {
     fn from_str(s: &str) -> Result<Self, String> {
         match s {
             "ddpm" => Ok(Self::Ddpm),
-            "ddim" => Ok(Self::Ddim { steps: 50 }),
+            "ddim" => Ok(Self::Ddim { steps: 50, eta: 0.0 }),
             _ => match s.strip_prefix("ddim:").and_then(|k| k.parse().ok()) {
-                Some(k) if k > 0 => Ok(Self::Ddim { steps: k }),
+                Some(k) if k > 0 => Ok(Self::Ddim { steps: k, eta: 0.0 }),
                 _ => Err(format!("unknown sampler '{s}': expected ddpm, ddim or ddim:STEPS")),
             },
         }
@@ -74,7 +75,7 @@ impl Default for Request {
         Self {
             count: 1,
             seed: 0,
-            sampler: SamplerChoice::Ddim { steps: 50 },
+            sampler: SamplerChoice::Ddim { steps: 50, eta: 0.0 },
             floors: Vec::new(),
             task: Task::Unconditional,
             batch: 64,
@@ -190,7 +191,7 @@ pub fn generate(
     let known = known_rows(model, &req.task)?;
     let sampler: Box<dyn Sampler> = match req.sampler {
         SamplerChoice::Ddpm => Box::new(Ddpm),
-        SamplerChoice::Ddim { steps } => Box::new(Ddim { steps, eta: 0.0 }),
+        SamplerChoice::Ddim { steps, eta } => Box::new(Ddim { steps, eta }),
     };
     let device = model.device();
     let (s, d) = (lay.slots as i64, lay.dim() as i64);

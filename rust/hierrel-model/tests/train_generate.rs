@@ -147,7 +147,7 @@ fn trained(d: &Path, name: &str, floor: bool) -> LayoutModel {
 fn the_four_tasks() {
     let d = tmp("tasks");
     let m = trained(&d, "u", false);
-    let req = Request { count: 3, seed: 11, sampler: SamplerChoice::Ddim { steps: 8 }, ..Default::default() };
+    let req = Request { count: 3, seed: 11, sampler: SamplerChoice::Ddim { steps: 8, eta: 0.0 }, ..Default::default() };
     let a = generate(&m, &req, |_, _| {}).expect("generate");
     assert_eq!(a.len(), 3);
     for s in &a {

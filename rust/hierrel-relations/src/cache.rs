@@ -2,7 +2,7 @@
 //! invalidated when the data (hash of `scenes.json`) or the parameters change.
 
 use crate::{extract, RoomTriplets, TripletConfig};
-use hierrel_scene::io::{atomic_write, scene_set_from_json, IoError, SCENE_SET_FILE};
+use hierrel_scene::io::{atomic_write, fnv1a64, scene_set_from_json, IoError, SCENE_SET_FILE};
 use hierrel_scene::Scene;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -31,16 +31,6 @@ pub enum CacheStatus {
     Built,
     /// A cache existed but was stale (other data, parameters or version).
     Rebuilt,
-}
-
-/// FNV-1a, 64 bits: stable across platforms and Rust versions.
-pub fn fnv1a64(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in bytes {
-        h ^= *b as u64;
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
-    h
 }
 
 /// Extracts the triplets of every room.

@@ -37,6 +37,16 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> IoError + '_ {
     move |source| IoError::Io { path: path.to_path_buf(), source }
 }
 
+/// FNV-1a, 64 bits: stable across platforms and Rust versions.
+pub fn fnv1a64(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= *b as u64;
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
 /// Writes `bytes` to `path` atomically: a temporary file in the same folder, synced,
 /// then renamed over the target, so readers never see a partial file.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<(), IoError> {

@@ -8,6 +8,7 @@
 pub mod classes;
 pub mod geometry;
 pub mod io;
+pub mod metrics;
 pub mod plot;
 pub mod render;
 pub mod scene;

@@ -1,0 +1,167 @@
+//! `hierrel eval` and `hierrel features`.
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use hierrel_eval::backbone::Backbone;
+use hierrel_eval::report::{self, EvalOptions};
+use hierrel_scene::io as sio;
+use hierrel_scene::Split;
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct EvalArgs {
+    /// Generated rooms: a scene file, scene-set file or folder.
+    #[arg(long)]
+    generated: PathBuf,
+    /// Reference rooms (a data set); its non-test rooms unless --reference-split says otherwise.
+    #[arg(long)]
+    reference: PathBuf,
+    /// Which reference rooms: train (every non-test room, the paper's train+val), test or all.
+    #[arg(long, default_value = "train")]
+    reference_split: String,
+    /// Report R_out (floor-conditioned generation).
+    #[arg(long)]
+    floor_conditioned: bool,
+    /// Output folder: metrics.json, metrics.md, kde.png, angles.png, sheet.png.
+    #[arg(long)]
+    out: PathBuf,
+    /// Feature backbone: efficientnet-lite0 or torchscript:FILE[@SIZE].
+    #[arg(long, default_value = "efficientnet-lite0")]
+    backbone: String,
+    /// Weights of the EfficientNet-Lite0 backbone (default: the converted file from setup).
+    #[arg(long)]
+    weights: Option<PathBuf>,
+    /// Only the geometric metrics (no renders or backbone).
+    #[arg(long)]
+    geometric_only: bool,
+    #[arg(long, default_value_t = 10)]
+    sca_runs: usize,
+    #[arg(long, default_value_t = 100)]
+    kid_subsets: usize,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Use the CPU even when a GPU is visible.
+    #[arg(long)]
+    cpu: bool,
+    /// Do not cache the reference features (in <reference>/.hierrel-cache/).
+    #[arg(long)]
+    no_cache: bool,
+}
+
+#[derive(Args)]
+pub struct FeaturesArgs {
+    /// PNG images (all the same size) or folders of them.
+    images: Vec<PathBuf>,
+    /// The .npy file to write (`[N, D]` float32, in the order the images were listed/sorted).
+    #[arg(long)]
+    out: PathBuf,
+    #[arg(long, default_value = "efficientnet-lite0")]
+    backbone: String,
+    #[arg(long)]
+    weights: Option<PathBuf>,
+}
+
+fn device(cpu: bool) -> tch::Device {
+    if cpu {
+        tch::Device::Cpu
+    } else {
+        tch::Device::cuda_if_available()
+    }
+}
+
+pub fn eval(a: EvalArgs) -> Result<()> {
+    let generated = sio::load_scenes(&a.generated)?;
+    let all_ref = sio::load_scenes(&a.reference)?;
+    let reference: Vec<_> = match a.reference_split.as_str() {
+        "train" => all_ref.into_iter().filter(|s| s.split != Some(Split::Test)).collect(),
+        "test" => all_ref.into_iter().filter(|s| s.split == Some(Split::Test)).collect(),
+        "all" => all_ref,
+        other => bail!("--reference-split: expected train, test or all, found '{other}'"),
+    };
+    if generated.is_empty() {
+        bail!("{}: no generated rooms", a.generated.display());
+    }
+    if reference.is_empty() {
+        bail!("{}: no reference rooms in split '{}'", a.reference.display(), a.reference_split);
+    }
+    let room = reference[0].room_type;
+    if let Some(s) = generated.iter().find(|s| s.room_type != room) {
+        bail!("{}: room '{}' is a {}, the reference rooms are {room}", a.generated.display(), s.id, s.room_type);
+    }
+    let dev = device(a.cpu);
+    let backbone = if a.geometric_only { None } else { Some(Backbone::open(&a.backbone, a.weights.as_deref(), dev)?) };
+    let opts = EvalOptions {
+        floor_conditioned: a.floor_conditioned,
+        sca_runs: a.sca_runs,
+        kid_subsets: a.kid_subsets,
+        seed: a.seed,
+        device: dev,
+        geometric_only: a.geometric_only,
+        feature_cache: (!a.no_cache).then(|| {
+            let dir = if a.reference.is_dir() {
+                a.reference.clone()
+            } else {
+                a.reference.parent().unwrap_or(std::path::Path::new(".")).to_path_buf()
+            };
+            dir.join(".hierrel-cache")
+        }),
+        ..Default::default()
+    };
+    let pb = crate::progress(1, "features");
+    let (r, d) = report::evaluate(&generated, &reference, backbone.as_ref(), &opts, |stage, done, total| {
+        pb.set_message(stage.to_string());
+        pb.set_length(total as u64);
+        pb.set_position(done as u64);
+    })?;
+    pb.finish_and_clear();
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    report::write(&a.out, &r, &d, &generated, &reference)?;
+    print!("{}", report::markdown(&r));
+    println!("-> {}", a.out.display());
+    Ok(())
+}
+
+pub fn features(a: FeaturesArgs) -> Result<()> {
+    let mut files = Vec::new();
+    for p in &a.images {
+        if p.is_dir() {
+            let mut v: Vec<PathBuf> = std::fs::read_dir(p)
+                .with_context(|| format!("reading {}", p.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.extension().is_some_and(|e| e == "png"))
+                .collect();
+            v.sort();
+            files.extend(v);
+        } else {
+            files.push(p.clone());
+        }
+    }
+    if files.is_empty() {
+        bail!("no PNG images given");
+    }
+    let mut imgs = Vec::with_capacity(files.len());
+    for f in &files {
+        let img = image::open(f).with_context(|| format!("{}: not a readable image", f.display()))?.to_rgb8();
+        if let Some(first) = imgs.first() {
+            let first: &image::RgbImage = first;
+            if first.dimensions() != img.dimensions() {
+                bail!(
+                    "{}: {:?} pixels, expected {:?} like the first image",
+                    f.display(),
+                    img.dimensions(),
+                    first.dimensions()
+                );
+            }
+        }
+        imgs.push(img);
+    }
+    let dev = tch::Device::Cpu;
+    let bb = Backbone::open(&a.backbone, a.weights.as_deref(), dev)?;
+    let f = bb.features(&imgs, dev, 32)?.to_kind(tch::Kind::Float).contiguous();
+    let (n, d) = (f.size()[0] as usize, f.size()[1] as usize);
+    let v: Vec<f32> = Vec::<f32>::try_from(f.flatten(0, -1))?;
+    let npy = hierrel_data::npz::write_npy(&hierrel_data::npz::NpyArray::f32(vec![n, d], v));
+    sio::atomic_write(&a.out, &npy)?;
+    println!("{n} images × {d} features ({}) -> {}", bb.name(), a.out.display());
+    Ok(())
+}

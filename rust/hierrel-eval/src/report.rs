@@ -1,0 +1,375 @@
+//! The whole evaluation of a generated set against a reference set, and its
+//! written report: `metrics.json`, `metrics.md`, `kde.png` (pair-distance KDEs,
+//! generated vs reference, per frequent pair), `angles.png` (orientation
+//! distributions of the classes in frequent pairs), and `sheet.png` (generated
+//! rooms with colliding objects outlined red and out-of-floor objects orange).
+
+use crate::backbone::{Backbone, BackboneError};
+use crate::image_metrics::{fid, kid, sca};
+use hierrel_scene::io::atomic_write;
+use hierrel_scene::metrics::{self, PairStats, DISTANCE_MAX};
+use hierrel_scene::plot::{LinePlot, Series, PALETTE};
+use hierrel_scene::render::{contact_sheet, render_fid, render_view, ViewOptions};
+use hierrel_scene::{RoomType, Scene};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::time::Instant;
+use tch::Device;
+
+/// Evaluation settings.
+#[derive(Debug, Clone)]
+pub struct EvalOptions {
+    /// Report R_out (floor-conditioned generation).
+    pub floor_conditioned: bool,
+    pub sca_runs: usize,
+    pub kid_subsets: usize,
+    pub kid_subset_size: usize,
+    pub seed: u64,
+    pub device: Device,
+    pub batch: usize,
+    /// Skip the image metrics (no backbone needed).
+    pub geometric_only: bool,
+    /// A folder where the reference set's features are cached (keyed by a hash of
+    /// the reference rooms and the backbone's name), so scoring many generated sets
+    /// against one data set renders and embeds the reference once.
+    pub feature_cache: Option<std::path::PathBuf>,
+}
+
+impl Default for EvalOptions {
+    fn default() -> Self {
+        Self {
+            floor_conditioned: false,
+            sca_runs: 10,
+            kid_subsets: 100,
+            kid_subset_size: 1000,
+            seed: 0,
+            device: Device::Cpu,
+            batch: 64,
+            geometric_only: false,
+            feature_cache: None,
+        }
+    }
+}
+
+/// One frequent pair's row.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PairRow {
+    pub a: String,
+    pub b: String,
+    pub expected_reference: f64,
+    pub expected_generated: f64,
+}
+
+/// Seconds per stage.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Timings {
+    pub render: f64,
+    pub features: f64,
+    pub image_metrics: f64,
+    pub geometric_metrics: f64,
+}
+
+/// Every number of one evaluation (`metrics.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EvalReport {
+    pub room: RoomType,
+    pub n_generated: usize,
+    pub n_reference: usize,
+    pub backbone: Option<String>,
+    pub fid: Option<f64>,
+    /// KID × 1000.
+    pub kid_x1000: Option<f64>,
+    pub sca: Option<f64>,
+    /// CKL × 100.
+    pub ckl_x100: f64,
+    pub col_obj: f64,
+    pub col_scene: f64,
+    pub r_out: Option<f64>,
+    pub d_obj: f64,
+    pub objects_per_room_generated: f64,
+    pub objects_per_room_reference: f64,
+    pub pairs: Vec<PairRow>,
+    pub timings: Timings,
+}
+
+/// What the report pictures need beyond the numbers.
+pub struct EvalDetails {
+    pub pairs: Vec<PairStats>,
+    pub colliding: Vec<Vec<usize>>,
+    pub out_of_floor: Vec<Vec<usize>>,
+}
+
+/// Scores `generated` against `reference`. `progress(stage, done, total)`.
+pub fn evaluate(
+    generated: &[Scene],
+    reference: &[Scene],
+    backbone: Option<&Backbone>,
+    opts: &EvalOptions,
+    mut progress: impl FnMut(&str, usize, usize),
+) -> Result<(EvalReport, EvalDetails), BackboneError> {
+    let room = reference.first().or(generated.first()).map_or(RoomType::Bedroom, |s| s.room_type);
+    let mut timings = Timings::default();
+    let (mut f, mut k, mut s) = (None, None, None);
+    if let (Some(bb), false) = (backbone, opts.geometric_only) {
+        let cache = opts.feature_cache.as_ref().map(|dir| {
+            let mut key = bb.name().into_bytes();
+            for sc in reference {
+                key.extend(serde_json::to_vec(&(&sc.id, &sc.objects)).unwrap_or_default());
+            }
+            dir.join(format!("features-{:016x}.npy", hierrel_scene::io::fnv1a64(&key)))
+        });
+        let cached = cache.as_ref().and_then(|p| read_features(p));
+        let t0 = Instant::now();
+        let render = |set: &[Scene]| set.iter().map(|s| render_fid(s, 256)).collect::<Vec<_>>();
+        let gi = render(generated);
+        let ri = if cached.is_some() { Vec::new() } else { render(reference) };
+        timings.render = t0.elapsed().as_secs_f64();
+        let t0 = Instant::now();
+        let total = gi.len() + ri.len();
+        let mut feats = Vec::new();
+        let mut done = 0;
+        for imgs in [&gi, &ri] {
+            if imgs.is_empty() {
+                continue;
+            }
+            let mut parts = Vec::new();
+            for chunk in imgs.chunks(opts.batch.max(1) * 4) {
+                parts.push(bb.features(chunk, opts.device, opts.batch)?);
+                done += chunk.len();
+                progress("features", done, total);
+            }
+            feats.push(tch::Tensor::cat(&parts, 0));
+        }
+        match cached {
+            Some(c) => feats.push(c),
+            None => {
+                if let Some(p) = &cache {
+                    // A failed cache write only costs time next run.
+                    let _ = write_features(p, &feats[1]);
+                }
+            }
+        }
+        timings.features = t0.elapsed().as_secs_f64();
+        let t0 = Instant::now();
+        progress("FID/KID/SCA", 0, 1);
+        f = Some(fid(&feats[0], &feats[1]));
+        k = Some(kid(&feats[0], &feats[1], opts.kid_subsets, opts.kid_subset_size, opts.seed) * 1000.0);
+        s = Some(sca(&feats[1], &feats[0], opts.sca_runs, opts.seed));
+        progress("FID/KID/SCA", 1, 1);
+        timings.image_metrics = t0.elapsed().as_secs_f64();
+    }
+    let t0 = Instant::now();
+    let col = metrics::collisions(generated);
+    let (r_out, out_of_floor) = metrics::out_of_floor(generated);
+    let (d_obj, pairs) = metrics::d_obj(generated, reference, room);
+    let ckl = metrics::ckl(generated, reference, room) * 100.0;
+    timings.geometric_metrics = t0.elapsed().as_secs_f64();
+    let per_room = |v: &[Scene]| v.iter().map(|s| s.objects.len()).sum::<usize>() as f64 / v.len().max(1) as f64;
+    let report = EvalReport {
+        room,
+        n_generated: generated.len(),
+        n_reference: reference.len(),
+        backbone: backbone.filter(|_| !opts.geometric_only).map(|b| b.name()),
+        fid: f,
+        kid_x1000: k,
+        sca: s,
+        ckl_x100: ckl,
+        col_obj: col.col_obj,
+        col_scene: col.col_scene,
+        r_out: opts.floor_conditioned.then_some(r_out),
+        d_obj,
+        objects_per_room_generated: per_room(generated),
+        objects_per_room_reference: per_room(reference),
+        pairs: pairs
+            .iter()
+            .map(|p| PairRow {
+                a: p.pair.0.clone(),
+                b: p.pair.1.clone(),
+                expected_reference: p.expected_reference,
+                expected_generated: p.expected_generated,
+            })
+            .collect(),
+        timings,
+    };
+    Ok((report, EvalDetails { pairs, colliding: col.colliding, out_of_floor }))
+}
+
+fn read_features(path: &Path) -> Option<tch::Tensor> {
+    let bytes = std::fs::read(path).ok()?;
+    let a = hierrel_data::npz::parse_npy(&bytes, &path.display().to_string()).ok()?;
+    let v = a.to_f32().ok()?;
+    let shape: Vec<i64> = a.shape.iter().map(|d| *d as i64).collect();
+    (shape.len() == 2).then(|| tch::Tensor::from_slice(&v).view(shape.as_slice()).to_kind(tch::Kind::Double))
+}
+
+fn write_features(path: &Path, f: &tch::Tensor) -> Result<(), Box<dyn std::error::Error>> {
+    let f = f.to_kind(tch::Kind::Float).contiguous();
+    let (n, d) = (f.size()[0] as usize, f.size()[1] as usize);
+    let v: Vec<f32> = Vec::<f32>::try_from(f.flatten(0, -1))?;
+    atomic_write(path, &hierrel_data::npz::write_npy(&hierrel_data::npz::NpyArray::f32(vec![n, d], v)))?;
+    Ok(())
+}
+
+fn fmt(v: Option<f64>, digits: usize) -> String {
+    match v {
+        Some(x) if x.is_finite() => format!("{x:.digits$}"),
+        Some(_) => "n/a".into(),
+        None => "–".into(),
+    }
+}
+
+/// The markdown table of a report.
+pub fn markdown(r: &EvalReport) -> String {
+    let mut s = format!(
+        "# Evaluation: {} generated {} rooms vs {} reference rooms\n\nBackbone: {}\n\n",
+        r.n_generated,
+        r.room,
+        r.n_reference,
+        r.backbone.as_deref().unwrap_or("none (geometric metrics only)")
+    );
+    s += "| FID ↓ | KID×1000 ↓ | SCA (0.5) | CKL×100 ↓ | Col_obj ↓ | Col_scene ↓ | R_out ↓ | D_obj ↓ |\n";
+    s += "|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+    s += &format!(
+        "| {} | {} | {} | {:.3} | {:.3} | {:.3} | {} | {:.3} |\n\n",
+        fmt(r.fid, 2),
+        fmt(r.kid_x1000, 3),
+        fmt(r.sca, 3),
+        r.ckl_x100,
+        r.col_obj,
+        r.col_scene,
+        fmt(r.r_out, 3),
+        r.d_obj
+    );
+    s += &format!(
+        "Objects per room: generated {:.2}, reference {:.2}.\n\n",
+        r.objects_per_room_generated, r.objects_per_room_reference
+    );
+    s += "## Frequent pairs (co-occurring in > 50 % of reference rooms)\n\n";
+    s += "| pair | E[d] reference | E[d] generated | abs diff |\n|---|---:|---:|---:|\n";
+    for p in &r.pairs {
+        s += &format!(
+            "| {} – {} | {:.3} | {} | {} |\n",
+            p.a,
+            p.b,
+            p.expected_reference,
+            fmt(Some(p.expected_generated), 3),
+            fmt(Some((p.expected_generated - p.expected_reference).abs()), 3)
+        );
+    }
+    let t = &r.timings;
+    s += &format!(
+        "\nTimings: render {:.1} s, features {:.1} s, image metrics {:.1} s, geometric metrics {:.1} s.\n",
+        t.render, t.features, t.image_metrics, t.geometric_metrics
+    );
+    s += "\nDefinitions and tolerances: docs/evaluation.md.\n";
+    s
+}
+
+fn png(img: &image::RgbImage, path: &Path) -> Result<(), hierrel_scene::io::IoError> {
+    let mut bytes = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+        .map_err(|e| hierrel_scene::io::IoError::Io { path: path.to_path_buf(), source: std::io::Error::other(e) })?;
+    atomic_write(path, &bytes)
+}
+
+/// Writes the report files into `dir`.
+pub fn write(
+    dir: &Path,
+    r: &EvalReport,
+    d: &EvalDetails,
+    generated: &[Scene],
+    reference: &[Scene],
+) -> Result<(), hierrel_scene::io::IoError> {
+    let json = serde_json::to_string_pretty(r).unwrap_or_default();
+    atomic_write(&dir.join("metrics.json"), json.as_bytes())?;
+    atomic_write(&dir.join("metrics.md"), markdown(r).as_bytes())?;
+    // KDE plots: generated vs reference per frequent pair.
+    let plots: Vec<image::RgbImage> = d
+        .pairs
+        .iter()
+        .map(|p| {
+            let mut series = Vec::new();
+            for (label, kde, color) in
+                [("reference", &p.reference, PALETTE[6]), ("generated", &p.generated, PALETTE[1])]
+            {
+                if let Some(k) = kde {
+                    series.push(Series { label: label.into(), color, points: k.curve(0.0, DISTANCE_MAX, 200) });
+                }
+            }
+            LinePlot {
+                title: format!("{} - {}", p.pair.0, p.pair.1),
+                x_label: "normalised centroid distance".into(),
+                y_label: "density".into(),
+                series,
+                log_y: false,
+            }
+            .render(440, 260)
+        })
+        .collect();
+    if !plots.is_empty() {
+        png(&contact_sheet(&plots, 3, 1320), &dir.join("kde.png"))?;
+    }
+    // Orientation distributions of the classes in frequent pairs (degrees, 10° bins).
+    let mut classes: Vec<&str> = d.pairs.iter().flat_map(|p| [p.pair.0.as_str(), p.pair.1.as_str()]).collect();
+    classes.sort();
+    classes.dedup();
+    let hist = |v: &[f64]| {
+        let mut bins = [0.0f64; 36];
+        for a in v {
+            let deg = a.to_degrees().rem_euclid(360.0);
+            bins[((deg / 10.0) as usize).min(35)] += 1.0;
+        }
+        let n = v.len().max(1) as f64;
+        bins.iter().enumerate().map(|(i, c)| (i as f64 * 10.0 + 5.0, c / n)).collect::<Vec<_>>()
+    };
+    let angle_plots: Vec<image::RgbImage> = classes
+        .iter()
+        .map(|c| {
+            LinePlot {
+                title: format!("{c}: orientation"),
+                x_label: "yaw (deg)".into(),
+                y_label: "share".into(),
+                series: vec![
+                    Series {
+                        label: "reference".into(),
+                        color: PALETTE[6],
+                        points: hist(&metrics::angles_of(reference, c)),
+                    },
+                    Series {
+                        label: "generated".into(),
+                        color: PALETTE[1],
+                        points: hist(&metrics::angles_of(generated, c)),
+                    },
+                ],
+                log_y: false,
+            }
+            .render(440, 260)
+        })
+        .collect();
+    if !angle_plots.is_empty() {
+        png(&contact_sheet(&angle_plots, 3, 1320), &dir.join("angles.png"))?;
+    }
+    // Contact sheet of generated rooms with problems marked.
+    let views: Vec<image::RgbImage> = generated
+        .iter()
+        .zip(d.colliding.iter().zip(&d.out_of_floor))
+        .take(20)
+        .map(|(s, (col, out))| {
+            let mut highlight: Vec<(usize, [u8; 3])> = out.iter().map(|i| (*i, [255, 140, 0])).collect();
+            highlight.extend(col.iter().map(|i| (*i, [230, 0, 0])));
+            render_view(
+                s,
+                &ViewOptions {
+                    size: 360,
+                    title: Some(format!("{} ({} coll., {} out)", s.id, col.len(), out.len())),
+                    highlight,
+                    ..Default::default()
+                },
+            )
+        })
+        .collect();
+    if !views.is_empty() {
+        png(&contact_sheet(&views, 5, 2000), &dir.join("sheet.png"))?;
+    }
+    Ok(())
+}

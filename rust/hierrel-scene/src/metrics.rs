@@ -1,0 +1,396 @@
+//! The geometric metrics of the paper (no images, no libtorch):
+//!
+//! * **Col_obj / Col_scene** — PhyScene's box variant: two objects collide when
+//!   their rotated ground-plane footprints overlap by more than [`COLLISION_TOL`]
+//!   m² *and* their vertical extents overlap by more than [`COLLISION_TOL`] m.
+//!   Col_obj is the share of objects that collide with at least one other, Col_scene
+//!   the share of rooms with at least one collision.
+//! * **R_out** — the share of objects whose footprint leaves the floor plan by more
+//!   than [`OUT_TOL`] of its area (hanging lamps included: they hang inside the room).
+//! * **CKL** — `Σ_c p_c log(p_c / q_c)`, p the reference class frequencies over all
+//!   objects, q the generated ones; zero generated counts are smoothed by adding
+//!   [`CKL_SMOOTHING`] to every count of both sides. Reports ×100 as the paper.
+//! * **D_obj** — class pairs that co-occur in more than half of the reference rooms
+//!   ("frequent pairs"; a class with itself when it appears twice in more than half);
+//!   per pair, the distances between the ground-plane centroids of every instance
+//!   pair, normalised by the reference translation range (each axis mapped to
+//!   [−1, 1], as the training data are), a Gaussian KDE with Scott's bandwidth, and
+//!   its expected value over `[0, 2√2]` (the KDE renormalised to that interval);
+//!   D_obj is the mean absolute difference of the expectations, generated vs
+//!   reference, over the frequent pairs.
+
+use crate::classes::RoomType;
+use crate::scene::Scene;
+use std::collections::{BTreeMap, HashMap};
+
+/// Overlap tolerance of collisions: square metres of footprint and metres of height.
+pub const COLLISION_TOL: f64 = 1e-4;
+/// Share of a footprint that may leave the floor before the object counts as out.
+pub const OUT_TOL: f64 = 0.01;
+/// Added to every class count before CKL.
+pub const CKL_SMOOTHING: f64 = 1e-6;
+/// Upper end of the D_obj KDE support: the diagonal of the normalised square.
+pub const DISTANCE_MAX: f64 = 2.0 * std::f64::consts::SQRT_2;
+
+/// Col_obj and Col_scene of a set of rooms, plus the colliding object indices per room.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Collisions {
+    pub col_obj: f64,
+    pub col_scene: f64,
+    pub colliding: Vec<Vec<usize>>,
+}
+
+pub fn collisions(scenes: &[Scene]) -> Collisions {
+    let (mut objs, mut hit_objs, mut hit_scenes) = (0usize, 0usize, 0usize);
+    let mut colliding = Vec::with_capacity(scenes.len());
+    for s in scenes {
+        let mut hit = vec![false; s.objects.len()];
+        for (i, j) in s.collisions(COLLISION_TOL) {
+            hit[i] = true;
+            hit[j] = true;
+        }
+        let idx: Vec<usize> = hit.iter().enumerate().filter(|(_, h)| **h).map(|(i, _)| i).collect();
+        objs += s.objects.len();
+        hit_objs += idx.len();
+        hit_scenes += usize::from(!idx.is_empty());
+        colliding.push(idx);
+    }
+    Collisions {
+        col_obj: hit_objs as f64 / objs.max(1) as f64,
+        col_scene: hit_scenes as f64 / scenes.len().max(1) as f64,
+        colliding,
+    }
+}
+
+/// R_out and the out-of-floor object indices per room.
+pub fn out_of_floor(scenes: &[Scene]) -> (f64, Vec<Vec<usize>>) {
+    let (mut objs, mut out) = (0usize, 0usize);
+    let mut per = Vec::with_capacity(scenes.len());
+    for s in scenes {
+        let idx: Vec<usize> = s
+            .objects
+            .iter()
+            .enumerate()
+            .filter(|(_, o)| s.floor.inside_fraction(&o.footprint()) < 1.0 - OUT_TOL)
+            .map(|(i, _)| i)
+            .collect();
+        objs += s.objects.len();
+        out += idx.len();
+        per.push(idx);
+    }
+    (out as f64 / objs.max(1) as f64, per)
+}
+
+/// Class frequencies over every object of `scenes`, in the room type's class order.
+pub fn class_frequencies(scenes: &[Scene], room: RoomType) -> Vec<f64> {
+    let mut counts = vec![0usize; room.classes().len()];
+    for o in scenes.iter().flat_map(|s| &s.objects) {
+        if let Some(c) = room.class_index(&o.class) {
+            counts[c] += 1;
+        }
+    }
+    let total = counts.iter().sum::<usize>().max(1) as f64;
+    counts.iter().map(|c| *c as f64 / total).collect()
+}
+
+/// `Σ p log(p/q)` of two count-derived distributions, each count smoothed.
+pub fn kl_divergence(p_counts: &[f64], q_counts: &[f64]) -> f64 {
+    let norm = |v: &[f64]| {
+        let s: f64 = v.iter().map(|x| x + CKL_SMOOTHING).sum();
+        v.iter().map(|x| (x + CKL_SMOOTHING) / s).collect::<Vec<_>>()
+    };
+    let (p, q) = (norm(p_counts), norm(q_counts));
+    p.iter().zip(&q).filter(|(pi, _)| **pi > 0.0).map(|(pi, qi)| pi * (pi / qi).ln()).sum()
+}
+
+/// CKL of generated vs reference rooms (not yet ×100).
+pub fn ckl(generated: &[Scene], reference: &[Scene], room: RoomType) -> f64 {
+    kl_divergence(&class_frequencies(reference, room), &class_frequencies(generated, room))
+}
+
+/// Scott's bandwidth of a 1-D sample: `σ̂ · n^(−1/5)` (scipy's gaussian_kde default).
+pub fn scott_bandwidth(x: &[f64]) -> f64 {
+    let n = x.len() as f64;
+    if x.len() < 2 {
+        return 1.0;
+    }
+    let mean = x.iter().sum::<f64>() / n;
+    let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    var.sqrt() * n.powf(-0.2)
+}
+
+/// A Gaussian KDE of a 1-D sample with Scott's bandwidth.
+#[derive(Debug, Clone)]
+pub struct Kde {
+    pub samples: Vec<f64>,
+    pub bandwidth: f64,
+}
+
+impl Kde {
+    pub fn new(samples: Vec<f64>) -> Self {
+        let bandwidth = scott_bandwidth(&samples).max(1e-6);
+        Self { samples, bandwidth }
+    }
+
+    /// The density at `x`.
+    pub fn pdf(&self, x: f64) -> f64 {
+        let h = self.bandwidth;
+        let n = self.samples.len().max(1) as f64;
+        let c = 1.0 / (h * (2.0 * std::f64::consts::PI).sqrt() * n);
+        self.samples.iter().map(|s| (-0.5 * ((x - s) / h).powi(2)).exp()).sum::<f64>() * c
+    }
+
+    /// The density on `n` evenly spaced points of `[lo, hi]`.
+    pub fn curve(&self, lo: f64, hi: f64, n: usize) -> Vec<(f64, f64)> {
+        (0..n).map(|i| lo + (hi - lo) * i as f64 / (n - 1).max(1) as f64).map(|x| (x, self.pdf(x))).collect()
+    }
+
+    /// `E[x]` under the KDE restricted (and renormalised) to `[lo, hi]`, by the
+    /// trapezoidal rule on 512 intervals.
+    pub fn expectation(&self, lo: f64, hi: f64) -> f64 {
+        let c = self.curve(lo, hi, 513);
+        let (mut m0, mut m1) = (0.0, 0.0);
+        for w in c.windows(2) {
+            let dx = w[1].0 - w[0].0;
+            m0 += 0.5 * (w[0].1 + w[1].1) * dx;
+            m1 += 0.5 * (w[0].0 * w[0].1 + w[1].0 * w[1].1) * dx;
+        }
+        if m0 > 0.0 {
+            m1 / m0
+        } else {
+            f64::NAN
+        }
+    }
+}
+
+/// Per-axis normalisation of ground-plane positions to [−1, 1].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlaneNorm {
+    pub lo: [f64; 2],
+    pub hi: [f64; 2],
+}
+
+impl PlaneNorm {
+    /// The x/z range of the object centroids of `scenes`.
+    pub fn of(scenes: &[Scene]) -> Self {
+        let mut lo = [f64::INFINITY; 2];
+        let mut hi = [f64::NEG_INFINITY; 2];
+        for o in scenes.iter().flat_map(|s| &s.objects) {
+            for (k, v) in [o.position[0] as f64, o.position[2] as f64].into_iter().enumerate() {
+                lo[k] = lo[k].min(v);
+                hi[k] = hi[k].max(v);
+            }
+        }
+        if !lo[0].is_finite() {
+            return Self { lo: [-1.0; 2], hi: [1.0; 2] };
+        }
+        Self { lo, hi }
+    }
+
+    fn apply(&self, x: f64, z: f64) -> [f64; 2] {
+        let f = |v: f64, k: usize| {
+            let span = (self.hi[k] - self.lo[k]).max(1e-9);
+            2.0 * (v - self.lo[k]) / span - 1.0
+        };
+        [f(x, 0), f(z, 1)]
+    }
+}
+
+/// A class pair `(a, b)` with `a ≤ b` in class order.
+pub type ClassPair = (String, String);
+
+/// The class pairs co-occurring in more than half of `reference`.
+pub fn frequent_pairs(reference: &[Scene], room: RoomType) -> Vec<ClassPair> {
+    let classes = room.classes();
+    let mut rooms_with: BTreeMap<(usize, usize), usize> = BTreeMap::new();
+    for s in reference {
+        let mut count: HashMap<usize, usize> = HashMap::new();
+        for o in &s.objects {
+            if let Some(c) = room.class_index(&o.class) {
+                *count.entry(c).or_default() += 1;
+            }
+        }
+        let present: Vec<usize> = {
+            let mut v: Vec<usize> = count.keys().copied().collect();
+            v.sort_unstable();
+            v
+        };
+        for (i, &a) in present.iter().enumerate() {
+            if count[&a] >= 2 {
+                *rooms_with.entry((a, a)).or_default() += 1;
+            }
+            for &b in &present[i + 1..] {
+                *rooms_with.entry((a, b)).or_default() += 1;
+            }
+        }
+    }
+    let half = reference.len() as f64 / 2.0;
+    rooms_with
+        .into_iter()
+        .filter(|(_, n)| *n as f64 > half)
+        .map(|((a, b), _)| (classes[a].to_string(), classes[b].to_string()))
+        .collect()
+}
+
+/// The normalised centroid distances of every instance pair of `pair` in `scenes`.
+pub fn pair_distances(scenes: &[Scene], pair: &ClassPair, norm: &PlaneNorm) -> Vec<f64> {
+    let mut out = Vec::new();
+    for s in scenes {
+        let pts = |c: &str| -> Vec<(usize, [f64; 2])> {
+            s.objects
+                .iter()
+                .enumerate()
+                .filter(|(_, o)| o.class == c)
+                .map(|(i, o)| (i, norm.apply(o.position[0] as f64, o.position[2] as f64)))
+                .collect()
+        };
+        let (a, b) = (pts(&pair.0), pts(&pair.1));
+        for (i, p) in &a {
+            for (j, q) in &b {
+                if pair.0 == pair.1 && j <= i {
+                    continue;
+                }
+                out.push(((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt());
+            }
+        }
+    }
+    out
+}
+
+/// One frequent pair's distance distributions.
+#[derive(Debug, Clone)]
+pub struct PairStats {
+    pub pair: ClassPair,
+    pub reference: Option<Kde>,
+    pub generated: Option<Kde>,
+    /// KDE expectations (NaN where a side has no instance).
+    pub expected_reference: f64,
+    pub expected_generated: f64,
+}
+
+/// D_obj and the per-pair statistics behind it. Pairs absent from every generated
+/// room count with the full support length as their difference (the worst case),
+/// so dropping a frequent pair is never rewarded.
+pub fn d_obj(generated: &[Scene], reference: &[Scene], room: RoomType) -> (f64, Vec<PairStats>) {
+    let norm = PlaneNorm::of(reference);
+    let mut stats = Vec::new();
+    let mut diffs = Vec::new();
+    for pair in frequent_pairs(reference, room) {
+        let kde = |sc: &[Scene]| {
+            let d = pair_distances(sc, &pair, &norm);
+            (!d.is_empty()).then(|| Kde::new(d))
+        };
+        let (r, g) = (kde(reference), kde(generated));
+        let er = r.as_ref().map_or(f64::NAN, |k| k.expectation(0.0, DISTANCE_MAX));
+        let eg = g.as_ref().map_or(f64::NAN, |k| k.expectation(0.0, DISTANCE_MAX));
+        diffs.push(if eg.is_finite() && er.is_finite() { (eg - er).abs() } else { DISTANCE_MAX });
+        stats.push(PairStats { pair, reference: r, generated: g, expected_reference: er, expected_generated: eg });
+    }
+    let d = if diffs.is_empty() { f64::NAN } else { diffs.iter().sum::<f64>() / diffs.len() as f64 };
+    (d, stats)
+}
+
+/// Yaw angles (radians) of the objects of `class` in `scenes`.
+pub fn angles_of(scenes: &[Scene], class: &str) -> Vec<f64> {
+    scenes.iter().flat_map(|s| &s.objects).filter(|o| o.class == class).map(|o| o.yaw as f64).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{FloorPlan, SceneObject};
+    use glam::DVec2;
+
+    fn obj(class: &str, x: f32, z: f32, hx: f32, hz: f32) -> SceneObject {
+        SceneObject {
+            class: class.into(),
+            size: [hx, 0.4, hz],
+            position: [x, 0.4, z],
+            yaw: 0.0,
+            feature: [0.0; 32],
+            model_id: None,
+        }
+    }
+
+    fn room(id: &str, objects: Vec<SceneObject>) -> Scene {
+        Scene {
+            id: id.into(),
+            room_type: RoomType::Bedroom,
+            floor: FloorPlan::from_polygon(&[
+                DVec2::new(-2.0, -2.0),
+                DVec2::new(2.0, -2.0),
+                DVec2::new(2.0, 2.0),
+                DVec2::new(-2.0, 2.0),
+            ]),
+            doors: vec![],
+            ceiling_height: 2.8,
+            objects,
+            feature_source: Default::default(),
+            split: None,
+        }
+    }
+
+    #[test]
+    fn collision_and_out_of_floor_shares() {
+        let a = room("a", vec![obj("double_bed", 0.0, 0.0, 1.0, 1.0), obj("nightstand", 0.9, 0.0, 0.3, 0.3)]);
+        let b = room("b", vec![obj("double_bed", 0.0, 0.0, 1.0, 1.0), obj("wardrobe", 1.8, 1.8, 0.5, 0.3)]);
+        let c = collisions(&[a.clone(), b.clone()]);
+        assert_eq!(c.col_obj, 0.5);
+        assert_eq!(c.col_scene, 0.5);
+        assert_eq!(c.colliding, vec![vec![0, 1], vec![]]);
+        let (r, per) = out_of_floor(&[a, b]);
+        assert_eq!(r, 0.25);
+        assert_eq!(per, vec![vec![], vec![1]]);
+        // A lamp over a bed does not collide (no vertical overlap).
+        let mut lamp = obj("pendant_lamp", 0.0, 0.0, 0.3, 0.3);
+        lamp.position[1] = 2.4;
+        lamp.size[1] = 0.2;
+        assert_eq!(collisions(&[room("l", vec![obj("double_bed", 0.0, 0.0, 1.0, 1.0), lamp])]).col_obj, 0.0);
+    }
+
+    #[test]
+    fn kl_and_kde_match_reference_values() {
+        // scipy.stats.entropy([0.5, 0.3, 0.2], [0.4, 0.4, 0.2]) = 0.025267153921570557.
+        let kl = kl_divergence(&[5.0, 3.0, 2.0], &[4.0, 4.0, 2.0]);
+        assert!((kl - 0.025267153921570557).abs() < 1e-6, "{kl}");
+        assert_eq!(kl_divergence(&[1.0, 2.0], &[1.0, 2.0]), 0.0);
+        // scipy.stats.gaussian_kde([0.1, 0.4, 0.45, 0.9]): factor 0.757858283255199,
+        // bandwidth 0.25016020693069735 (factor × std with ddof 1), pdf(0.5) =
+        // 0.98093752 (scipy 1.x in the project venv).
+        let k = Kde::new(vec![0.1, 0.4, 0.45, 0.9]);
+        assert!((k.bandwidth - 0.25016020693069735).abs() < 1e-9, "{}", k.bandwidth);
+        let p = k.pdf(0.5);
+        assert!((p - 0.98093752).abs() < 1e-7, "{p}");
+        // Far from the support edges, the KDE mean is the sample mean.
+        let k = Kde::new(vec![1.0, 1.2, 1.4]);
+        assert!((k.expectation(0.0, DISTANCE_MAX) - 1.2).abs() < 1e-3);
+    }
+
+    #[test]
+    fn frequent_pairs_and_d_obj() {
+        let mk = |id: &str, d: f32| {
+            room(
+                id,
+                vec![
+                    obj("double_bed", 0.0, 0.0, 0.5, 0.5),
+                    obj("nightstand", -d, 0.0, 0.2, 0.2),
+                    obj("nightstand", d, 0.0, 0.2, 0.2),
+                ],
+            )
+        };
+        let reference =
+            vec![mk("r0", 1.0), mk("r1", 1.1), mk("r2", 1.2), room("r3", vec![obj("wardrobe", 0.0, 0.0, 0.5, 0.3)])];
+        let pairs = frequent_pairs(&reference, RoomType::Bedroom);
+        assert_eq!(pairs, vec![("double_bed".into(), "nightstand".into()), ("nightstand".into(), "nightstand".into())]);
+        let (same, _) = d_obj(&reference, &reference, RoomType::Bedroom);
+        assert!(same.abs() < 1e-12);
+        let wider = vec![mk("g0", 1.5), mk("g1", 1.6)];
+        let (d, stats) = d_obj(&wider, &reference, RoomType::Bedroom);
+        assert!(d > 0.1, "{d}");
+        assert!(stats.iter().all(|s| s.expected_generated > s.expected_reference));
+        // A generated set without nightstands scores the worst case for both pairs.
+        let (worst, _) =
+            d_obj(&[room("g", vec![obj("double_bed", 0.0, 0.0, 0.5, 0.5)])], &reference, RoomType::Bedroom);
+        assert!((worst - DISTANCE_MAX).abs() < 1e-12);
+    }
+}
