@@ -52,7 +52,15 @@ impl FloorEncoder {
             .add_fn(|x| x.silu())
             .add(conv(64, 64, "c4"))
             .add_fn(|x| x.silu().flatten(1, -1))
-            .add(nn::linear(&p / "proj", 64 * 4 * 4, out, Default::default()));
+            // Zero-initialised output (as ControlNet's zero convolutions): a new floor
+            // encoder starts as "no context", so it can warm-start from an
+            // unconditional model without disturbing it.
+            .add(nn::linear(
+                &p / "proj",
+                64 * 4 * 4,
+                out,
+                nn::LinearConfig { ws_init: nn::Init::Const(0.0), bs_init: Some(nn::Init::Const(0.0)), bias: true },
+            ));
         Self { net }
     }
 

@@ -286,6 +286,28 @@ impl LayoutModel {
         Ok(m)
     }
 
+    /// Copies every tensor of `src` whose name and shape match into this model
+    /// (warm start); returns how many were copied. The bounds must be equal.
+    pub fn copy_matching(&mut self, src: &LayoutModel) -> Result<usize, String> {
+        if src.card.room_type != self.card.room_type || src.card.bounds != self.card.bounds {
+            return Err(format!(
+                "train.init_from: model '{}' was trained on other data (room type or normalisation bounds differ)",
+                src.card.name
+            ));
+        }
+        let theirs = src.vs.variables();
+        let mut n = 0;
+        tch::no_grad(|| {
+            for (name, mut v) in self.vs.variables() {
+                if let Some(t) = theirs.get(&name).filter(|t| t.size() == v.size()) {
+                    v.copy_(t);
+                    n += 1;
+                }
+            }
+        });
+        Ok(n)
+    }
+
     /// The floor masks of `floors` as a `[B, 1, 64, 64]` float tensor on the model's device.
     pub fn floor_tensor(&self, masks: &[Vec<u8>]) -> Tensor {
         let flat: Vec<u8> = masks.iter().flatten().copied().collect();

@@ -84,6 +84,10 @@ pub struct TrainParams {
     pub lr_final_ratio: f64,
     /// CPU threads for libtorch; 0 = all.
     pub threads: usize,
+    /// Start from this model's weights (a model or run folder; relative to the config
+    /// file): every tensor of the same name and shape is copied, the rest (e.g. a new
+    /// floor encoder) keeps its initialisation. The normalisation bounds must match.
+    pub init_from: Option<PathBuf>,
 }
 
 impl Default for TrainParams {
@@ -97,6 +101,7 @@ impl Default for TrainParams {
             checkpoint_every: 500,
             lr_final_ratio: 1.0,
             threads: 0,
+            init_from: None,
         }
     }
 }
@@ -365,7 +370,16 @@ impl Trainer {
             let bounds = Bounds::from_scenes(refs.iter().copied(), cfg.data.rotations)
                 .ok_or_else(|| ModelError::Invalid("data: the training rooms hold no objects".into()))?;
             tch::manual_seed(cfg.train.seed as i64);
-            (LayoutModel::new(&cfg.name, cfg.data.room, bounds, &cfg.model, device)?, 0)
+            let mut m = LayoutModel::new(&cfg.name, cfg.data.room, bounds, &cfg.model, device)?;
+            if let Some(p) = &cfg.train.init_from {
+                let p = if p.is_absolute() { p.clone() } else { config_dir.join(p) };
+                let src = LayoutModel::load(&p, device)?;
+                let copied = m.copy_matching(&src).map_err(|e| ModelError::file(&p, e))?;
+                if copied == 0 {
+                    return Err(ModelError::file(&p, "train.init_from: no tensor matches this architecture"));
+                }
+            }
+            (m, 0)
         };
         model.card.training = text.clone();
         model.card.feature_source = scenes[0].feature_source.clone();

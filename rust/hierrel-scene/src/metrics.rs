@@ -81,16 +81,15 @@ pub fn out_of_floor(scenes: &[Scene]) -> (f64, Vec<Vec<usize>>) {
     (out as f64 / objs.max(1) as f64, per)
 }
 
-/// Class frequencies over every object of `scenes`, in the room type's class order.
-pub fn class_frequencies(scenes: &[Scene], room: RoomType) -> Vec<f64> {
-    let mut counts = vec![0usize; room.classes().len()];
+/// Object counts per class over `scenes`, in the room type's class order.
+pub fn class_counts(scenes: &[Scene], room: RoomType) -> Vec<f64> {
+    let mut counts = vec![0.0; room.classes().len()];
     for o in scenes.iter().flat_map(|s| &s.objects) {
         if let Some(c) = room.class_index(&o.class) {
-            counts[c] += 1;
+            counts[c] += 1.0;
         }
     }
-    let total = counts.iter().sum::<usize>().max(1) as f64;
-    counts.iter().map(|c| *c as f64 / total).collect()
+    counts
 }
 
 /// `Σ p log(p/q)` of two count-derived distributions, each count smoothed.
@@ -105,7 +104,7 @@ pub fn kl_divergence(p_counts: &[f64], q_counts: &[f64]) -> f64 {
 
 /// CKL of generated vs reference rooms (not yet ×100).
 pub fn ckl(generated: &[Scene], reference: &[Scene], room: RoomType) -> f64 {
-    kl_divergence(&class_frequencies(reference, room), &class_frequencies(generated, room))
+    kl_divergence(&class_counts(reference, room), &class_counts(generated, room))
 }
 
 /// Scott's bandwidth of a 1-D sample: `σ̂ · n^(−1/5)` (scipy's gaussian_kde default).

@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Trains the shipped models (or the ones named) from examples/configs/ and packs each
+# into assets/models/<name> (float16 weights, card, config, log, loss curve).
+# Resumable: a killed run continues from its last checkpoint when this is rerun.
+# The floor-conditioned models warm-start from the packed unconditional ones, so
+# train <room>-uncond[-baseline] before <room>-floor[-baseline].
+#   examples/train_shipped.sh                      # all twelve, in dependency order
+#   examples/train_shipped.sh bedroom-uncond ...   # some
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+bin=target/release/hierrel
+names=("$@")
+if [ ${#names[@]} -eq 0 ]; then
+  for kind in uncond floor; do
+    for room in bedroom livingroom diningroom; do
+      names+=("$room-$kind" "$room-$kind-baseline")
+    done
+  done
+fi
+for name in "${names[@]}"; do
+  "$bin" train --config "examples/configs/$name.toml" --out "out/train/$name" --resume
+  "$bin" model pack "out/train/$name" --out "assets/models/$name"
+done

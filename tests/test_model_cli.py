@@ -1,0 +1,169 @@
+"""End-to-end tests of `hierrel train`, `generate` and `model` on tiny configs:
+a kill -9 in the middle of training and the resume, the four generation tasks,
+the shipped models, and the errors users meet."""
+
+import json
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+from PIL import Image
+
+from conftest import BIN, ROOT
+
+TINY = """
+name = "{name}"
+[data]
+room = "bedroom"
+dataset = "{data}"
+[model]
+floor_conditioned = {floor}
+diffusion_steps = 100
+[model.denoiser]
+part_dim = 16
+base = 16
+mults = [1]
+blocks = 1
+heads = 2
+embed = 16
+groups = 4
+[train]
+steps = {steps}
+batch = 8
+lr = 1e-3
+checkpoint_every = {every}
+threads = 1
+[losses]
+o2r = 0.025
+o2o = 0.05
+c2c = 0.04
+iou = "exact"
+"""
+
+
+def config(tmp_path, bedrooms, name="tiny", steps=8, every=4, floor=False):
+    p = tmp_path / f"{name}.toml"
+    p.write_text(TINY.format(name=name, data=bedrooms, floor=str(floor).lower(), steps=steps, every=every))
+    return p
+
+
+def log_steps(run):
+    return [json.loads(l)["step"] for l in (run / "log.jsonl").read_text().splitlines() if l.strip()]
+
+
+def test_kill_minus_9_then_resume_continues_the_curve(hierrel, bedrooms, tmp_path):
+    cfg = config(tmp_path, bedrooms, steps=400, every=25)
+    run = tmp_path / "run"
+    env = {"PATH": "/usr/bin:/bin", "HOME": os.environ.get("HOME", "/root")}
+    p = subprocess.Popen([str(BIN), "train", "--config", str(cfg), "--out", str(run)], env=env,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        card = run / "checkpoint" / "model.json"
+        if card.exists() and json.loads(card.read_text())["step"] >= 50:
+            break
+        time.sleep(0.05)
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    assert p.returncode == -signal.SIGKILL
+    killed_at = json.loads((run / "checkpoint" / "model.json").read_text())["step"]
+    assert 50 <= killed_at < 400
+    # No half-written checkpoint is ever left as the checkpoint.
+    assert (run / "checkpoint" / "model.safetensors").stat().st_size > 0
+    # Without --resume the folder is protected.
+    r = hierrel("train", "--config", cfg, "--out", run, check=False)
+    assert r.returncode != 0 and "--resume" in r.stderr
+    hierrel("train", "--config", cfg, "--out", run, "--resume")
+    steps = log_steps(run)
+    assert steps == list(range(1, 401)), "the resumed log must continue the old one without gaps or repeats"
+    assert json.loads((run / "checkpoint" / "model.json").read_text())["step"] == 400
+    png = Image.open(run / "loss.png")
+    assert png.size == (720, 420)
+
+
+@pytest.fixture(scope="module")
+def tiny_models(hierrel, bedrooms, tmp_path_factory):
+    d = tmp_path_factory.mktemp("models")
+    out = {}
+    for name, floor in [("u", False), ("f", True)]:
+        cfg = config(d, bedrooms, name=name, steps=6, every=3, floor=floor)
+        hierrel("train", "--config", cfg, "--out", d / name)
+        hierrel("model", "pack", d / name, "--out", d / f"{name}-packed")
+        out[name] = d / f"{name}-packed"
+    return out
+
+
+def scenes_in(d):
+    return sorted(Path(d).glob("*.json"))
+
+
+def test_generate_tasks_write_scenes_and_renders(hierrel, bedrooms, tiny_models, tmp_path):
+    u, f = tiny_models["u"], tiny_models["f"]
+    a, b = tmp_path / "a", tmp_path / "b"
+    hierrel("generate", "--model", u, "--count", "4", "--seed", "5", "--steps", "10", "--out", a)
+    hierrel("generate", "--model", u, "--count", "4", "--seed", "5", "--steps", "10", "--batch", "1", "--out", b)
+    files = scenes_in(a)
+    assert len(files) == 4 and (a / "sheet.png").exists()
+    for fa in files:
+        sa, sb = json.loads(fa.read_text()), json.loads((b / fa.name).read_text())
+        assert sa["format"] == "hierrel.scene" and sa["room_type"] == "bedroom"
+        assert [o["class"] for o in sa["objects"]] == [o["class"] for o in sb["objects"]]
+        assert Image.open(fa.with_suffix(".png")).size[1] == 420
+    # DDPM (all steps) also works.
+    hierrel("generate", "--model", u, "--count", "1", "--sampler", "ddpm", "--no-render", "--out", tmp_path / "p")
+    # Rearrangement keeps the objects, completion keeps the given ones.
+    src = json.loads((Path(bedrooms) / "scenes.json").read_text())["scenes"][0]
+    given = tmp_path / "given.json"
+    given.write_text(json.dumps({**src, "format": "hierrel.scene", "version": 1}))
+    hierrel("generate", "--model", u, "--count", "2", "--objects", given, "--out", tmp_path / "r")
+    for fr in scenes_in(tmp_path / "r"):
+        objs = json.loads(fr.read_text())["objects"]
+        assert [(o["class"], o["size"]) for o in objs] == [(o["class"], o["size"]) for o in src["objects"]]
+    hierrel("generate", "--model", u, "--count", "2", "--keep", given, "--out", tmp_path / "c")
+    for fc in scenes_in(tmp_path / "c"):
+        objs = json.loads(fc.read_text())["objects"]
+        assert objs[: len(src["objects"])] == src["objects"]
+    # Floor-conditioned: the floor of the given room is the generated room's floor.
+    hierrel("generate", "--model", f, "--count", "2", "--floor", given, "--out", tmp_path / "fl")
+    for ff in scenes_in(tmp_path / "fl"):
+        assert json.loads(ff.read_text())["floor"] == src["floor"]
+
+
+def test_generate_errors_are_clear(hierrel, bedrooms, tiny_models, tmp_path):
+    u, f = tiny_models["u"], tiny_models["f"]
+    cases = [
+        (["--model", "no-such-model"], "no shipped model"),
+        (["--model", f], "floor-conditioned"),
+        (["--model", u, "--room", "livingroom"], "generates bedroom"),
+        (["--model", u, "--sampler", "euler"], "--sampler"),
+        (["--model", u, "--keep", tmp_path / "missing.json"], "missing.json"),
+    ]
+    for args, needle in cases:
+        r = hierrel("generate", *args, "--out", tmp_path / "x", check=False)
+        assert r.returncode == 1 and needle in r.stderr, (args, r.stderr)
+    bad = tmp_path / "bad.toml"
+    bad.write_text(TINY.format(name="t", data=bedrooms, floor="false", steps=2, every=1).replace("lr = 1e-3", "lr = 'fast'"))
+    r = hierrel("train", "--config", bad, "--out", tmp_path / "t", check=False)
+    assert r.returncode == 1 and "bad.toml" in r.stderr and "lr" in r.stderr, r.stderr
+
+
+SHIPPED = [f"{room}-{kind}{v}" for room in ("bedroom", "livingroom", "diningroom")
+           for kind in ("uncond", "floor") for v in ("", "-baseline")]
+
+
+def test_shipped_models_load_and_generate(hierrel, tmp_path):
+    missing = [n for n in SHIPPED if not (ROOT / "assets" / "models" / n / "model.json").exists()]
+    assert not missing, f"shipped models missing: {missing}"
+    for n in SHIPPED:
+        card = json.loads((ROOT / "assets" / "models" / n / "model.json").read_text())
+        assert card["name"] == n and card["step"] > 0
+        for f in ("config.toml", "log.jsonl", "loss.png", "model.safetensors"):
+            assert (ROOT / "assets" / "models" / n / f).exists(), (n, f)
+    info = hierrel("model", "info", "bedroom-uncond").stdout
+    assert "1554606 parameters" in info
+    out = tmp_path / "g"
+    hierrel("generate", "--room", "livingroom", "--count", "3", "--seed", "1", "--out", out)
+    assert len(scenes_in(out)) == 3
