@@ -104,3 +104,33 @@ print("MESHES", sum(o.type == 'MESH' for o in bpy.context.scene.objects), len(r)
     line = next(l for l in p.stdout.splitlines() if l.startswith("MESHES"))
     meshes, objects = map(int, line.split()[1:])
     assert meshes == objects + 2
+
+
+def test_generate_and_metrics_through_the_worker(tmp_path):
+    import hierrel
+
+    # Geometric metrics in process: the data against itself scores zero.
+    scenes = hierrel.synthesize("bedroom", 30, seed=4)
+    m = hierrel.geometric_metrics(scenes, scenes)
+    assert m["col_obj"] == 0.0 and m["d_obj"] == 0.0 and m["ckl_x100"] == 0.0
+    assert any(p[0] == "double_bed" for p in m["pairs"])
+    with pytest.raises(hierrel.HierrelError, match="livingroom"):
+        hierrel.geometric_metrics(hierrel.synthesize("livingroom", 2), scenes)
+    # Generation with a shipped model in the worker, every task.
+    g = hierrel.generate(room="bedroom", count=3, seed=2)
+    assert len(g) == 3 and all(s.room_type == "bedroom" for s in g)
+    again = hierrel.generate(room="bedroom", count=3, seed=2)
+    assert [s.classes() for s in g] == [s.classes() for s in again]
+    src = scenes[0]
+    r = hierrel.generate(room="bedroom", count=2, rearrange=src)
+    assert all(s.classes() == src.classes() for s in r)
+    c = hierrel.generate(room="bedroom", count=2, complete=src)
+    assert all(s.classes()[: len(src)] == src.classes() for s in c)
+    f = hierrel.generate(room="bedroom", count=2, floor=src, out=tmp_path / "f")
+    assert all(np.allclose(s.floor()[0], src.floor()[0]) for s in f)
+    assert (tmp_path / "f" / "sheet.png").exists()
+    with pytest.raises(hierrel.HierrelError, match="no shipped model"):
+        hierrel.generate(model="nope")
+    # The full evaluation through the worker.
+    res = hierrel.evaluate(g, scenes, tmp_path / "ev", geometric_only=True, reference_split="all")
+    assert res["n_generated"] == 3 and (tmp_path / "ev" / "metrics.md").exists()

@@ -231,6 +231,12 @@ enum DataCmd {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Write the class lists and the class colours of the renders as JSON (the
+    /// Blender add-on and render script ship a copy, blender_addon/class_colors.json).
+    Palette {
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Build the per-class real size table from the 3D-FUTURE CSV tables.
     SizeTable {
         /// Folder with ModelCategoryMapping.csv and Models.csv.
@@ -472,6 +478,17 @@ fn run(cli: Cli) -> Result<()> {
             };
             let n = hierrel_data::atiss::export(&set, &out)?;
             println!("{n} rooms -> {}", out.display());
+        }
+        Cmd::Data(DataCmd::Palette { out }) => {
+            let colors: serde_json::Map<String, serde_json::Value> = hierrel_scene::classes::all_classes()
+                .into_iter()
+                .map(|c| (c.to_string(), serde_json::json!(hierrel_scene::classes::class_color(c))))
+                .collect();
+            let rooms: serde_json::Map<String, serde_json::Value> =
+                RoomType::ALL.iter().map(|r| (r.name().to_string(), serde_json::json!(r.classes()))).collect();
+            let doc = serde_json::json!({"format": "hierrel.palette", "version": 1, "colors": colors, "rooms": rooms});
+            sio::atomic_write(&out, serde_json::to_string_pretty(&doc)?.as_bytes())?;
+            println!("{} class colours -> {}", colors.len(), out.display());
         }
         Cmd::Data(DataCmd::SizeTable { future_csv, per_class, out }) => {
             let (recs, skipped) = future::read_model_tables(

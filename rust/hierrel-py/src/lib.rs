@@ -424,6 +424,40 @@ impl Library {
     }
 }
 
+/// The geometric metrics of `generated` against `reference` (no images): a dict with
+/// col_obj, col_scene, r_out, ckl_x100, d_obj and the frequent pairs' expected
+/// distances (definitions: docs/evaluation.md). Image metrics (FID, KID, SCA) need
+/// libtorch and run in the worker: :func:`hierrel.evaluate`.
+#[pyfunction]
+fn geometric_metrics<'py>(
+    py: Python<'py>,
+    generated: Vec<PyRef<'_, Scene>>,
+    reference: Vec<PyRef<'_, Scene>>,
+) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+    use hierrel_scene::metrics;
+    let g: Vec<RsScene> = generated.iter().map(|s| s.inner.clone()).collect();
+    let r: Vec<RsScene> = reference.iter().map(|s| s.inner.clone()).collect();
+    let Some(room) = r.first().or(g.first()).map(|s| s.room_type) else {
+        return Err(PyValueError::new_err("geometric_metrics: expected at least one scene"));
+    };
+    if let Some(s) = g.iter().chain(&r).find(|s| s.room_type != room) {
+        return Err(err(format!("room '{}' is a {}, expected {room} like the first", s.id, s.room_type)));
+    }
+    let col = metrics::collisions(&g);
+    let (r_out, _) = metrics::out_of_floor(&g);
+    let (d_obj, pairs) = metrics::d_obj(&g, &r, room);
+    let d = pyo3::types::PyDict::new(py);
+    d.set_item("col_obj", col.col_obj)?;
+    d.set_item("col_scene", col.col_scene)?;
+    d.set_item("r_out", r_out)?;
+    d.set_item("ckl_x100", metrics::ckl(&g, &r, room) * 100.0)?;
+    d.set_item("d_obj", d_obj)?;
+    let rows: Vec<(String, String, f64, f64)> =
+        pairs.into_iter().map(|p| (p.pair.0, p.pair.1, p.expected_reference, p.expected_generated)).collect();
+    d.set_item("pairs", rows)?;
+    Ok(d)
+}
+
 /// Class names of a room type, in class-index order.
 #[pyfunction]
 fn classes(room: &str) -> PyResult<Vec<&'static str>> {
@@ -444,6 +478,7 @@ fn _hierrel(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(export_atiss, m)?)?;
     m.add_function(wrap_pyfunction!(extract_triplets, m)?)?;
     m.add_function(wrap_pyfunction!(classes, m)?)?;
+    m.add_function(wrap_pyfunction!(geometric_metrics, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

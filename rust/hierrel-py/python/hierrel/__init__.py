@@ -8,7 +8,10 @@ The engine is Rust (the `_hierrel` extension); this package re-exports it:
   :func:`import_front`, :func:`import_atiss`, :func:`export_atiss`;
 * relationships — :func:`extract_triplets` → :class:`Triplets`;
 * geometry — :class:`Library` (procedural, folder or 3D-FUTURE), retrieval by
-  feature, glTF export.
+  feature, glTF export;
+* models and metrics — :func:`generate` (any trained model, every task) and
+  :func:`evaluate` (every metric) run in the ``hierrel`` worker process;
+  :func:`geometric_metrics` runs in process.
 
 Errors from the engine raise :class:`HierrelError` with the engine's message,
 which names the file, the room and the field. The module does not load libtorch,
@@ -24,16 +27,22 @@ from ._hierrel import (
     classes,
     export_atiss,
     extract_triplets,
+    geometric_metrics,
     import_atiss,
     import_front,
     load_scenes,
     save_scenes,
     synthesize,
 )
+from .worker import binary, evaluate, generate
 
 __all__ = [
     "HierrelError",
     "Library",
+    "binary",
+    "evaluate",
+    "generate",
+    "geometric_metrics",
     "Scene",
     "Triplets",
     "__version__",

@@ -1,0 +1,114 @@
+"""Generation and full evaluation through the ``hierrel`` binary in a worker process.
+
+The extension module never loads libtorch (so it imports next to ``bpy``); the model
+and the image metrics run in the ``hierrel`` executable instead, found by
+:func:`binary`. Results come back as :class:`hierrel.Scene` lists and dicts; a
+failing worker raises :class:`hierrel.HierrelError` with its message.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+from typing import Optional, Sequence
+
+from ._hierrel import HierrelError, Scene, load_scenes, save_scenes
+
+
+def binary() -> Path:
+    """The ``hierrel`` executable: ``$HIERREL_BIN``, else ``target/release/hierrel``
+    of the source tree this package was built from, else ``hierrel`` on ``PATH``."""
+    env = os.environ.get("HIERREL_BIN")
+    if env:
+        return Path(env)
+    here = Path(__file__).resolve()
+    for parent in here.parents:
+        cand = parent / "target" / "release" / "hierrel"
+        if cand.is_file():
+            return cand
+    found = shutil.which("hierrel")
+    if found:
+        return Path(found)
+    raise HierrelError("the hierrel binary was not found: build it (make build) or set HIERREL_BIN")
+
+
+def _run(args: Sequence[str]) -> subprocess.CompletedProcess:
+    p = subprocess.run([str(binary()), *map(str, args)], capture_output=True, text=True)
+    if p.returncode != 0:
+        msg = p.stderr.strip().removeprefix("error: ")
+        raise HierrelError(msg or f"hierrel {args[0]} failed with exit code {p.returncode}")
+    return p
+
+
+def generate(
+    model: Optional[str] = None,
+    room: Optional[str] = None,
+    count: int = 1,
+    seed: int = 0,
+    sampler: str = "ddim",
+    steps: int = 50,
+    eta: float = 1.0,
+    floor: Optional[Scene] = None,
+    rearrange: Optional[Scene] = None,
+    complete: Optional[Scene] = None,
+    out: Optional[os.PathLike] = None,
+) -> list[Scene]:
+    """Generates rooms with a trained model (a folder or a shipped model's name;
+    default ``<room>-uncond`` or ``<room>-floor`` with ``floor``).
+
+    ``floor``: take the floor plan of this scene (floor-conditioned models);
+    ``rearrange``: re-place this scene's objects; ``complete``: keep this scene's
+    objects and add the rest. ``out``: keep the JSON and PNG files there."""
+    with tempfile.TemporaryDirectory(prefix="hierrel-gen-") as tmp:
+        args = ["generate", "--count", count, "--seed", seed, "--sampler", sampler, "--steps", steps, "--eta", eta]
+        if model is not None:
+            args += ["--model", model]
+        if room is not None:
+            args += ["--room", room]
+        for flag, scene in (("--floor", floor), ("--objects", rearrange), ("--keep", complete)):
+            if scene is not None:
+                p = Path(tmp) / f"{flag[2:]}.json"
+                scene.save(p)
+                args += [flag, p]
+        dest = Path(out) if out is not None else Path(tmp) / "out"
+        if out is None:
+            args.append("--no-render")
+        _run(args + ["--out", dest])
+        scenes = []
+        for f in sorted(dest.glob("*.json")):
+            scenes.extend(load_scenes(f))
+        return scenes
+
+
+def evaluate(
+    generated: Sequence[Scene] | os.PathLike,
+    reference: Sequence[Scene] | os.PathLike,
+    out: os.PathLike,
+    floor_conditioned: bool = False,
+    backbone: str = "efficientnet-lite0",
+    geometric_only: bool = False,
+    reference_split: str = "train",
+) -> dict:
+    """Every metric of the paper (``hierrel eval``); returns ``metrics.json`` as a dict
+    and leaves the report (tables, KDE plots, marked contact sheet) in ``out``."""
+    out = Path(out)
+    with tempfile.TemporaryDirectory(prefix="hierrel-eval-") as tmp:
+        def as_path(x, name):
+            if isinstance(x, (str, os.PathLike)):
+                return Path(x)
+            p = Path(tmp) / f"{name}.json"
+            save_scenes(p, list(x))
+            return p
+
+        args = ["eval", "--generated", as_path(generated, "generated"), "--reference", as_path(reference, "reference"),
+                "--out", out, "--backbone", backbone, "--reference-split", reference_split]
+        if floor_conditioned:
+            args.append("--floor-conditioned")
+        if geometric_only:
+            args.append("--geometric-only")
+        _run(args)
+    return json.loads((out / "metrics.json").read_text())
