@@ -167,3 +167,15 @@ def test_shipped_models_load_and_generate(hierrel, tmp_path):
     out = tmp_path / "g"
     hierrel("generate", "--room", "livingroom", "--count", "3", "--seed", "1", "--out", out)
     assert len(scenes_in(out)) == 3
+
+
+def test_ablation_configs_are_valid():
+    # Every variant of every ablation script writes a configuration the trainer accepts.
+    for kind in ("losses", "o2o", "form", "align"):
+        p = subprocess.run(["bash", str(ROOT / "examples" / "paper_ablation.sh"), kind, "livingroom"],
+                           capture_output=True, text=True, env={**os.environ, "PAPER_DRY": "1"})
+        assert p.returncode == 0, p.stderr
+        assert p.stdout.count(": ok (") >= 3, p.stdout
+    for cfg in sorted((ROOT / "examples" / "configs").glob("*.toml")):
+        r = subprocess.run([str(BIN), "train", "--config", str(cfg), "--check"], capture_output=True, text=True)
+        assert r.returncode == 0 and ": ok (" in r.stdout, r.stderr

@@ -120,14 +120,14 @@ def test_generate_and_metrics_through_the_worker(tmp_path):
     g = hierrel.generate(room="bedroom", count=3, seed=2)
     assert len(g) == 3 and all(s.room_type == "bedroom" for s in g)
     again = hierrel.generate(room="bedroom", count=3, seed=2)
-    assert [s.classes() for s in g] == [s.classes() for s in again]
+    assert [s.classes for s in g] == [s.classes for s in again]
     src = scenes[0]
     r = hierrel.generate(room="bedroom", count=2, rearrange=src)
-    assert all(s.classes() == src.classes() for s in r)
+    assert all(s.classes == src.classes for s in r)
     c = hierrel.generate(room="bedroom", count=2, complete=src)
-    assert all(s.classes()[: len(src)] == src.classes() for s in c)
+    assert all(s.classes[: len(src)] == src.classes for s in c)
     f = hierrel.generate(room="bedroom", count=2, floor=src, out=tmp_path / "f")
-    assert all(np.allclose(s.floor()[0], src.floor()[0]) for s in f)
+    assert all(np.allclose(s.floor[0], src.floor[0]) for s in f)
     assert (tmp_path / "f" / "sheet.png").exists()
     with pytest.raises(hierrel.HierrelError, match="no shipped model"):
         hierrel.generate(model="nope")

@@ -25,6 +25,9 @@ pub struct TrainArgs {
     /// Train on CPU even when a GPU is visible.
     #[arg(long)]
     cpu: bool,
+    /// Only check the configuration (parse and validate) and exit.
+    #[arg(long)]
+    check: bool,
 }
 
 #[derive(Args)]
@@ -98,6 +101,24 @@ fn device(cpu: bool) -> tch::Device {
 
 pub fn train(a: TrainArgs) -> Result<()> {
     let cfg = hierrel_model::train::TrainConfig::load(&a.config)?;
+    if a.check {
+        let l = &cfg.losses;
+        println!(
+            "{}: ok ({} {}, {} steps at batch {}, losses O2R {} O2O {} C2C {} form {:?} iou {:?}, O2O {:?})",
+            a.config.display(),
+            cfg.name,
+            cfg.data.room,
+            cfg.train.steps,
+            cfg.train.batch,
+            l.o2r,
+            l.o2o,
+            l.c2c,
+            l.form,
+            l.iou,
+            cfg.triplets.o2o
+        );
+        return Ok(());
+    }
     let dir = a.out.unwrap_or_else(|| PathBuf::from("out/train").join(&cfg.name));
     let dev = device(a.cpu);
     let mut tr = Trainer::open(&a.config, &dir, a.resume, dev)?;

@@ -1,6 +1,8 @@
 //! Training-step time of the `small` denoiser at batch 128 on CPU, with and without
-//! each triplet loss (soft-IoU rasterisation at `HIERREL_RES`, default 64), and DDIM
-//! sampling latency. `cargo bench -p hierrel-model --bench train_step`.
+//! each triplet loss (`HIERREL_IOU=exact|raster`, raster at `HIERREL_RES`, default
+//! 128), sampling latency for one room and throughput for 1000 rooms with DDPM-1000
+//! and DDIM-50, and the parameter counts of both presets.
+//! `cargo bench -p hierrel-model --bench train_step`.
 
 use hierrel_data::dataset::{Bounds, SlotLayout};
 use hierrel_data::future::shipped_extent_table;
@@ -16,9 +18,10 @@ use tch::nn::OptimizerConfig;
 use tch::{nn, Device, Kind, Tensor};
 
 fn main() {
-    let res: i64 = std::env::var("HIERREL_RES").ok().and_then(|v| v.parse().ok()).unwrap_or(64);
+    let res: i64 = std::env::var("HIERREL_RES").ok().and_then(|v| v.parse().ok()).unwrap_or(128);
     // HIERREL_IOU=exact uses the analytic triangle IoU instead of the raster.
-    let iou = if std::env::var("HIERREL_IOU").as_deref() == Ok("exact") { IouMethod::Exact } else { IouMethod::Raster };
+    let iou =
+        if std::env::var("HIERREL_IOU").as_deref() == Ok("raster") { IouMethod::Raster } else { IouMethod::Exact };
     let room = RoomType::Bedroom;
     let table = shipped_extent_table().expect("table");
     let set = synthesize_with(
@@ -65,7 +68,7 @@ fn main() {
                 let refs: Vec<&RoomTriplets> = idx.iter().map(|&i| &rts[i]).collect();
                 let tb = TripletBatch::new(&refs, &vec![false; refs.len()], lay.slots, Device::Cpu);
                 let x0h = sched.x0_from(&xt, &out, &t, Prediction::Epsilon);
-                let l = relation_losses(&tb, &b.x, &x0h, &bounds, &cfg);
+                let l = relation_losses(&tb, &b.x, &x0h, &bounds, &cfg, None);
                 for (k, wk) in w.iter().enumerate() {
                     if *wk > 0.0 {
                         loss += &l[k] * *wk;
@@ -87,17 +90,39 @@ fn main() {
         }
         println!("| {name} | {med:.1} | {:.2} |", med / base);
     }
-    for (steps, n) in [(50usize, 1i64), (50, 100)] {
-        let spec = SampleSpec {
-            shape: vec![n, lay.slots as i64, lay.dim() as i64],
-            device: Device::Cpu,
-            seed: 1,
-            prediction: Prediction::Epsilon,
-            known: None,
-        };
+    let paper = {
+        let vs = nn::VarStore::new(Device::Cpu);
+        let _ = Denoiser::new(&vs.root(), SlotLayout::new(RoomType::LivingRoom), &DenoiserConfig::paper());
+        parameter_count(&vs)
+    };
+    println!("parameters: small {} (bedroom layout), paper {} (living-room layout)", parameter_count(&vs), paper);
+    println!("| sampler | rooms | batch | seconds | s per room |\n|---|---:|---:|---:|---:|");
+    let quick = std::env::var("HIERREL_QUICK").is_ok();
+    let cases: Vec<(&str, usize, i64)> = if quick {
+        vec![("DDIM-50", 50, 1), ("DDIM-50", 50, 100)]
+    } else {
+        vec![("DDIM-50", 50, 1), ("DDPM-1000", 1000, 1), ("DDIM-50", 50, 1000), ("DDPM-1000", 1000, 1000)]
+    };
+    for (name, steps, n) in cases {
         let t0 = Instant::now();
-        let _ = sample(&sched, &Ddim { steps, eta: 0.0 }, &spec, |x, t| net.forward(x, t, None), |_, _| {});
+        let mut done = 0;
+        while done < n {
+            let b = (n - done).min(250);
+            let spec = SampleSpec {
+                shape: vec![b, lay.slots as i64, lay.dim() as i64],
+                device: Device::Cpu,
+                seed: done as u64,
+                prediction: Prediction::Epsilon,
+                known: None,
+            };
+            let _ = if steps == 1000 {
+                sample(&sched, &hierrel_model::diffusion::Ddpm, &spec, |x, t| net.forward(x, t, None), |_, _| {})
+            } else {
+                sample(&sched, &Ddim { steps, eta: 1.0 }, &spec, |x, t| net.forward(x, t, None), |_, _| {})
+            };
+            done += b;
+        }
         let dt = t0.elapsed().as_secs_f64();
-        println!("DDIM-{steps}, {n} room(s): {:.3} s ({:.4} s per room)", dt, dt / n as f64);
+        println!("| {name} | {n} | {} | {dt:.3} | {:.4} |", n.min(250), dt / n as f64);
     }
 }

@@ -129,8 +129,25 @@ pub struct LayoutModel {
 }
 
 impl LayoutModel {
-    /// A freshly initialised model (weights from libtorch's generator; seed it with
-    /// `tch::manual_seed` first for a reproducible start).
+    /// A freshly initialised model whose weights depend only on `seed`: libtorch's
+    /// generator is global, so seeding and initialising happen under one lock (other
+    /// threads creating models cannot draw from it in between).
+    pub fn new_seeded(
+        name: &str,
+        room: RoomType,
+        bounds: Bounds,
+        cfg: &ModelConfig,
+        device: Device,
+        seed: u64,
+    ) -> Result<Self, ModelError> {
+        static INIT: std::sync::Mutex<()> = std::sync::Mutex::new(());
+        let _guard = INIT.lock().unwrap_or_else(|e| e.into_inner());
+        tch::manual_seed(seed as i64);
+        Self::new(name, room, bounds, cfg, device)
+    }
+
+    /// A freshly initialised model (weights from libtorch's global generator; see
+    /// [`LayoutModel::new_seeded`] for a reproducible start).
     pub fn new(
         name: &str,
         room: RoomType,
@@ -345,7 +362,7 @@ pub fn resolve_model(name_or_path: &str) -> Result<PathBuf, ModelError> {
             return Ok(c);
         }
     }
-    let known: Vec<String> = search
+    let known: std::collections::BTreeSet<String> = search
         .iter()
         .filter_map(|d| std::fs::read_dir(d).ok())
         .flatten()
@@ -353,6 +370,7 @@ pub fn resolve_model(name_or_path: &str) -> Result<PathBuf, ModelError> {
         .filter(|e| e.path().join(CARD_FILE).is_file())
         .map(|e| e.file_name().to_string_lossy().into_owned())
         .collect();
+    let known: Vec<String> = known.into_iter().collect();
     Err(ModelError::file(
         p,
         format!(

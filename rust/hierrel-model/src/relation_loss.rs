@@ -11,7 +11,7 @@
 //! all triangles and gradients flow to positions, sizes and angles. Only real
 //! triplets are listed: empty slots never enter the loss.
 
-use crate::raster::{centered, grid, iou_loss, soft_coverage, RasterOptions};
+use crate::raster::{centered, grid, soft_coverage, soft_iou};
 use hierrel_data::dataset::Bounds;
 use hierrel_relations::triplet::{Kind as TKind, Vertex};
 use hierrel_relations::RoomTriplets;
@@ -53,6 +53,8 @@ pub struct TripletBatch {
     pub o2r: Tensor,
     pub o2o: Tensor,
     pub c2c: Tensor,
+    /// Per kind: the batch room of each triangle `[T]`.
+    pub rooms: [Tensor; 3],
     n_regions: i64,
 }
 
@@ -88,6 +90,7 @@ impl TripletBatch {
         let virt_base = region_base + n_regions * 4;
         let mut virt: Vec<i64> = Vec::new();
         let mut lists: [Vec<i64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+        let mut rooms_of: [Vec<i64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
         for (i, r) in rooms.iter().enumerate() {
             let i64i = i as i64;
             for t in &r.triplets {
@@ -119,6 +122,7 @@ impl TripletBatch {
                         TKind::C2C => 2,
                     };
                     lists[slot].extend(idx);
+                    rooms_of[slot].push(i64i);
                 }
             }
         }
@@ -132,6 +136,7 @@ impl TripletBatch {
             o2r: tens(&lists[0], 3),
             o2o: tens(&lists[1], 3),
             c2c: tens(&lists[2], 3),
+            rooms: rooms_of.map(|r| Tensor::from_slice(&r).to_kind(Kind::Int64).to_device(device)),
             n_regions,
         }
     }
@@ -250,6 +255,12 @@ pub struct RelationLossConfig {
     /// paper found it does not help).
     #[serde(default)]
     pub align_rotation: bool,
+    /// Weight each room's triplet losses by its `ᾱ_t` (as DiffuScene weights its
+    /// IoU term), so nearly pure-noise steps, whose `x̄0` is meaningless and whose
+    /// gradients through `1/√ᾱ_t` are huge, barely count. The paper's text has no
+    /// such weight (default off).
+    #[serde(default)]
+    pub alpha_bar_weight: bool,
     /// Weight of DiffuScene's box-IoU collision term ([`box_collision_loss`]; its
     /// paper uses 0.1), a baseline regulariser, not a triplet loss. 0 = off.
     #[serde(default)]
@@ -276,6 +287,7 @@ impl Default for RelationLossConfig {
             sigma_ndc: 1e-4,
             align_translation: true,
             align_rotation: false,
+            alpha_bar_weight: false,
             collision: 0.0,
         }
     }
@@ -317,8 +329,8 @@ pub fn rotation_aligned(pred: &Tensor, gt: &Tensor) -> Tensor {
     Tensor::stack(&[&dx * &c - &dy * &s, &dx * &s + &dy * &c], -1) + ctr
 }
 
-/// Mean absolute difference of the three vertex-to-vertex distances.
-fn pairwise_distance_loss(pred: &Tensor, gt: &Tensor) -> Tensor {
+/// Per triangle, the mean absolute change of the three vertex-to-vertex distances `[T]`.
+fn pairwise_distances_change(pred: &Tensor, gt: &Tensor) -> Tensor {
     let lens = |t: &Tensor| {
         Tensor::stack(
             &[t.select(1, 1) - t.select(1, 0), t.select(1, 2) - t.select(1, 1), t.select(1, 0) - t.select(1, 2)],
@@ -329,17 +341,26 @@ fn pairwise_distance_loss(pred: &Tensor, gt: &Tensor) -> Tensor {
         .clamp_min(1e-12)
         .sqrt()
     };
-    (lens(pred) - lens(gt)).abs().mean(pred.kind())
+    (lens(pred) - lens(gt)).abs().mean_dim(-1, false, pred.kind())
+}
+
+/// Mean absolute difference of the three vertex-to-vertex distances.
+#[cfg(test)]
+fn pairwise_distance_loss(pred: &Tensor, gt: &Tensor) -> Tensor {
+    pairwise_distances_change(pred, gt).mean(pred.kind())
 }
 
 /// The three losses `[L_O2R, L_O2O, L_C2C]` between ground truth `x0` and `x̄0`,
-/// unweighted (each `1 − mean IoU` for the IoU form).
+/// unweighted by λ (each `1 − mean IoU` for the IoU form). `room_weights` (`[B]`)
+/// scales each room's triangles (e.g. by `ᾱ_t`); the loss is the mean of the
+/// weighted per-triangle terms.
 pub fn relation_losses(
     batch: &TripletBatch,
     x0: &Tensor,
     x0_hat: &Tensor,
     bounds: &Bounds,
     cfg: &RelationLossConfig,
+    room_weights: Option<&Tensor>,
 ) -> [Tensor; 3] {
     let extent = {
         let t = &bounds.translations;
@@ -366,19 +387,25 @@ pub fn relation_losses(
         }
         // Centred triangles fit in a smaller window: a room's largest triangle.
         let ext = if centred { extent * 0.75 } else { extent };
-        let raster = RasterOptions { res: cfg.res, extent: ext, sigma_ndc: cfg.sigma_ndc, align_translation: false };
-        out.push(match (cfg.form, cfg.iou) {
+        let per_triangle = match (cfg.form, cfg.iou) {
             (LossForm::Iou, IouMethod::Raster) => {
-                iou_loss(&p, &g, &Tensor::ones([n], (x0.kind(), x0.device())), &raster)
+                let grid = grid(cfg.res, ext, x0.kind(), x0.device());
+                let cov = |t: &Tensor| soft_coverage(t, &grid, cfg.sigma_ndc, ext);
+                1.0 - soft_iou(&cov(&p), &cov(&g))
             }
-            (LossForm::Iou, IouMethod::Exact) => 1.0 - crate::exact_iou::triangle_iou(&p, &g).mean(x0.kind()),
+            (LossForm::Iou, IouMethod::Exact) => 1.0 - crate::exact_iou::triangle_iou(&p, &g),
             (LossForm::Mse, _) => {
                 let grid = grid(cfg.res, ext, x0.kind(), x0.device());
                 let cov = |t: &Tensor| soft_coverage(t, &grid, cfg.sigma_ndc, ext);
-                (cov(&p) - cov(&g)).square().mean(x0.kind())
+                (cov(&p) - cov(&g)).square().mean_dim(-1, false, x0.kind())
             }
-            (LossForm::Pairwise, _) => pairwise_distance_loss(&p, &g),
-        });
+            (LossForm::Pairwise, _) => pairwise_distances_change(&p, &g),
+        };
+        let weighted = match room_weights {
+            Some(w) => per_triangle * w.to_kind(x0.kind()).index_select(0, &batch.rooms[kind as usize]),
+            None => per_triangle,
+        };
+        out.push(weighted.mean(x0.kind()));
     }
     [out.remove(0), out.remove(0), out.remove(0)]
 }
@@ -450,21 +477,25 @@ mod tests {
         // Identical layouts: losses at their floor (soft edges only), and a shifted
         // prediction raises O2R (not centred) but not O2O/C2C (centred).
         let cfg = RelationLossConfig { res: 48, ..Default::default() };
-        let same = relation_losses(&batch, &x, &x, &bounds, &cfg).map(|t| t.double_value(&[]));
+        let same = relation_losses(&batch, &x, &x, &bounds, &cfg, None).map(|t| t.double_value(&[]));
         let shift = Tensor::zeros_like(&x);
         let _ = shift.narrow(-1, 0, 1).fill_(0.1);
-        let moved = relation_losses(&batch, &x, &(&x + &shift), &bounds, &cfg).map(|t| t.double_value(&[]));
+        let moved = relation_losses(&batch, &x, &(&x + &shift), &bounds, &cfg, None).map(|t| t.double_value(&[]));
         assert!(moved[0] > same[0] + 0.05, "{moved:?} vs {same:?}");
         assert!((moved[1] - same[1]).abs() < 1e-6 && (moved[2] - same[2]).abs() < 1e-6, "{moved:?} vs {same:?}");
         // The exact IoU: 0 loss for identical layouts, same translation behaviour.
         let ex = RelationLossConfig { iou: IouMethod::Exact, ..Default::default() };
-        let same = relation_losses(&batch, &x, &x, &bounds, &ex).map(|t| t.double_value(&[]));
+        let same = relation_losses(&batch, &x, &x, &bounds, &ex, None).map(|t| t.double_value(&[]));
         assert!(same.iter().all(|v| v.abs() < 1e-9), "{same:?}");
-        let moved = relation_losses(&batch, &x, &(&x + &shift), &bounds, &ex).map(|t| t.double_value(&[]));
+        let moved = relation_losses(&batch, &x, &(&x + &shift), &bounds, &ex, None).map(|t| t.double_value(&[]));
         assert!(moved[0] > 0.05 && moved[1].abs() < 1e-9 && moved[2].abs() < 1e-9, "{moved:?}");
         // Gradients reach the layout.
         let xh = (&x + Tensor::randn_like(&x) * 0.05).set_requires_grad(true);
-        let l = relation_losses(&batch, &x, &xh, &bounds, &cfg);
+        let l = relation_losses(&batch, &x, &xh, &bounds, &cfg, None);
+        // Room weights scale each room's triangles: zero weights give zero losses.
+        let zero =
+            relation_losses(&batch, &x, &xh, &bounds, &cfg, Some(&Tensor::zeros([6], (Kind::Double, Device::Cpu))));
+        assert!(zero.iter().all(|t| t.double_value(&[]) == 0.0));
         (&l[0] + &l[1] + &l[2]).backward();
         let g = xh.grad();
         assert!(g.abs().sum(Kind::Double).double_value(&[]) > 0.0);

@@ -369,8 +369,7 @@ impl Trainer {
         } else {
             let bounds = Bounds::from_scenes(refs.iter().copied(), cfg.data.rotations)
                 .ok_or_else(|| ModelError::Invalid("data: the training rooms hold no objects".into()))?;
-            tch::manual_seed(cfg.train.seed as i64);
-            let mut m = LayoutModel::new(&cfg.name, cfg.data.room, bounds, &cfg.model, device)?;
+            let mut m = LayoutModel::new_seeded(&cfg.name, cfg.data.room, bounds, &cfg.model, device, cfg.train.seed)?;
             if let Some(p) = &cfg.train.init_from {
                 let p = if p.is_absolute() { p.clone() } else { config_dir.join(p) };
                 let src = LayoutModel::load(&p, device)?;
@@ -449,7 +448,13 @@ impl Trainer {
                 let rooms: Vec<&RoomTriplets> = idx.iter().map(|&i| &self.triplets[i / turns]).collect();
                 let swap: Vec<bool> = idx.iter().map(|&i| (i % turns) % 2 == 1).collect();
                 let tb = TripletBatch::new(&rooms, &swap, self.model.layout.slots, device);
-                let l = relation_losses(&tb, &b.x, &x0h, &self.model.card.bounds, lc);
+                let ab = lc.alpha_bar_weight.then(|| {
+                    Tensor::from_slice(&self.model.schedule.alphas_cumprod)
+                        .to_kind(Kind::Float)
+                        .to_device(device)
+                        .index_select(0, &t)
+                });
+                let l = relation_losses(&tb, &b.x, &x0h, &self.model.card.bounds, lc, ab.as_ref());
                 for (k, (lk, w)) in l.iter().zip(lc.weights()).enumerate() {
                     if w > 0.0 {
                         loss += lk * w;
