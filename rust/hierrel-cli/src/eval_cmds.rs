@@ -25,12 +25,8 @@ pub struct EvalArgs {
     /// Output folder: metrics.json, metrics.md, kde.png, angles.png, sheet.png.
     #[arg(long)]
     out: PathBuf,
-    /// Feature backbone: efficientnet-lite0 or torchscript:FILE[@SIZE].
-    #[arg(long, default_value = "efficientnet-lite0")]
-    backbone: String,
-    /// Weights of the EfficientNet-Lite0 backbone (default: the converted file from setup).
-    #[arg(long)]
-    weights: Option<PathBuf>,
+    #[command(flatten)]
+    backbone: BackboneChoice,
     /// Only the geometric metrics (no renders or backbone).
     #[arg(long)]
     geometric_only: bool,
@@ -55,17 +51,24 @@ pub struct FeaturesArgs {
     /// The .npy file to write (`[N, D]` float32, in the order the images were listed/sorted).
     #[arg(long)]
     out: PathBuf,
+    #[command(flatten)]
+    backbone: BackboneChoice,
+}
+
+/// Which feature network the image metrics use.
+#[derive(Args)]
+struct BackboneChoice {
+    /// Feature backbone: efficientnet-lite0 or torchscript:FILE[@SIZE].
     #[arg(long, default_value = "efficientnet-lite0")]
     backbone: String,
+    /// Weights of the EfficientNet-Lite0 backbone (default: the converted file from setup).
     #[arg(long)]
     weights: Option<PathBuf>,
 }
 
-fn device(cpu: bool) -> tch::Device {
-    if cpu {
-        tch::Device::Cpu
-    } else {
-        tch::Device::cuda_if_available()
+impl BackboneChoice {
+    fn open(&self, device: tch::Device) -> Result<Backbone> {
+        Ok(Backbone::open(&self.backbone, self.weights.as_deref(), device)?)
     }
 }
 
@@ -88,8 +91,8 @@ pub fn eval(a: EvalArgs) -> Result<()> {
     if let Some(s) = generated.iter().find(|s| s.room_type != room) {
         bail!("{}: room '{}' is a {}, the reference rooms are {room}", a.generated.display(), s.id, s.room_type);
     }
-    let dev = device(a.cpu);
-    let backbone = if a.geometric_only { None } else { Some(Backbone::open(&a.backbone, a.weights.as_deref(), dev)?) };
+    let dev = crate::device(a.cpu);
+    let backbone = if a.geometric_only { None } else { Some(a.backbone.open(dev)?) };
     let opts = EvalOptions {
         floor_conditioned: a.floor_conditioned,
         sca_runs: a.sca_runs,
@@ -156,7 +159,7 @@ pub fn features(a: FeaturesArgs) -> Result<()> {
         imgs.push(img);
     }
     let dev = tch::Device::Cpu;
-    let bb = Backbone::open(&a.backbone, a.weights.as_deref(), dev)?;
+    let bb = a.backbone.open(dev)?;
     let f = bb.features(&imgs, dev, 32)?.to_kind(tch::Kind::Float).contiguous();
     let (n, d) = (f.size()[0] as usize, f.size()[1] as usize);
     let v: Vec<f32> = Vec::<f32>::try_from(f.flatten(0, -1))?;

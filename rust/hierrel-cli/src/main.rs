@@ -309,6 +309,15 @@ fn progress(n: usize, what: &str) -> ProgressBar {
     pb
 }
 
+/// The libtorch device: CUDA when a GPU is visible, unless `cpu` forces the CPU.
+fn device(cpu: bool) -> tch::Device {
+    if cpu {
+        tch::Device::Cpu
+    } else {
+        hierrel_model::default_device()
+    }
+}
+
 fn save_png(img: &image::RgbImage, path: &Path) -> Result<()> {
     let mut buf = std::io::Cursor::new(Vec::new());
     img.write_to(&mut buf, image::ImageFormat::Png).context("encoding PNG")?;

@@ -58,8 +58,9 @@ pub struct GenerateArgs {
     /// DDIM steps.
     #[arg(long, default_value_t = 50)]
     steps: usize,
-    /// DDIM η: 0 deterministic, 1 ancestral on the respaced schedule.
-    #[arg(long, default_value_t = 0.0)]
+    /// DDIM η: 0 deterministic, 1 ancestral on the respaced schedule (default; both
+    /// are reproducible by seed).
+    #[arg(long, default_value_t = 1.0)]
     eta: f64,
     /// Rooms sampled together.
     #[arg(long, default_value_t = 64)]
@@ -91,14 +92,6 @@ pub enum ModelCmd {
     },
 }
 
-fn device(cpu: bool) -> tch::Device {
-    if cpu {
-        tch::Device::Cpu
-    } else {
-        hierrel_model::default_device()
-    }
-}
-
 pub fn train(a: TrainArgs) -> Result<()> {
     let cfg = hierrel_model::train::TrainConfig::load(&a.config)?;
     if a.check {
@@ -120,7 +113,7 @@ pub fn train(a: TrainArgs) -> Result<()> {
         return Ok(());
     }
     let dir = a.out.unwrap_or_else(|| PathBuf::from("out/train").join(&cfg.name));
-    let dev = device(a.cpu);
+    let dev = crate::device(a.cpu);
     let mut tr = Trainer::open(&a.config, &dir, a.resume, dev)?;
     let total = tr.cfg.train.steps;
     let turns = if tr.cfg.data.rotations { 4 } else { 1 };
@@ -184,7 +177,7 @@ pub fn generate_cmd(a: GenerateArgs) -> Result<()> {
         (None, None) => bail!("--model or --room: expected at least one"),
     };
     let dir = resolve_model(&name)?;
-    let model = LayoutModel::load(&dir, device(a.cpu))?;
+    let model = LayoutModel::load(&dir, crate::device(a.cpu))?;
     let room = model.card.room_type;
     if let Some(r) = a.room {
         if r != room {

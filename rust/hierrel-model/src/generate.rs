@@ -29,21 +29,6 @@ pub enum SamplerChoice {
     Ddim { steps: usize, eta: f64 },
 }
 
-impl std::str::FromStr for SamplerChoice {
-    type Err = String;
-    /// `ddpm`, `ddim` (50 steps) or `ddim:K`.
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "ddpm" => Ok(Self::Ddpm),
-            "ddim" => Ok(Self::Ddim { steps: 50, eta: 0.0 }),
-            _ => match s.strip_prefix("ddim:").and_then(|k| k.parse().ok()) {
-                Some(k) if k > 0 => Ok(Self::Ddim { steps: k, eta: 0.0 }),
-                _ => Err(format!("unknown sampler '{s}': expected ddpm, ddim or ddim:STEPS")),
-            },
-        }
-    }
-}
-
 /// What to generate.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Task {
@@ -75,7 +60,7 @@ impl Default for Request {
         Self {
             count: 1,
             seed: 0,
-            sampler: SamplerChoice::Ddim { steps: 50, eta: 0.0 },
+            sampler: SamplerChoice::Ddim { steps: 50, eta: 1.0 },
             floors: Vec::new(),
             task: Task::Unconditional,
             batch: 64,
@@ -154,7 +139,7 @@ pub fn footprint_rectangle(objects: &[SceneObject]) -> FloorPlan {
         hierrel_scene::geometry::bounds(&pts)
     };
     let hi = hi.max(lo + glam::DVec2::splat(0.1));
-    FloorPlan::from_polygon(&[lo, glam::DVec2::new(hi.x, lo.y), hi, glam::DVec2::new(lo.x, hi.y)])
+    FloorPlan::rectangle(lo, hi)
 }
 
 /// Generates `req.count` rooms; `progress(done_rooms, total_rooms)`.

@@ -207,12 +207,7 @@ mod tests {
         Scene {
             id: "r1".into(),
             room_type: RoomType::Bedroom,
-            floor: FloorPlan::from_polygon(&[
-                DVec2::new(-2.0, -2.0),
-                DVec2::new(2.0, -2.0),
-                DVec2::new(2.0, 2.0),
-                DVec2::new(-2.0, 2.0),
-            ]),
+            floor: FloorPlan::rectangle(DVec2::splat(-2.0), DVec2::splat(2.0)),
             doors: vec![],
             ceiling_height: 2.8,
             objects: vec![SceneObject {

@@ -127,6 +127,11 @@ impl FloorPlan {
         Self { polygons: vec![poly.iter().map(|p| [p.x as f32, p.y as f32]).collect()] }
     }
 
+    /// The axis-aligned rectangle from `lo` to `hi` (counter-clockwise).
+    pub fn rectangle(lo: DVec2, hi: DVec2) -> Self {
+        Self::from_polygon(&[lo, DVec2::new(hi.x, lo.y), hi, DVec2::new(lo.x, hi.y)])
+    }
+
     /// The polygons in `f64`.
     pub fn polygons_f64(&self) -> Vec<Vec<DVec2>> {
         self.polygons.iter().map(|p| p.iter().map(|v| DVec2::new(v[0] as f64, v[1] as f64)).collect()).collect()
