@@ -361,7 +361,13 @@ pub fn write(
                 s,
                 &ViewOptions {
                     size: 360,
-                    title: Some(format!("{} ({} coll., {} out)", s.id, col.len(), out.len())),
+                    // The room's number only: the view's title line is as wide as its drawing.
+                    title: Some(format!(
+                        "{}: {} coll., {} out",
+                        s.id.rsplit('_').next().unwrap_or(&s.id),
+                        col.len(),
+                        out.len()
+                    )),
                     highlight,
                     ..Default::default()
                 },

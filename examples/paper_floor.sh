@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# The paper's floor-conditioned table on our data: the shipped floor-conditioned
+# models (with / without triplet losses), one room per held-out test floor plan of
+# the default synthetic set, scored with R_out against the training rooms.
+#   examples/paper_floor.sh [room ...]
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+bin=target/release/hierrel
+rooms=("$@")
+[ ${#rooms[@]} -eq 0 ] && rooms=(bedroom livingroom diningroom)
+for room in "${rooms[@]}"; do
+  data=out/paper/data/$room
+  [ -f "$data/scenes.json" ] || "$bin" data synth --room "$room" --seed 0 --out "$data"
+  floors=out/paper/data/$room-test
+  if [ ! -f "$floors/scenes.json" ]; then
+    # The test split as its own scene set (the floors the models never saw).
+    .venv/bin/python - "$data/scenes.json" "$floors/scenes.json" <<'PY'
+import json, os, sys
+s = json.load(open(sys.argv[1]))
+s["scenes"] = [r for r in s["scenes"] if r.get("split") == "test"]
+os.makedirs(os.path.dirname(sys.argv[2]), exist_ok=True)
+json.dump(s, open(sys.argv[2], "w"))
+PY
+  fi
+  n=$(.venv/bin/python -c "import json,sys; print(len(json.load(open(sys.argv[1]))['scenes']))" "$floors/scenes.json")
+  for model in "$room-floor-baseline" "$room-floor"; do
+    gen=out/paper/floor/$model/rooms
+    rm -rf "$gen"
+    "$bin" generate --model "$model" --floor "$floors" --count "$n" --seed 1 --no-render --out "$gen"
+    "$bin" eval --generated "$gen" --reference "$data" --floor-conditioned --out "out/paper/floor/$model"
+  done
+done

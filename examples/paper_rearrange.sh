@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# The paper's rearrangement table on our data: every held-out test room's objects
+# (classes, sizes, features) re-placed by the shipped unconditional models with and
+# without triplet losses, scored against the training rooms.
+#   examples/paper_rearrange.sh [room ...]          (PAPER_COUNT: rooms per set, default 200)
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+bin=target/release/hierrel
+n=${PAPER_COUNT:-200}
+rooms=("$@")
+[ ${#rooms[@]} -eq 0 ] && rooms=(bedroom livingroom diningroom)
+for room in "${rooms[@]}"; do
+  data=out/paper/data/$room
+  [ -f "$data/scenes.json" ] || "$bin" data synth --room "$room" --seed 0 --out "$data"
+  given=out/paper/rearrange/$room-given
+  rm -rf "$given"
+  .venv/bin/python - "$data/scenes.json" "$given" "$n" <<'PY'
+import json, os, sys
+s = json.load(open(sys.argv[1]))
+os.makedirs(sys.argv[2])
+for r in [r for r in s["scenes"] if r.get("split") == "test"][: int(sys.argv[3])]:
+    json.dump({**r, "format": "hierrel.scene", "version": 1}, open(os.path.join(sys.argv[2], r["id"] + ".json"), "w"))
+PY
+  for model in "$room-uncond-baseline" "$room-uncond"; do
+    gen=out/paper/rearrange/$model/rooms
+    rm -rf "$gen"
+    mkdir -p "$gen"
+    for f in "$given"/*.json; do
+      id=$(basename "$f" .json)
+      "$bin" generate --model "$model" --objects "$f" --count 1 --seed 1 --no-render --out "$gen/.tmp" > /dev/null
+      mv "$gen/.tmp/"*.json "$gen/$id.json"
+      rm -rf "$gen/.tmp"
+    done
+    "$bin" eval --generated "$gen" --reference "$data" --out "out/paper/rearrange/$model"
+  done
+done
