@@ -134,6 +134,9 @@ def render_view(room, path: Path, engine: str, samples: int, glb: Path | None):
     cx, cz = (x0 + x1) / 2, (z0 + z1) / 2
     if glb is not None and glb.is_file():
         bpy.ops.import_scene.gltf(filepath=str(glb))
+        for o in scene.objects:
+            if o.name.split(".")[0] == "walls":
+                o.scale.z *= 0.15  # walls cut low, so the camera sees into the room
     else:
         for poly in room["floor"]["polygons"]:
             mesh = bpy.data.meshes.new("floor")
