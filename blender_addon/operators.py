@@ -96,11 +96,14 @@ class _JobOperator:
         wm = context.window_manager
         self._timer = wm.event_timer_add(0.1, window=context.window)
         wm.modal_handler_add(self)
+        wm.progress_begin(0, 2)
         context.workspace.status_text_set("HierRel: generating… (Esc cancels)")
         return {"RUNNING_MODAL"}
 
     def _end(self, context):
-        context.window_manager.event_timer_remove(self._timer)
+        wm = context.window_manager
+        wm.event_timer_remove(self._timer)
+        wm.progress_end()
         context.workspace.status_text_set(None)
 
     def modal(self, context, event):
@@ -114,6 +117,7 @@ class _JobOperator:
             return {"PASS_THROUGH"}
         state = self._job.poll()
         if state == "running":
+            context.window_manager.progress_update(0 if self._job.stage == "generate" else 1)
             context.workspace.status_text_set(f"HierRel: {self._job.stage}… (Esc cancels)")
             return {"RUNNING_MODAL"}
         self._end(context)

@@ -92,6 +92,28 @@ done = json.loads(col["hierrel_scene"])["objects"]
 report["complete_kept"] = done[:2] == kept
 report["complete_count"] = len(furniture(col)) == len(done)
 
+# The modal path (a button press) needs a window; its logic runs here on fake
+# context/event objects against a real worker job: a timer tick keeps it running,
+# Esc terminates the worker process.
+import types
+from bl_ext.user_default.hierrel import backend, operators
+
+fake_wm = types.SimpleNamespace(event_timer_remove=lambda t: None, progress_end=lambda: None,
+                                progress_update=lambda v: None)
+fake_ctx = types.SimpleNamespace(window_manager=fake_wm,
+                                 workspace=types.SimpleNamespace(status_text_set=lambda t: None))
+job = backend.Job(binary=backend.find_binary(""), generate_args=["--model", model, "--count", "64", "--sampler", "ddpm"])
+reports = []
+op = types.SimpleNamespace(_job=job, _timer=None, report=lambda kind, msg: reports.append(msg))
+op._end = lambda ctx: operators._JobOperator._end(op, ctx)
+tick = operators._JobOperator.modal(op, fake_ctx, types.SimpleNamespace(type="TIMER"))
+report["modal_tick"] = sorted(tick)
+proc = job.proc
+report["modal_esc"] = sorted(operators._JobOperator.modal(op, fake_ctx, types.SimpleNamespace(type="ESC")))
+report["worker_terminated"] = proc.poll() is not None
+report["modal_other"] = sorted(operators._JobOperator.modal(
+    types.SimpleNamespace(_job=None), fake_ctx, types.SimpleNamespace(type="MOUSEMOVE")))
+
 # A missing worker is reported, never a crash.
 prefs = bpy.context.preferences.addons["bl_ext.user_default.hierrel"].preferences
 prefs.worker_path = "/nonexistent/hierrel"

@@ -70,6 +70,8 @@ def test_addon_generate_rearrange_complete_undo(hierrel, bedrooms, addon_zip, tm
     assert r["rearrange"] == ["FINISHED"] and r["rearrange_classes_kept"] and r["rearrange_sizes_kept"]
     assert r["rearrange_moved"] and r["rearrange_count"]
     assert r["complete"] == ["FINISHED"] and r["complete_kept"] and r["complete_count"]
+    assert r["modal_tick"] == ["RUNNING_MODAL"] and r["modal_esc"] == ["CANCELLED"] and r["worker_terminated"]
+    assert r["modal_other"] == ["PASS_THROUGH"]
     assert "not found" in str(r["missing_worker"]) or r["missing_worker"] == ["CANCELLED"]
 
 
