@@ -7,7 +7,9 @@
 # Every variant starts from examples/configs/ROOM-uncond.toml (same data, steps,
 # optimiser) and changes only its [losses] / [triplets]; STEPS=N overrides the
 # step count. Runs resume when rerun. Results: out/paper/<kind>/<variant>/metrics.*
-# PAPER_DRY=1 only writes and checks the configurations.
+# PAPER_DRY=1 only writes and checks the configurations. losses/none and losses/all
+# have the shipped <room>-uncond-baseline / <room>-uncond configurations (training is
+# deterministic), so VARIANTS="o2r o2o c2c" completes the table with those.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 bin=target/release/hierrel
@@ -25,6 +27,8 @@ case $kind in
   align) variants=(translation rotation none) ;;
   *) echo "unknown ablation '$kind': expected losses, o2o, form or align" >&2; exit 2 ;;
 esac
+# VARIANTS="o2r o2o" runs only those (e.g. when none/all are the shipped models).
+[ -n "${VARIANTS:-}" ] && read -r -a variants <<< "$VARIANTS"
 for v in "${variants[@]}"; do
   name=$room-$kind-$v
   dir=out/paper/$kind/$v-$room
