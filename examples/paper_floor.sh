@@ -3,14 +3,9 @@
 # models (with / without triplet losses), one room per held-out test floor plan of
 # the default synthetic set, scored with R_out against the training rooms.
 #   examples/paper_floor.sh [room ...]
-set -euo pipefail
-cd "$(dirname "${BASH_SOURCE[0]}")/.."
-bin=target/release/hierrel
-rooms=("$@")
-[ ${#rooms[@]} -eq 0 ] && rooms=(bedroom livingroom diningroom)
+source "$(dirname "${BASH_SOURCE[0]}")/paper_common.sh"
 for room in "${rooms[@]}"; do
-  data=out/paper/data/$room
-  [ -f "$data/scenes.json" ] || "$bin" data synth --room "$room" --seed 0 --out "$data"
+  data=$(paper_data "$room")
   floors=out/paper/data/$room-test
   if [ ! -f "$floors/scenes.json" ]; then
     # The test split as its own scene set (the floors the models never saw).

@@ -3,15 +3,10 @@
 # (classes, sizes, features) re-placed by the shipped unconditional models with and
 # without triplet losses, scored against the training rooms.
 #   examples/paper_rearrange.sh [room ...]          (PAPER_COUNT: rooms per set, default 200)
-set -euo pipefail
-cd "$(dirname "${BASH_SOURCE[0]}")/.."
-bin=target/release/hierrel
+source "$(dirname "${BASH_SOURCE[0]}")/paper_common.sh"
 n=${PAPER_COUNT:-200}
-rooms=("$@")
-[ ${#rooms[@]} -eq 0 ] && rooms=(bedroom livingroom diningroom)
 for room in "${rooms[@]}"; do
-  data=out/paper/data/$room
-  [ -f "$data/scenes.json" ] || "$bin" data synth --room "$room" --seed 0 --out "$data"
+  data=$(paper_data "$room")
   given=out/paper/rearrange/$room-given
   rm -rf "$given"
   .venv/bin/python - "$data/scenes.json" "$given" "$n" <<'PY'

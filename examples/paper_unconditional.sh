@@ -5,15 +5,10 @@
 # `hierrel eval` against the training rooms of the default synthetic set.
 #   examples/paper_unconditional.sh [room ...]     (default: all three)
 # Writes out/paper/uncond/<model>/{metrics.json,metrics.md,kde.png,angles.png,sheet.png}.
-set -euo pipefail
-cd "$(dirname "${BASH_SOURCE[0]}")/.."
-bin=target/release/hierrel
+source "$(dirname "${BASH_SOURCE[0]}")/paper_common.sh"
 n=${PAPER_COUNT:-1000}
-rooms=("$@")
-[ ${#rooms[@]} -eq 0 ] && rooms=(bedroom livingroom diningroom)
 for room in "${rooms[@]}"; do
-  data=out/paper/data/$room
-  [ -f "$data/scenes.json" ] || "$bin" data synth --room "$room" --seed 0 --out "$data"
+  data=$(paper_data "$room")
   for model in "$room-uncond-baseline" "$room-uncond"; do
     gen=out/paper/uncond/$model/rooms
     rm -rf "$gen"

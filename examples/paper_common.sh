@@ -1,0 +1,15 @@
+# Shared by the paper_*.sh scripts (sourced): the binary, the room list from the
+# arguments (default: all three), and the reference data set of a room type (the
+# default synthetic set, seed 0 — the shipped models' training data).
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[1]}")/.."
+bin=target/release/hierrel
+rooms=("$@")
+[ ${#rooms[@]} -eq 0 ] && rooms=(bedroom livingroom diningroom)
+
+# paper_data ROOM: prints the data folder, synthesising it on first use.
+paper_data() {
+  local data=out/paper/data/$1
+  [ -f "$data/scenes.json" ] || "$bin" data synth --room "$1" --seed 0 --out "$data" > /dev/null
+  echo "$data"
+}
