@@ -118,11 +118,15 @@ impl NoiseSchedule {
         }
     }
 
-    /// `ᾱ_t` gathered per batch element, shaped `[B, 1, 1]` to broadcast over
-    /// `[B, slots, dim]`.
-    fn gather(&self, t: &Tensor, device: Device) -> Tensor {
+    /// `ᾱ_t` per batch element `[B]` (float32) for steps `t` ([B], int64).
+    pub fn alpha_bar_at(&self, t: &Tensor, device: Device) -> Tensor {
         let table = Tensor::from_slice(&self.alphas_cumprod).to_device(device).to_kind(Kind::Float);
-        table.index_select(0, t).view([-1, 1, 1])
+        table.index_select(0, t)
+    }
+
+    /// `ᾱ_t` shaped `[B, 1, 1]` to broadcast over `[B, slots, dim]`.
+    fn gather(&self, t: &Tensor, device: Device) -> Tensor {
+        self.alpha_bar_at(t, device).view([-1, 1, 1])
     }
 
     /// The forward process `x_t = √ᾱ_t·x0 + √(1−ᾱ_t)·ε` for per-element steps `t` ([B], int64).

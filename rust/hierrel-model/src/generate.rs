@@ -206,18 +206,13 @@ pub fn generate(
         let flat: Vec<f32> = Vec::<f32>::try_from(x.flatten(0, -1))?;
         for (i, row) in flat.chunks_exact((s * d) as usize).enumerate() {
             let mut objects = lay.decode(row, &model.card.bounds);
+            // Given objects come back exactly as given (rearrangement: but where generated).
             match &req.task {
-                // Given objects come back exactly as given.
-                Task::Complete(given) | Task::Rearrange(given) => {
-                    for (o, g) in objects.iter_mut().zip(given) {
-                        if matches!(req.task, Task::Complete(_)) {
-                            *o = g.clone();
-                        } else {
-                            let (position, yaw) = (o.position, o.yaw);
-                            *o = SceneObject { position, yaw, ..g.clone() };
-                        }
-                    }
-                }
+                Task::Complete(given) => objects.iter_mut().zip(given).for_each(|(o, g)| *o = g.clone()),
+                Task::Rearrange(given) => objects
+                    .iter_mut()
+                    .zip(given)
+                    .for_each(|(o, g)| *o = SceneObject { position: o.position, yaw: o.yaw, ..g.clone() }),
                 Task::Unconditional => {}
             }
             let k = start + i;

@@ -81,12 +81,28 @@ pub struct RasterOptions {
 pub fn iou_loss(pred: &Tensor, gt: &Tensor, valid: &Tensor, o: &RasterOptions) -> Tensor {
     let (p, g) =
         if o.align_translation { (centered(pred), centered(gt)) } else { (pred.shallow_clone(), gt.shallow_clone()) };
-    let grid = grid(o.res, o.extent, pred.kind(), pred.device());
-    let iou =
-        soft_iou(&soft_coverage(&p, &grid, o.sigma_ndc, o.extent), &soft_coverage(&g, &grid, o.sigma_ndc, o.extent));
+    let iou: Tensor = 1.0 - soft_iou_loss(&p, &g, o.res, o.extent, o.sigma_ndc);
     let v = valid.to_kind(pred.kind());
     let n = v.sum(pred.kind()).clamp_min(1.0);
     (v.sum(pred.kind()) - (iou * &v).sum(pred.kind())) / n
+}
+
+/// Per triangle `1 − soft IoU` of the renders of `pred` and `gt` (`[N, 3, 2]`,
+/// metres, as placed) on a `res²` grid over `[−extent, extent]²`: `[N]`.
+pub fn soft_iou_loss(pred: &Tensor, gt: &Tensor, res: i64, extent: f64, sigma_ndc: f64) -> Tensor {
+    let grid = grid(res, extent, pred.kind(), pred.device());
+    1.0 - soft_iou(&soft_coverage(pred, &grid, sigma_ndc, extent), &soft_coverage(gt, &grid, sigma_ndc, extent))
+}
+
+/// Per triangle mean squared difference of the soft renders (the ablation's
+/// "rasterised MSE"): `[N]`.
+pub fn soft_mse(pred: &Tensor, gt: &Tensor, res: i64, extent: f64, sigma_ndc: f64) -> Tensor {
+    let grid = grid(res, extent, pred.kind(), pred.device());
+    (soft_coverage(pred, &grid, sigma_ndc, extent) - soft_coverage(gt, &grid, sigma_ndc, extent)).square().mean_dim(
+        -1,
+        false,
+        pred.kind(),
+    )
 }
 
 #[cfg(test)]

@@ -11,7 +11,7 @@
 //! all triangles and gradients flow to positions, sizes and angles. Only real
 //! triplets are listed: empty slots never enter the loss.
 
-use crate::raster::{centered, grid, soft_coverage, soft_iou};
+use crate::raster::{centered, soft_iou_loss, soft_mse};
 use hierrel_data::dataset::Bounds;
 use hierrel_relations::triplet::{Kind as TKind, Vertex};
 use hierrel_relations::RoomTriplets;
@@ -388,17 +388,9 @@ pub fn relation_losses(
         // Centred triangles fit in a smaller window: a room's largest triangle.
         let ext = if centred { extent * 0.75 } else { extent };
         let per_triangle = match (cfg.form, cfg.iou) {
-            (LossForm::Iou, IouMethod::Raster) => {
-                let grid = grid(cfg.res, ext, x0.kind(), x0.device());
-                let cov = |t: &Tensor| soft_coverage(t, &grid, cfg.sigma_ndc, ext);
-                1.0 - soft_iou(&cov(&p), &cov(&g))
-            }
+            (LossForm::Iou, IouMethod::Raster) => soft_iou_loss(&p, &g, cfg.res, ext, cfg.sigma_ndc),
             (LossForm::Iou, IouMethod::Exact) => 1.0 - crate::exact_iou::triangle_iou(&p, &g),
-            (LossForm::Mse, _) => {
-                let grid = grid(cfg.res, ext, x0.kind(), x0.device());
-                let cov = |t: &Tensor| soft_coverage(t, &grid, cfg.sigma_ndc, ext);
-                (cov(&p) - cov(&g)).square().mean_dim(-1, false, x0.kind())
-            }
+            (LossForm::Mse, _) => soft_mse(&p, &g, cfg.res, ext, cfg.sigma_ndc),
             (LossForm::Pairwise, _) => pairwise_distances_change(&p, &g),
         };
         let weighted = match room_weights {

@@ -443,18 +443,14 @@ impl Trainer {
         let mut parts = [0.0f64; 4];
         if lc.any() || lc.collision > 0.0 {
             let x0h = self.model.schedule.x0_from(&xt, &out, &t, pred);
+            let alpha_bar = self.model.schedule.alpha_bar_at(&t, device);
             if lc.any() {
                 let turns = self.data.turns;
                 let rooms: Vec<&RoomTriplets> = idx.iter().map(|&i| &self.triplets[i / turns]).collect();
                 let swap: Vec<bool> = idx.iter().map(|&i| (i % turns) % 2 == 1).collect();
                 let tb = TripletBatch::new(&rooms, &swap, self.model.layout.slots, device);
-                let ab = lc.alpha_bar_weight.then(|| {
-                    Tensor::from_slice(&self.model.schedule.alphas_cumprod)
-                        .to_kind(Kind::Float)
-                        .to_device(device)
-                        .index_select(0, &t)
-                });
-                let l = relation_losses(&tb, &b.x, &x0h, &self.model.card.bounds, lc, ab.as_ref());
+                let weights = lc.alpha_bar_weight.then_some(&alpha_bar);
+                let l = relation_losses(&tb, &b.x, &x0h, &self.model.card.bounds, lc, weights);
                 for (k, (lk, w)) in l.iter().zip(lc.weights()).enumerate() {
                     if w > 0.0 {
                         loss += lk * w;
@@ -463,11 +459,7 @@ impl Trainer {
                 }
             }
             if lc.collision > 0.0 {
-                let ab = Tensor::from_slice(&self.model.schedule.alphas_cumprod)
-                    .to_kind(Kind::Float)
-                    .to_device(device)
-                    .index_select(0, &t);
-                let c = box_collision_loss(&x0h, &b.mask, &ab, &self.model.card.bounds);
+                let c = box_collision_loss(&x0h, &b.mask, &alpha_bar, &self.model.card.bounds);
                 parts[3] = c.double_value(&[]);
                 loss += c * lc.collision;
             }
