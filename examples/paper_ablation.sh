@@ -4,19 +4,19 @@
 #   examples/paper_ablation.sh o2o ROOM      # 2nn / dt / wdt / point-links (Table: O2O triangulation)
 #   examples/paper_ablation.sh form ROOM     # IoU / MSE / pairwise         (Table: IoU vs MSE vs pairwise)
 #   examples/paper_ablation.sh align ROOM    # translation / rotation / none alignment (Table: invariance)
-# Every variant starts from examples/configs/ROOM-uncond.toml (same data, steps,
-# optimiser) and changes only its [losses] / [triplets]; STEPS=N overrides the
-# step count. Runs resume when rerun. Results: out/paper/<kind>/<variant>/metrics.*
-# PAPER_DRY=1 only writes and checks the configurations. losses/none and losses/all
-# have the shipped <room>-uncond-baseline / <room>-uncond configurations (training is
-# deterministic), so VARIANTS="o2r o2o c2c" completes the table with those.
+# Every variant trains from scratch with examples/configs/ROOM-pretrain.toml (same
+# data, 4000 steps, optimiser, no weight EMA) and changes only its [losses] /
+# [triplets]; STEPS=N overrides the step count. Runs resume when rerun. Results:
+# out/paper/<kind>/<variant>/metrics.*  PAPER_DRY=1 only writes and checks the
+# configurations. losses/none is the ROOM-pretrain run itself (training is
+# deterministic), so VARIANTS="o2r o2o c2c all" completes the table with that.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 bin=target/release/hierrel
 kind=$1
 room=$2
 n=${PAPER_COUNT:-1000}
-base=examples/configs/$room-uncond.toml
+base=examples/configs/$room-pretrain.toml
 data=out/paper/data/$room
 [ -n "${PAPER_DRY:-}" ] || [ -f "$data/scenes.json" ] || "$bin" data synth --room "$room" --seed 0 --out "$data"
 losses() { printf '[losses]\no2r = %s\no2o = %s\nc2c = %s\niou = "exact"\n%s\n' "$1" "$2" "$3" "${4:-}"; }

@@ -2,8 +2,9 @@
 # Trains the shipped models (or the ones named) from examples/configs/ and packs each
 # into assets/models/<name> (float16 weights, card, config, log, loss curve).
 # Resumable: a killed run continues from its last checkpoint when this is rerun.
-# The floor-conditioned models warm-start from the packed unconditional ones, so
-# train <room>-uncond[-baseline] before <room>-floor[-baseline].
+# Order matters: <room>-uncond[-baseline] continue from the stage-1 run
+# out/train/<room>-pretrain (trained here, not shipped), and the floor-conditioned
+# models warm-start from the packed unconditional ones.
 #   examples/train_shipped.sh                      # all twelve, in dependency order
 #   examples/train_shipped.sh bedroom-uncond ...   # some
 set -euo pipefail
@@ -18,6 +19,11 @@ if [ ${#names[@]} -eq 0 ]; then
   done
 fi
 for name in "${names[@]}"; do
+  case $name in
+    *-uncond|*-uncond-baseline)
+      pre=${name%-uncond*}-pretrain
+      "$bin" train --config "examples/configs/$pre.toml" --out "out/train/$pre" --resume ;;
+  esac
   "$bin" train --config "examples/configs/$name.toml" --out "out/train/$name" --resume
   "$bin" model pack "out/train/$name" --out "assets/models/$name"
 done

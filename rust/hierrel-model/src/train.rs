@@ -5,7 +5,11 @@
 //!
 //! A run folder holds `config.toml` (the configuration as given), `log.jsonl` (one
 //! line per step), `loss.png` (the curves) and `checkpoint/` (`model.safetensors`,
-//! `model.json`, `optimizer.safetensors`). Checkpoints are written to
+//! `model.json`, `optimizer.safetensors`, and `training_weights.safetensors` when an
+//! EMA is kept). With `train.ema_decay > 0` the model weights of a checkpoint are the
+//! exponential moving average of the training weights (what sampling uses, as in
+//! DDPM and DiffuScene); the raw training weights are saved beside them so a resumed
+//! run continues exactly. Checkpoints are written to
 //! `checkpoint.new/` and swapped in by renames, so a kill at any moment leaves a
 //! complete checkpoint; [`Trainer::open`] with `resume` continues from it, cutting the
 //! log back to the checkpoint's step so the curve continues the old one. Every step
@@ -33,6 +37,8 @@ pub const CONFIG_FILE: &str = "config.toml";
 pub const LOG_FILE: &str = "log.jsonl";
 pub const CURVE_FILE: &str = "loss.png";
 pub const OPTIMIZER_FILE: &str = "optimizer.safetensors";
+/// The raw (non-averaged) training weights of a checkpoint whose model weights are the EMA.
+pub const TRAINING_WEIGHTS_FILE: &str = "training_weights.safetensors";
 
 /// Where the training rooms come from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -88,6 +94,12 @@ pub struct TrainParams {
     /// file): every tensor of the same name and shape is copied, the rest (e.g. a new
     /// floor encoder) keeps its initialisation. The normalisation bounds must match.
     pub init_from: Option<PathBuf>,
+    /// Decay of the exponential moving average of the weights that the checkpoints
+    /// hold for sampling (the shipped configurations use 0.999). 0, the default so
+    /// that configurations written before it keep their meaning = off: the
+    /// checkpoints hold the training weights. The
+    /// effective decay warms up as `min(ema_decay, (1 + n) / (10 + n))` after n steps.
+    pub ema_decay: f64,
 }
 
 impl Default for TrainParams {
@@ -102,6 +114,7 @@ impl Default for TrainParams {
             lr_final_ratio: 1.0,
             threads: 0,
             init_from: None,
+            ema_decay: 0.0,
         }
     }
 }
@@ -148,6 +161,9 @@ impl TrainConfig {
         }
         if !(0.0..=1.0).contains(&t.lr_final_ratio) {
             return Err(format!("field 'train.lr_final_ratio': expected 0 ≤ r ≤ 1, found {}", t.lr_final_ratio));
+        }
+        if !(0.0..1.0).contains(&t.ema_decay) {
+            return Err(format!("field 'train.ema_decay': expected 0 ≤ d < 1, found {}", t.ema_decay));
         }
         if t.checkpoint_every == 0 {
             return Err("field 'train.checkpoint_every': expected at least 1".into());
@@ -282,6 +298,20 @@ impl Adam {
         Ok(())
     }
 
+    /// Overwrites the parameters with the tensors of the same names in `path`.
+    fn load_params(&mut self, path: &Path) -> Result<(), ModelError> {
+        let tensors = Tensor::read_safetensors(path).map_err(|e| ModelError::file(path, e.to_string()))?;
+        let map: std::collections::HashMap<String, Tensor> = tensors.into_iter().collect();
+        for (n, p) in self.names.iter().zip(self.params.iter_mut()) {
+            let t = map.get(n).ok_or_else(|| ModelError::file(path, format!("missing tensor '{n}'")))?;
+            if t.size() != p.size() {
+                return Err(ModelError::file(path, format!("tensor '{n}': expected shape {:?}", p.size())));
+            }
+            tch::no_grad(|| p.copy_(t));
+        }
+        Ok(())
+    }
+
     fn load(&mut self, path: &Path) -> Result<(), ModelError> {
         let tensors = Tensor::read_safetensors(path).map_err(|e| ModelError::file(path, e.to_string()))?;
         let map: std::collections::HashMap<String, Tensor> = tensors.into_iter().collect();
@@ -310,6 +340,8 @@ pub struct Trainer {
     /// Steps done.
     pub step: u64,
     adam: Adam,
+    /// The moving average of `adam.params` (same order); empty when `ema_decay` is 0.
+    ema: Vec<Tensor>,
     data: TensorDataset,
     triplets: Vec<RoomTriplets>,
     /// Per data entry, the floor mask (floor-conditioned models only).
@@ -398,8 +430,20 @@ impl Trainer {
             Vec::new()
         };
         let mut adam = Adam::new(&model, cfg.train.lr);
+        // The loaded model weights are the EMA when the run keeps one; the training
+        // weights are beside them.
+        let ema: Vec<Tensor> = if cfg.train.ema_decay > 0.0 {
+            adam.params.iter().map(|p| p.detach().copy()).collect()
+        } else {
+            Vec::new()
+        };
         if has_ckpt {
             adam.load(&ckpt.join(OPTIMIZER_FILE))?;
+            let raw = ckpt.join(TRAINING_WEIGHTS_FILE);
+            // A checkpoint written without an EMA holds the training weights only.
+            if !ema.is_empty() && raw.is_file() {
+                adam.load_params(&raw)?;
+            }
         }
         std::fs::create_dir_all(dir).map_err(io(dir))?;
         atomic_write(&dir.join(CONFIG_FILE), text.as_bytes())?;
@@ -409,7 +453,7 @@ impl Trainer {
         } else if log.exists() {
             std::fs::remove_file(&log).map_err(io(&log))?;
         }
-        Ok(Self { cfg, model, dir: dir.to_path_buf(), step, adam, data, triplets, floors, config_text: text })
+        Ok(Self { cfg, model, dir: dir.to_path_buf(), step, adam, ema, data, triplets, floors, config_text: text })
     }
 
     /// Number of training entries (rooms × rotations).
@@ -471,6 +515,7 @@ impl Trainer {
         loss.backward();
         self.adam.step(p.grad_clip);
         self.step += 1;
+        self.update_ema();
         StepLog {
             step: self.step,
             loss: loss.double_value(&[]),
@@ -484,6 +529,27 @@ impl Trainer {
         }
     }
 
+    /// One step of the weights' moving average (after `self.step` steps).
+    fn update_ema(&mut self) {
+        if self.ema.is_empty() {
+            return;
+        }
+        let n = self.step as f64;
+        let d = self.cfg.train.ema_decay.min((1.0 + n) / (10.0 + n));
+        tch::no_grad(|| {
+            for (e, p) in self.ema.iter_mut().zip(&self.adam.params) {
+                let _ = e.g_mul_scalar_(d).g_add_(&(p * (1.0 - d)));
+            }
+        });
+    }
+
+    /// The weights sampling uses, by variable name: the EMA when kept, else the
+    /// training weights.
+    pub fn sampling_weights(&self) -> Vec<(String, Tensor)> {
+        let src = if self.ema.is_empty() { &self.adam.params } else { &self.ema };
+        self.adam.names.iter().cloned().zip(src.iter().map(|t| t.detach().copy())).collect()
+    }
+
     /// Writes the checkpoint (weights, card, optimizer state) and swaps it in.
     pub fn checkpoint(&mut self) -> Result<(), ModelError> {
         self.model.card.step = self.step;
@@ -492,7 +558,27 @@ impl Trainer {
         if new.exists() {
             std::fs::remove_dir_all(&new).map_err(io(&new))?;
         }
-        self.model.save(&new, false)?;
+        if self.ema.is_empty() {
+            self.model.save(&new, false)?;
+        } else {
+            // The model file holds the EMA; the training weights go beside it.
+            let raw: Vec<Tensor> = self.adam.params.iter().map(|p| p.detach().copy()).collect();
+            tch::no_grad(|| {
+                for (p, e) in self.adam.params.iter_mut().zip(&self.ema) {
+                    p.copy_(e);
+                }
+            });
+            let saved = self.model.save(&new, false);
+            tch::no_grad(|| {
+                for (p, r) in self.adam.params.iter_mut().zip(&raw) {
+                    p.copy_(r);
+                }
+            });
+            saved?;
+            let named: Vec<(String, Tensor)> =
+                self.adam.names.iter().cloned().zip(raw.into_iter().map(|t| t.to_device(Device::Cpu))).collect();
+            Tensor::write_safetensors(&named, new.join(TRAINING_WEIGHTS_FILE))?;
+        }
         self.adam.save(&new.join(OPTIMIZER_FILE))?;
         let cur = self.dir.join("checkpoint");
         let old = self.dir.join("checkpoint.old");

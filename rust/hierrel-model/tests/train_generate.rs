@@ -33,6 +33,7 @@ lr = 1e-3
 seed = 7
 checkpoint_every = 2
 threads = 1
+ema_decay = 0.9
 [losses]
 o2r = 0.025
 o2o = 0.05
@@ -101,15 +102,35 @@ fn interrupted_training_resumes_to_the_same_weights_and_log() {
         assert_eq!(x.loss, y.loss, "step {}", x.step);
     }
     assert!(d.join("a/loss.png").is_file());
-    // The checkpoint loads as a model (run folder or checkpoint folder) with its card.
+    // The checkpoint loads as a model (run folder or checkpoint folder) with its card;
+    // its weights are the EMA of the training weights, not the training weights.
     let m = LayoutModel::load(&d.join("a"), Device::Cpu).expect("load");
     assert_eq!(m.card.step, 6);
-    assert_eq!(weights(&m), weights(&a.model));
+    let named = |w: Vec<(String, tch::Tensor)>| -> Vec<f32> {
+        w.iter().flat_map(|(_, t)| Vec::<f32>::try_from(t.flatten(0, -1)).expect("values")).collect()
+    };
+    assert_eq!(weights(&m), named(a.sampling_weights()));
+    assert_eq!(weights(&LayoutModel::load(&d.join("b"), Device::Cpu).expect("load b")), weights(&m));
+    assert_ne!(weights(&m), weights(&a.model), "the EMA equals the training weights");
+    assert!(d.join("a/checkpoint/training_weights.safetensors").is_file());
     // Float16 packing loads back within half precision.
     m.save(&d.join("packed"), true).expect("pack");
     let p = LayoutModel::load(&d.join("packed"), Device::Cpu).expect("load packed");
     let err = weights(&p).iter().zip(weights(&m)).map(|(x, y)| (x - y).abs() / (1.0 + y.abs())).fold(0.0, f32::max);
     assert!(err < 1e-3, "{err}");
+}
+
+#[test]
+fn without_an_ema_the_checkpoint_holds_the_training_weights() {
+    let d = tmp("noema");
+    let cfg = write(&d, "c.toml", &tiny("t", 4, false, "").replace("ema_decay = 0.9", "ema_decay = 0.0"));
+    let mut a = Trainer::open(&cfg, &d.join("a"), false, Device::Cpu).expect("open");
+    a.run(|_| {}).expect("run");
+    assert_eq!(weights(&LayoutModel::load(&d.join("a"), Device::Cpu).expect("load")), weights(&a.model));
+    assert!(!d.join("a/checkpoint/training_weights.safetensors").exists());
+    let bad = write(&d, "bad.toml", &tiny("t", 4, false, "").replace("ema_decay = 0.9", "ema_decay = 1.5"));
+    let e = TrainConfig::load(&bad).expect_err("refused");
+    assert!(e.to_string().contains("train.ema_decay") && e.to_string().contains("bad.toml"), "{e}");
 }
 
 #[test]
