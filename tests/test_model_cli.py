@@ -36,6 +36,7 @@ batch = 8
 lr = 1e-3
 checkpoint_every = {every}
 threads = 1
+ema_decay = 0.99
 [losses]
 o2r = 0.025
 o2o = 0.05
@@ -73,6 +74,8 @@ def test_kill_minus_9_then_resume_continues_the_curve(hierrel, bedrooms, tmp_pat
     assert 50 <= killed_at < 400
     # No half-written checkpoint is ever left as the checkpoint.
     assert (run / "checkpoint" / "model.safetensors").stat().st_size > 0
+    # With a weight EMA (the shipped configs' setting) the raw weights that resume continues from are there too.
+    assert (run / "checkpoint" / "training_weights.safetensors").stat().st_size > 0
     # Without --resume the folder is protected.
     r = hierrel("train", "--config", cfg, "--out", run, check=False)
     assert r.returncode != 0 and "--resume" in r.stderr
