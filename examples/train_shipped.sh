@@ -18,11 +18,16 @@ if [ ${#names[@]} -eq 0 ]; then
     done
   done
 fi
+declare -A pretrained=()
 for name in "${names[@]}"; do
   case $name in
     *-uncond|*-uncond-baseline)
       pre=${name%-uncond*}-pretrain
-      "$bin" train --config "examples/configs/$pre.toml" --out "out/train/$pre" --resume ;;
+      # Once per invocation: the triplet model and its baseline share stage 1.
+      if [ -z "${pretrained[$pre]:-}" ]; then
+        "$bin" train --config "examples/configs/$pre.toml" --out "out/train/$pre" --resume
+        pretrained[$pre]=1
+      fi ;;
   esac
   "$bin" train --config "examples/configs/$name.toml" --out "out/train/$name" --resume
   "$bin" model pack "out/train/$name" --out "assets/models/$name"

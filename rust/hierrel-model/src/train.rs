@@ -300,36 +300,54 @@ impl Adam {
 
     /// Overwrites the parameters with the tensors of the same names in `path`.
     fn load_params(&mut self, path: &Path) -> Result<(), ModelError> {
-        let tensors = Tensor::read_safetensors(path).map_err(|e| ModelError::file(path, e.to_string()))?;
-        let map: std::collections::HashMap<String, Tensor> = tensors.into_iter().collect();
+        let map = read_named(path)?;
         for (n, p) in self.names.iter().zip(self.params.iter_mut()) {
-            let t = map.get(n).ok_or_else(|| ModelError::file(path, format!("missing tensor '{n}'")))?;
-            if t.size() != p.size() {
-                return Err(ModelError::file(path, format!("tensor '{n}': expected shape {:?}", p.size())));
-            }
-            tch::no_grad(|| p.copy_(t));
+            let t = named_like(&map, path, n, p)?;
+            tch::no_grad(|| p.copy_(&t));
         }
         Ok(())
     }
 
     fn load(&mut self, path: &Path) -> Result<(), ModelError> {
-        let tensors = Tensor::read_safetensors(path).map_err(|e| ModelError::file(path, e.to_string()))?;
-        let map: std::collections::HashMap<String, Tensor> = tensors.into_iter().collect();
-        let get = |k: &str, like: &Tensor| -> Result<Tensor, ModelError> {
-            let t = map.get(k).ok_or_else(|| ModelError::file(path, format!("missing tensor '{k}'")))?;
-            if t.size() != like.size() {
-                return Err(ModelError::file(path, format!("tensor '{k}': expected shape {:?}", like.size())));
-            }
-            Ok(t.to_device(like.device()))
-        };
+        let map = read_named(path)?;
         for i in 0..self.names.len() {
-            self.m[i] = get(&format!("m.{}", self.names[i]), &self.params[i])?;
-            self.v[i] = get(&format!("v.{}", self.names[i]), &self.params[i])?;
+            self.m[i] = named_like(&map, path, &format!("m.{}", self.names[i]), &self.params[i])?;
+            self.v[i] = named_like(&map, path, &format!("v.{}", self.names[i]), &self.params[i])?;
         }
         self.t =
             map.get("t").map(|t| t.int64_value(&[0])).ok_or_else(|| ModelError::file(path, "missing tensor 't'"))?;
         Ok(())
     }
+}
+
+/// The tensors of a safetensors file by name.
+fn read_named(path: &Path) -> Result<std::collections::HashMap<String, Tensor>, ModelError> {
+    let tensors = Tensor::read_safetensors(path).map_err(|e| ModelError::file(path, e.to_string()))?;
+    Ok(tensors.into_iter().collect())
+}
+
+/// Tensor `key` of `map` (read from `path`), checked to have the shape of `like` and
+/// moved to its device.
+fn named_like(
+    map: &std::collections::HashMap<String, Tensor>,
+    path: &Path,
+    key: &str,
+    like: &Tensor,
+) -> Result<Tensor, ModelError> {
+    let t = map.get(key).ok_or_else(|| ModelError::file(path, format!("missing tensor '{key}'")))?;
+    if t.size() != like.size() {
+        return Err(ModelError::file(path, format!("tensor '{key}': expected shape {:?}", like.size())));
+    }
+    Ok(t.to_device(like.device()))
+}
+
+/// Copies `src` into `dst`, tensor by tensor, outside autograd.
+fn copy_all(dst: &mut [Tensor], src: &[Tensor]) {
+    tch::no_grad(|| {
+        for (d, s) in dst.iter_mut().zip(src) {
+            d.copy_(s);
+        }
+    });
 }
 
 /// A training run in progress.
@@ -536,9 +554,10 @@ impl Trainer {
         }
         let n = self.step as f64;
         let d = self.cfg.train.ema_decay.min((1.0 + n) / (10.0 + n));
+        // e ← d·e + (1 − d)·p, in place.
         tch::no_grad(|| {
             for (e, p) in self.ema.iter_mut().zip(&self.adam.params) {
-                let _ = e.g_mul_scalar_(d).g_add_(&(p * (1.0 - d)));
+                let _ = e.lerp_(p, 1.0 - d);
             }
         });
     }
@@ -561,22 +580,16 @@ impl Trainer {
         if self.ema.is_empty() {
             self.model.save(&new, false)?;
         } else {
-            // The model file holds the EMA; the training weights go beside it.
+            // The model file holds the EMA; the training weights go beside it. The
+            // model saves its own variables (and creates the folder), so the EMA is
+            // swapped in for the save.
             let raw: Vec<Tensor> = self.adam.params.iter().map(|p| p.detach().copy()).collect();
-            tch::no_grad(|| {
-                for (p, e) in self.adam.params.iter_mut().zip(&self.ema) {
-                    p.copy_(e);
-                }
-            });
+            copy_all(&mut self.adam.params, &self.ema);
             let saved = self.model.save(&new, false);
-            tch::no_grad(|| {
-                for (p, r) in self.adam.params.iter_mut().zip(&raw) {
-                    p.copy_(r);
-                }
-            });
+            copy_all(&mut self.adam.params, &raw);
             saved?;
             let named: Vec<(String, Tensor)> =
-                self.adam.names.iter().cloned().zip(raw.into_iter().map(|t| t.to_device(Device::Cpu))).collect();
+                self.adam.names.iter().cloned().zip(raw.iter().map(|t| t.to_device(Device::Cpu))).collect();
             Tensor::write_safetensors(&named, new.join(TRAINING_WEIGHTS_FILE))?;
         }
         self.adam.save(&new.join(OPTIMIZER_FILE))?;
