@@ -145,6 +145,14 @@ impl Attention {
     }
 }
 
+/// Conditioning of the denoiser (the floor plan's, [`crate::floor::FloorEncoder`]).
+pub struct Context {
+    /// `[B, embed]`, added to the time embedding.
+    pub global: Tensor,
+    /// `[B, slots, base]`, added to every slot's input embedding.
+    pub slots: Tensor,
+}
+
 /// The denoising network `ε_φ(x_t, t)` over `[B, slots, dim]`.
 pub struct Denoiser {
     layout: SlotLayout,
@@ -154,6 +162,7 @@ pub struct Denoiser {
     slot_emb: Tensor,
     time_mlp: nn::Sequential,
     embed: i64,
+    base: i64,
     inp: nn::Linear,
     down: Vec<(Vec<ResBlock>, Attention)>,
     mid: (ResBlock, Attention, ResBlock),
@@ -213,6 +222,7 @@ impl Denoiser {
             slot_emb: p.randn("slot_emb", &[layout.slots as i64, e], 0.0, 0.02),
             time_mlp: mlp(p / "time_mlp", e, 4 * e, e),
             embed: e,
+            base: chans[0],
             inp: nn::linear(p / "inp", 3 * pd, chans[0], Default::default()),
             down,
             mid,
@@ -224,15 +234,14 @@ impl Denoiser {
         }
     }
 
-    /// Width of the context vector [`Denoiser::forward`] accepts (added to the time
-    /// embedding: the floor-plan feature).
-    pub fn context_dim(&self) -> i64 {
-        self.embed
+    /// Widths of the [`Context`] parts [`Denoiser::forward`] accepts: (global, per slot).
+    pub fn context_dims(&self) -> (i64, i64) {
+        (self.embed, self.base)
     }
 
-    /// `x_t` `[B, slots, dim]`, steps `[B]` (int64) and an optional context `[B, embed]`
-    /// (the floor-plan feature) → network output of the same shape as `x_t`.
-    pub fn forward(&self, x: &Tensor, t: &Tensor, context: Option<&Tensor>) -> Tensor {
+    /// `x_t` `[B, slots, dim]`, steps `[B]` (int64) and an optional [`Context`] (the
+    /// floor plan's) → network output of the same shape as `x_t`.
+    pub fn forward(&self, x: &Tensor, t: &Tensor, context: Option<&Context>) -> Tensor {
         let (b, s, _) = x.size3().unwrap_or((1, 1, 1));
         let cr = self.layout.class_range();
         let fr = self.layout.feature_range();
@@ -246,12 +255,15 @@ impl Denoiser {
         );
         let mut temb = self.time_mlp.forward(&timestep_embedding(t, self.embed));
         if let Some(c) = context {
-            temb += c;
+            temb += &c.global;
         }
         let temb = temb.unsqueeze(1).expand([b, s, self.embed], false);
         let semb = self.slot_emb.narrow(0, 0, s).unsqueeze(0).expand([b, s, self.embed], false);
         let cond = Tensor::cat(&[temb, semb], -1);
         let mut h = self.inp.forward(&h);
+        if let Some(c) = context {
+            h += &c.slots;
+        }
         let mut skips = Vec::new();
         for (blocks, attn) in &self.down {
             for blk in blocks {

@@ -1,14 +1,18 @@
 //! Floor-plan conditioning: the room's floor polygon(s) as a 64×64 occupancy mask
 //! (cell centres inside the floor are 1) over the FID-protocol square of the room
 //! type (±3.1 m for bedrooms, ±6.2 m for living and dining rooms, centred on the
-//! origin, where rooms are centred), and a small CNN that turns the mask into a
-//! context vector added to the denoiser's time embedding (PhyScene/ATISS use a
-//! ResNet-18; ours is four strided 3×3 convolutions, enough for a binary mask).
+//! origin, where rooms are centred), and the CNN encoder that turns it into the
+//! denoiser's context ([`FloorEncoder`]).
 
 use hierrel_scene::geometry::point_in_polygon;
 use hierrel_scene::{FloorPlan, RoomType};
 use tch::nn::{self, Module};
-use tch::Tensor;
+use tch::{Kind, Tensor};
+
+use crate::denoiser::Context;
+use crate::relation_loss::{footprint_corners, metric_boxes};
+use hierrel_data::dataset::Bounds;
+use tch::Device;
 
 /// Side of the floor mask, cells.
 pub const FLOOR_RES: usize = 64;
@@ -32,42 +36,223 @@ pub fn floor_mask(floor: &FloorPlan, room: RoomType) -> Vec<u8> {
     out
 }
 
-/// The CNN encoder: `[B, 1, 64, 64]` → `[B, out]`.
+/// Where the encoder puts a room's walls: the translation bounds the slots are
+/// normalised with and the half side of the square the mask covers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FloorFrame {
+    /// Object-centroid bounds along x and z, metres: `[min x, max x, min z, max z]`.
+    pub bounds_xz: [f64; 4],
+    /// Half side of the mask's square, metres.
+    pub half: f64,
+}
+
+impl FloorFrame {
+    /// Metres → the slots' unit coordinates along axis `a` (0 = x, 1 = z).
+    fn unit_of(self, a: usize, v: &Tensor) -> Tensor {
+        let (lo, hi) = (self.bounds_xz[2 * a], self.bounds_xz[2 * a + 1]);
+        (v - lo) * (2.0 / (hi - lo).max(1e-8)) - 1.0
+    }
+    /// The slots' unit coordinates along axis `a` → metres.
+    fn metres_of(self, a: usize, u: &Tensor) -> Tensor {
+        let (lo, hi) = (self.bounds_xz[2 * a], self.bounds_xz[2 * a + 1]);
+        (u + 1.0) * (0.5 * (hi - lo)) + lo
+    }
+}
+
+/// Number of per-slot floor inputs besides the sampled feature maps: the mask under
+/// the slot's centre, the room's extent (4) and the slot's offsets to it (4).
+const SLOT_GEOMETRY: i64 = 9;
+/// Channels of the two feature maps sampled under each slot (16² and 8²).
+const SAMPLED: i64 = 32 + 64;
+
+/// The CNN encoder of the floor mask, with two outputs (see [`Context`]: a global vector and a per-slot one):
+///
+/// * **global**: four strided 3×3 convolutions and a linear layer (PhyScene/ATISS
+///   use a ResNet-18; a binary mask needs less), added to the time embedding;
+/// * **per slot**: the 16² and 8² feature maps bilinearly sampled under the slot's
+///   (noisy) centre, the mask value there, the floor's bounding box in the slots'
+///   own normalised coordinates and the slot's signed offsets to its four sides,
+///   through an MLP into the slot's input embedding. A wall's position is then a
+///   number in the same frame as the object's, which a global vector through FiLM
+///   cannot give the network (with it alone a third of bedroom objects left the floor).
+///
+/// Both outputs start at zero (zero-initialised last layers, as ControlNet's zero
+/// convolutions), so a floor model warm-starts from an unconditional one undisturbed.
 #[derive(Debug)]
 pub struct FloorEncoder {
-    net: nn::Sequential,
+    c1: nn::Conv2D,
+    c2: nn::Conv2D,
+    c3: nn::Conv2D,
+    c4: nn::Conv2D,
+    proj: nn::Linear,
+    slot_mlp: nn::Sequential,
+    frame: FloorFrame,
+}
+
+fn zero_linear(p: nn::Path, i: i64, o: i64) -> nn::Linear {
+    nn::linear(
+        p,
+        i,
+        o,
+        nn::LinearConfig { ws_init: nn::Init::Const(0.0), bs_init: Some(nn::Init::Const(0.0)), bias: true },
+    )
 }
 
 impl FloorEncoder {
-    pub fn new(p: nn::Path, out: i64) -> Self {
+    /// `global` and `slot` are the widths of the two outputs.
+    pub fn new(p: nn::Path, global: i64, slot: i64, frame: FloorFrame) -> Self {
         let conv = |i: i64, o: i64, name: &str| {
             nn::conv2d(&p / name, i, o, 3, nn::ConvConfig { stride: 2, padding: 1, ..Default::default() })
         };
-        let net = nn::seq()
-            .add(conv(1, 16, "c1"))
-            .add_fn(|x| x.silu())
-            .add(conv(16, 32, "c2"))
-            .add_fn(|x| x.silu())
-            .add(conv(32, 64, "c3"))
-            .add_fn(|x| x.silu())
-            .add(conv(64, 64, "c4"))
-            .add_fn(|x| x.silu().flatten(1, -1))
-            // Zero-initialised output (as ControlNet's zero convolutions): a new floor
-            // encoder starts as "no context", so it can warm-start from an
-            // unconditional model without disturbing it.
-            .add(nn::linear(
-                &p / "proj",
-                64 * 4 * 4,
-                out,
-                nn::LinearConfig { ws_init: nn::Init::Const(0.0), bs_init: Some(nn::Init::Const(0.0)), bias: true },
-            ));
-        Self { net }
+        let hidden = 128;
+        Self {
+            c1: conv(1, 16, "c1"),
+            c2: conv(16, 32, "c2"),
+            c3: conv(32, 64, "c3"),
+            c4: conv(64, 64, "c4"),
+            proj: zero_linear(&p / "proj", 64 * 4 * 4, global),
+            slot_mlp: nn::seq()
+                .add(nn::linear(&p / "slot0", SAMPLED + SLOT_GEOMETRY, hidden, Default::default()))
+                .add_fn(|x| x.silu())
+                .add(zero_linear(&p / "slot1", hidden, slot)),
+            frame,
+        }
     }
 
-    /// Masks `[B, 1, 64, 64]` (float 0/1) → context `[B, out]`.
-    pub fn forward(&self, masks: &Tensor) -> Tensor {
-        self.net.forward(&(masks * 2.0 - 1.0))
+    /// The floor's bounding box `[B, 4]` as `[min x, max x, min z, max z]` in the
+    /// slots' unit coordinates, from masks `[B, 1, R, R]` (an empty mask gives the
+    /// whole square).
+    pub fn extent(&self, masks: &Tensor) -> Tensor {
+        let res = masks.size()[3];
+        let cell = 2.0 * self.frame.half / res as f64;
+        let m = masks.squeeze_dim(1).gt(0.5);
+        // Columns (x) with floor: any over rows; rows (z): any over columns. arg-max
+        // gives the first maximum, so an empty line-up gives 0 and res - 1.
+        let mut out = Vec::new();
+        for (a, occupied) in [(0usize, m.any_dim(1, false)), (1, m.any_dim(2, false))] {
+            let occ = occupied.to_kind(Kind::Float);
+            let first = occ.argmax(-1, true).to_kind(Kind::Float);
+            let last = (res - 1) as f64 - occ.flip([-1]).argmax(-1, true).to_kind(Kind::Float);
+            let lo = first * cell - self.frame.half;
+            let hi = (last + 1.0) * cell - self.frame.half;
+            out.push(self.frame.unit_of(a, &lo));
+            out.push(self.frame.unit_of(a, &hi));
+        }
+        Tensor::cat(&out, -1)
     }
+
+    /// Masks `[B, 1, 64, 64]` (float 0/1) and the noisy slots `x_t` `[B, S, D]`
+    /// (translation first) → the two contexts.
+    pub fn forward(&self, masks: &Tensor, x: &Tensor) -> Context {
+        let (b, s) = (x.size()[0], x.size()[1]);
+        let h1 = self.c1.forward(&(masks * 2.0 - 1.0)).silu();
+        let h2 = self.c2.forward(&h1).silu(); // [B, 32, 16, 16]
+        let h3 = self.c3.forward(&h2).silu(); // [B, 64, 8, 8]
+        let h4 = self.c4.forward(&h3).silu().flatten(1, -1);
+        let global = self.proj.forward(&h4);
+        // Slot centres in the mask's [-1, 1] square (x → columns, z → rows).
+        let ux = x.narrow(-1, 0, 1);
+        let uz = x.narrow(-1, 2, 1);
+        let gx = self.frame.metres_of(0, &ux) / self.frame.half;
+        let gz = self.frame.metres_of(1, &uz) / self.frame.half;
+        let grid = Tensor::cat(&[&gx, &gz], -1).unsqueeze(1); // [B, 1, S, 2]
+        let sample = |f: &Tensor| f.grid_sampler(&grid, 0, 0, false).squeeze_dim(2).transpose(1, 2); // [B, S, C]
+        let ext = self.extent(masks); // [B, 4]
+        let e = ext.unsqueeze(1).expand([b, s, 4], false);
+        let offsets = Tensor::cat(
+            &[&ux - e.narrow(-1, 0, 1), e.narrow(-1, 1, 1) - &ux, &uz - e.narrow(-1, 2, 1), e.narrow(-1, 3, 1) - &uz],
+            -1,
+        );
+        let feats = Tensor::cat(&[sample(&h2), sample(&h3), sample(masks), e, offsets], -1);
+        Context { global, slots: self.slot_mlp.forward(&feats) }
+    }
+}
+
+/// The floor plans of a batch as padded segment lists: `segments [B, E, 4]`
+/// (x0, z0, x1, z1, metres) and `valid [B, E]` (padding is invalid).
+pub struct FloorEdges {
+    pub segments: Tensor,
+    pub valid: Tensor,
+}
+
+impl FloorEdges {
+    /// Every polygon edge of `floor`.
+    pub fn segments_of(floor: &FloorPlan) -> Vec<[f32; 4]> {
+        floor
+            .polygons
+            .iter()
+            .flat_map(|p| {
+                (0..p.len()).map(move |i| [p[i][0], p[i][1], p[(i + 1) % p.len()][0], p[(i + 1) % p.len()][1]])
+            })
+            .collect()
+    }
+
+    pub fn new(rooms: &[&[[f32; 4]]], device: Device) -> Self {
+        let e = rooms.iter().map(|r| r.len()).max().unwrap_or(0).max(1);
+        let mut seg = vec![0f32; rooms.len() * e * 4];
+        let mut valid = vec![false; rooms.len() * e];
+        for (b, r) in rooms.iter().enumerate() {
+            for (k, s) in r.iter().enumerate() {
+                seg[(b * e + k) * 4..(b * e + k + 1) * 4].copy_from_slice(s);
+                valid[b * e + k] = true;
+            }
+        }
+        let n = rooms.len() as i64;
+        Self {
+            segments: Tensor::from_slice(&seg).view([n, e as i64, 4]).to_device(device),
+            valid: Tensor::from_slice(&valid).view([n, e as i64]).to_device(device),
+        }
+    }
+}
+
+/// How far (metres) each point `[B, P, 2]` lies outside its room's floor `[B, P]`
+/// (0 inside): the distance to the nearest edge where the crossing-number test says
+/// outside. Differentiable in the points (the inside test is taken as constant).
+pub fn outside_distance(points: &Tensor, edges: &FloorEdges) -> Tensor {
+    let k = points.kind();
+    let seg = edges.segments.to_kind(k).unsqueeze(1); // [B, 1, E, 4]
+    let (x0, z0, x1, z1) = (seg.select(-1, 0), seg.select(-1, 1), seg.select(-1, 2), seg.select(-1, 3));
+    let (px, pz) = (points.select(-1, 0).unsqueeze(-1), points.select(-1, 1).unsqueeze(-1)); // [B, P, 1]
+    let (dx, dz) = (&x1 - &x0, &z1 - &z0);
+    let len2 = (&dx * &dx + &dz * &dz).clamp_min(1e-12);
+    let t = (((&px - &x0) * &dx + (&pz - &z0) * &dz) / &len2).clamp(0.0, 1.0);
+    let (ex, ez) = (&px - (&x0 + &t * &dx), &pz - (&z0 + &t * &dz));
+    let valid = edges.valid.unsqueeze(1); // [B, 1, E]
+    let dist = (&ex * &ex + &ez * &ez + 1e-12).sqrt().where_self(&valid, &Tensor::full([1], 1e6, (k, points.device())));
+    let nearest = dist.amin(-1, false); // [B, P]
+    let inside = tch::no_grad(|| {
+        let (px, pz) = (px.detach(), pz.detach());
+        let straddles = z0.gt_tensor(&pz).logical_xor(&z1.gt_tensor(&pz));
+        let dz_safe = dz.where_self(&dz.abs().gt(1e-12), &Tensor::full([1], 1e-12, (k, points.device())));
+        let x_cross = (&pz - &z0) * &dx / &dz_safe + &x0;
+        let crosses = straddles.logical_and(&px.lt_tensor(&x_cross)).logical_and(&valid);
+        crosses.to_kind(Kind::Int64).sum_dim_intlist(-1, false, Kind::Int64).remainder(2).eq(1)
+    });
+    nearest.where_self(&inside.logical_not(), &nearest.zeros_like())
+}
+
+/// The out-of-floor term on `x̄0`: per room, the mean over its real objects (`real
+/// [B, slots]`) of the mean distance by which their four footprint corners lie
+/// outside the floor (metres), weighted by `ᾱ_t^power` (`alpha_bar [B]`); mean over
+/// rooms. The data's objects stand inside their floors, so the term is 0 on the ground
+/// truth. A power above 1 keeps the term to nearly clean steps: at mid noise `x̄0` is
+/// close to the posterior mean of the layout, and keeping a mean's corners inside the
+/// floor teaches the model to shrink the layout towards the room's centre.
+pub fn out_of_floor_loss(
+    x0_hat: &Tensor,
+    real: &Tensor,
+    edges: &FloorEdges,
+    alpha_bar: &Tensor,
+    power: f64,
+    bounds: &Bounds,
+) -> Tensor {
+    let k = x0_hat.kind();
+    let corners = footprint_corners(x0_hat, &metric_boxes(x0_hat, bounds)); // [B, S, 4, 2]
+    let (b, s) = (corners.size()[0], corners.size()[1]);
+    let out = outside_distance(&corners.view([b, s * 4, 2]), edges).view([b, s, 4]).mean_dim(-1, false, k);
+    let real = real.to_kind(k);
+    let per_room = (out * &real).sum_dim_intlist(-1, false, k) / real.sum_dim_intlist(-1, false, k).clamp_min(1.0);
+    (per_room * alpha_bar.to_kind(k).pow_tensor_scalar(power)).mean(k)
 }
 
 #[cfg(test)]
@@ -99,9 +284,150 @@ mod tests {
         };
         assert_eq!(at(1.0, 1.0), 0);
         assert_eq!(at(-1.0, -1.0), 1);
+    }
+
+    /// A bedroom-like frame: object centres within ±2.5 m along x, −2 … 3 m along z.
+    fn frame() -> FloorFrame {
+        FloorFrame { bounds_xz: [-2.5, 2.5, -2.0, 3.0], half: 3.1 }
+    }
+
+    fn mask_tensor(floor: &[DVec2]) -> Tensor {
+        let m = floor_mask(&FloorPlan::from_polygon(floor), RoomType::Bedroom);
+        Tensor::from_slice(&m).to_kind(Kind::Float).view([1, 1, FLOOR_RES as i64, FLOOR_RES as i64])
+    }
+
+    #[test]
+    fn extent_is_the_floor_box_in_slot_units() {
+        // A 4 m (x) × 3 m (z) room from (−1, −1) to (3, 2): in the frame's units x
+        // maps −1 → −0.4, 3 → 1.2; z maps −1 → −0.6, 2 → 0.6 (± a mask cell, 0.097 m,
+        // i.e. 0.04 units).
+        let rect = [DVec2::new(-1.0, -1.0), DVec2::new(3.0, -1.0), DVec2::new(3.0, 2.0), DVec2::new(-1.0, 2.0)];
         let vs = nn::VarStore::new(tch::Device::Cpu);
-        let enc = FloorEncoder::new(vs.root(), 24);
-        let t = Tensor::from_slice(&m).to_kind(tch::Kind::Float).view([1, 1, 64, 64]);
-        assert_eq!(enc.forward(&t).size(), vec![1, 24]);
+        let enc = FloorEncoder::new(vs.root(), 24, 40, frame());
+        let e = Vec::<f32>::try_from(enc.extent(&mask_tensor(&rect)).view([-1])).unwrap();
+        for (got, want) in e.iter().zip([-0.4f32, 1.2, -0.6, 0.6]) {
+            assert!((got - want).abs() < 0.045, "{e:?}");
+        }
+        // No floor at all: the whole ±3.1 m square.
+        let empty = Tensor::zeros([1, 1, 64, 64], (Kind::Float, tch::Device::Cpu));
+        let e = Vec::<f32>::try_from(enc.extent(&empty).view([-1])).unwrap();
+        assert!(
+            (e[0] - (-3.1 + 2.5) / 2.5 + 1.0).abs() < 1e-5 && (e[3] - ((3.1 + 2.0) / 2.5 - 1.0)).abs() < 1e-5,
+            "{e:?}"
+        );
+    }
+
+    #[test]
+    fn slot_context_depends_on_where_the_slot_is() {
+        let rect = [DVec2::new(-1.0, -1.0), DVec2::new(3.0, -1.0), DVec2::new(3.0, 2.0), DVec2::new(-1.0, 2.0)];
+        let vs = nn::VarStore::new(tch::Device::Cpu);
+        let enc = FloorEncoder::new(vs.root(), 24, 40, frame());
+        // Zero-initialised outputs: a new encoder is "no context" …
+        let x = Tensor::zeros([1, 3, 10], (Kind::Float, tch::Device::Cpu));
+        let _ = x.get(0).get(1).get(0).fill_(0.9);
+        let _ = x.get(0).get(2).get(2).fill_(-0.9);
+        let c = enc.forward(&mask_tensor(&rect), &x);
+        assert_eq!(c.global.size(), vec![1, 24]);
+        assert_eq!(c.slots.size(), vec![1, 3, 40]);
+        assert_eq!(c.slots.abs().max().double_value(&[]), 0.0);
+        // … and once the last layers are not zero, slots at different places (one
+        // inside the floor, one beyond its −z wall) get different contexts.
+        tch::no_grad(|| {
+            for (name, mut v) in vs.variables() {
+                if name.starts_with("slot1") || name.starts_with("proj") {
+                    v.copy_(&(v.randn_like() * 0.1));
+                }
+            }
+        });
+        let c = enc.forward(&mask_tensor(&rect), &x);
+        let s = c.slots.get(0);
+        assert!((s.get(0) - s.get(1)).abs().max().double_value(&[]) > 1e-4);
+        assert!((s.get(0) - s.get(2)).abs().max().double_value(&[]) > 1e-4);
+        assert!(c.global.abs().max().double_value(&[]) > 0.0);
+    }
+
+    fn l_floor() -> FloorPlan {
+        FloorPlan::from_polygon(&[
+            DVec2::new(-2.0, -2.0),
+            DVec2::new(2.0, -2.0),
+            DVec2::new(2.0, 0.0),
+            DVec2::new(0.0, 0.0),
+            DVec2::new(0.0, 2.0),
+            DVec2::new(-2.0, 2.0),
+        ])
+    }
+
+    #[test]
+    fn outside_distance_of_an_l_shaped_floor() {
+        // Two rooms in one batch: the L (6 edges) and a 1 m square (4, padded to 6).
+        let l = FloorEdges::segments_of(&l_floor());
+        let sq = FloorEdges::segments_of(&FloorPlan::rectangle(DVec2::new(-0.5, -0.5), DVec2::new(0.5, 0.5)));
+        let edges = FloorEdges::new(&[&l, &sq], Device::Cpu);
+        let pts = Tensor::from_slice(&[
+            0.5f64, -1.0, 1.0, 1.0, 3.0, -1.0, -2.5, 2.5, 0.0, 0.0, 1.5, 0.0, 0.0, -2.0, 0.0, 0.0,
+        ])
+        .view([2, 4, 2]);
+        let d = Vec::<f64>::try_from(outside_distance(&pts, &edges).view([-1])).unwrap();
+        // L: inside; in the missing corner (1 m from both inner edges); 1 m past x = 2;
+        // 0.5√2 past the (−2, 2) corner. Square: centre; 1 m past x = 0.5; 1.5 m past z = −0.5; centre.
+        let want = [0.0, 1.0, 1.0, 0.5f64.sqrt(), 0.0, 1.0, 1.5, 0.0];
+        for (g, w) in d.iter().zip(want) {
+            assert!((g - w).abs() < 1e-6, "{d:?}");
+        }
+    }
+
+    #[test]
+    fn outside_distance_gradient_matches_finite_differences() {
+        let l = FloorEdges::segments_of(&l_floor());
+        let edges = FloorEdges::new(&[&l], Device::Cpu);
+        let p0 = [1.3f64, 0.7, 2.4, -1.1, -2.3, 2.6];
+        let pts = Tensor::from_slice(&p0).view([1, 3, 2]).set_requires_grad(true);
+        outside_distance(&pts, &edges).sum(Kind::Double).backward();
+        let g = Vec::<f64>::try_from(pts.grad().view([-1])).unwrap();
+        let h = 1e-6;
+        for k in 0..p0.len() {
+            let f = |dv: f64| {
+                let mut q = p0;
+                q[k] += dv;
+                outside_distance(&Tensor::from_slice(&q).view([1, 3, 2]), &edges).sum(Kind::Double).double_value(&[])
+            };
+            let fd = (f(h) - f(-h)) / (2.0 * h);
+            assert!((fd - g[k]).abs() < 1e-5, "coordinate {k}: analytic {} vs finite difference {fd}", g[k]);
+        }
+        // Pointing back towards the floor: (1.3, 0.7) is nearest the inner edge z = 0.
+        assert!(g[1] > 0.99 && g[0].abs() < 1e-9, "{g:?}");
+    }
+
+    #[test]
+    fn out_of_floor_loss_counts_real_objects_past_the_wall() {
+        // A 4 × 4 m room; a 1 m box centred 1.8 m right of the centre sticks 0.3 m
+        // through the x = 2 wall with two of its four corners: 0.15 m on average.
+        let bounds = Bounds {
+            translations: [-2.0, 0.0, -2.0, 2.0, 1.0, 2.0],
+            sizes: [0.1, 0.1, 0.1, 1.0, 1.0, 1.0],
+            angles: [-3.2, 3.2],
+            features: [0.0, 1.0],
+        };
+        let half = 2.0 * (0.5 - 0.1) / 0.9 - 1.0;
+        let slot = |x: f64| [x, 0.0, 0.0, half, half, half, 1.0, 0.0];
+        let mut v = Vec::new();
+        v.extend(slot(0.9)); // real, 1.8 m
+        v.extend(slot(5.0)); // not real: far outside, must not count
+        let x = Tensor::from_slice(&v).view([1, 2, 8]);
+        let real = Tensor::from_slice(&[true, false]).view([1, 2]);
+        let sq = FloorEdges::segments_of(&FloorPlan::rectangle(DVec2::new(-2.0, -2.0), DVec2::new(2.0, 2.0)));
+        let edges = FloorEdges::new(&[&sq], Device::Cpu);
+        let ab = Tensor::from_slice(&[1.0f64]);
+        let l = out_of_floor_loss(&x, &real, &edges, &ab, 1.0, &bounds).double_value(&[]);
+        assert!((l - 0.15).abs() < 1e-5, "{l}");
+        // Inside the room: nothing; at ᾱ = 0.5: half.
+        let inside = Tensor::from_slice(&[0.0f64, 0.0, 0.0, half, half, half, 1.0, 0.0]).view([1, 1, 8]);
+        let real1 = Tensor::from_slice(&[true]).view([1, 1]);
+        assert!(out_of_floor_loss(&inside, &real1, &edges, &ab, 1.0, &bounds).double_value(&[]).abs() < 1e-9);
+        let half_ab = Tensor::from_slice(&[0.5f64]);
+        let l2 = out_of_floor_loss(&x, &real, &edges, &half_ab, 1.0, &bounds).double_value(&[]);
+        assert!((l2 - 0.075).abs() < 1e-5, "{l2}");
+        let l3 = out_of_floor_loss(&x, &real, &edges, &half_ab, 3.0, &bounds).double_value(&[]);
+        assert!((l3 - 0.15 / 8.0).abs() < 1e-5, "{l3}");
     }
 }

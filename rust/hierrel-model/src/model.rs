@@ -5,7 +5,7 @@
 
 use crate::denoiser::{parameter_count, Denoiser, DenoiserConfig};
 use crate::diffusion::{NoiseSchedule, Prediction};
-use crate::floor::{FloorEncoder, FLOOR_RES};
+use crate::floor::{FloorEncoder, FloorFrame, FLOOR_RES};
 use hierrel_data::dataset::{Bounds, SlotLayout};
 use hierrel_scene::io::atomic_write;
 use hierrel_scene::RoomType;
@@ -14,7 +14,10 @@ use std::path::{Path, PathBuf};
 use tch::{nn, Device, Kind, Tensor};
 
 pub const MODEL_FORMAT: &str = "hierrel.model";
-pub const MODEL_VERSION: u32 = 1;
+/// 2: floor-conditioned models have the per-slot floor context (version-1 floor
+/// models, with the global floor vector only, must be retrained; unconditional
+/// version-1 models load as they are).
+pub const MODEL_VERSION: u32 = 2;
 pub const WEIGHTS_FILE: &str = "model.safetensors";
 pub const CARD_FILE: &str = "model.json";
 
@@ -171,7 +174,13 @@ impl LayoutModel {
         let layout = SlotLayout::new(room);
         let vs = nn::VarStore::new(device);
         let net = Denoiser::new(&(vs.root() / "denoiser"), layout, &dcfg);
-        let floor = cfg.floor_conditioned.then(|| FloorEncoder::new(vs.root() / "floor", net.context_dim()));
+        let (global, slot) = net.context_dims();
+        let t = &bounds.translations;
+        let frame = FloorFrame {
+            bounds_xz: [t[0] as f64, t[3] as f64, t[2] as f64, t[5] as f64],
+            half: room.render_half_extent(),
+        };
+        let floor = cfg.floor_conditioned.then(|| FloorEncoder::new(vs.root() / "floor", global, slot, frame));
         let card = ModelCard {
             format: MODEL_FORMAT.into(),
             version: MODEL_VERSION,
@@ -206,7 +215,7 @@ impl LayoutModel {
     /// floor-conditioned model.
     pub fn forward(&self, x: &Tensor, t: &Tensor, floor: Option<&Tensor>) -> Tensor {
         let ctx = match (&self.floor, floor) {
-            (Some(enc), Some(m)) => Some(enc.forward(m)),
+            (Some(enc), Some(m)) => Some(enc.forward(m, x)),
             _ => None,
         };
         self.net.forward(x, t, ctx.as_ref())
@@ -258,6 +267,15 @@ impl LayoutModel {
                 ),
             ));
         }
+        if card.version < 2 && card.model.floor_conditioned {
+            return Err(ModelError::file(
+                &card_path,
+                format!(
+                    "field 'version': a floor-conditioned model of version {} (global floor vector only); this build's floor models (version {MODEL_VERSION}) also read the floor per slot: retrain it",
+                    card.version
+                ),
+            ));
+        }
         let room = card.room_type;
         let expect: Vec<String> = room.classes().iter().map(|c| c.to_string()).collect();
         if card.classes != expect {
@@ -297,7 +315,12 @@ impl LayoutModel {
             Ok(())
         })?;
         if seen != n_expected {
-            return Err(ModelError::file(&weights, format!("expected {n_expected} tensors, found {seen}")));
+            let mut missing: Vec<&String> = vars.keys().filter(|n| !tensors.iter().any(|(t, _)| t == *n)).collect();
+            missing.sort();
+            return Err(ModelError::file(
+                &weights,
+                format!("expected {n_expected} tensors, found {seen}; missing {missing:?}"),
+            ));
         }
         m.card = ModelCard { parameters: parameter_count(&m.vs), ..card };
         Ok(m)

@@ -39,6 +39,23 @@ pub fn metric_boxes(x: &Tensor, bounds: &Bounds) -> MetricBoxes {
     MetricBoxes { position, half }
 }
 
+/// The ground-plane footprint corners `[B, slots, 4, 2]` (x, z; metres) of a layout
+/// tensor `x` whose boxes in metres are `m`: local x axis (c, −s), local z axis
+/// (s, c) for the stored (cos, sin); corners (−,−), (+,−), (+,+), (−,+).
+pub fn footprint_corners(x: &Tensor, m: &MetricBoxes) -> Tensor {
+    let (px, pz) = (m.position.select(-1, 0), m.position.select(-1, 2));
+    let (hx, hz) = (m.half.select(-1, 0), m.half.select(-1, 2));
+    let (c, sn) = (x.select(-1, 6), x.select(-1, 7));
+    let norm = (&c * &c + &sn * &sn).sqrt().clamp_min(1e-6);
+    let (c, sn) = (&c / &norm, &sn / &norm);
+    let corner = |sx: f64, sz: f64| {
+        let wx = &px + &c * &hx * sx + &sn * &hz * sz;
+        let wz = &pz - &sn * &hx * sx + &c * &hz * sz;
+        Tensor::stack(&[wx, wz], -1)
+    };
+    Tensor::stack(&[corner(-1.0, -1.0), corner(1.0, -1.0), corner(1.0, 1.0), corner(-1.0, 1.0)], 2)
+}
+
 /// The triplets of one batch as bank indices.
 #[derive(Debug)]
 pub struct TripletBatch {
@@ -146,18 +163,8 @@ impl TripletBatch {
         let dev = x.device();
         let m = metric_boxes(x, bounds);
         let (px, pz) = (m.position.select(-1, 0), m.position.select(-1, 2));
-        let (hx, hz) = (m.half.select(-1, 0), m.half.select(-1, 2));
-        let (c, sn) = (x.select(-1, 6), x.select(-1, 7));
-        let norm = (&c * &c + &sn * &sn).sqrt().clamp_min(1e-6);
-        let (c, sn) = (&c / &norm, &sn / &norm);
         let centroids = Tensor::stack(&[&px, &pz], -1); // [B, S, 2]
-                                                        // Local x axis (c, −s), local z axis (s, c); corners (−,−), (+,−), (+,+), (−,+).
-        let corner = |sx: f64, sz: f64| {
-            let wx = &px + &c * &hx * sx + &sn * &hz * sz;
-            let wz = &pz - &sn * &hx * sx + &c * &hz * sz;
-            Tensor::stack(&[wx, wz], -1)
-        };
-        let corners = Tensor::stack(&[corner(-1.0, -1.0), corner(1.0, -1.0), corner(1.0, 1.0), corner(-1.0, 1.0)], 2); // [B, S, 4, 2]
+        let corners = footprint_corners(x, &m);
         let mut parts = vec![centroids.reshape([-1, 2]), corners.reshape([-1, 2])];
         if self.n_regions > 0 {
             let pr = centroids.index_select(0, &self.region_room); // [R, S, 2]
@@ -265,6 +272,18 @@ pub struct RelationLossConfig {
     /// paper uses 0.1), a baseline regulariser, not a triplet loss. 0 = off.
     #[serde(default)]
     pub collision: f64,
+    /// Weight of the out-of-floor term ([`crate::floor::out_of_floor_loss`]: metres
+    /// by which `x̄0`'s footprint corners lie outside the floor, `ᾱ_t`-weighted), for
+    /// floor-conditioned models; not a triplet loss. 0 = off.
+    #[serde(default)]
+    pub floor: f64,
+    /// The out-of-floor term weights each room by `ᾱ_t` to this power (≥ 1).
+    #[serde(default = "default_floor_power")]
+    pub floor_alpha_bar_power: f64,
+}
+
+fn default_floor_power() -> f64 {
+    1.0
 }
 
 fn default_res() -> i64 {
@@ -289,6 +308,8 @@ impl Default for RelationLossConfig {
             align_rotation: false,
             alpha_bar_weight: false,
             collision: 0.0,
+            floor: 0.0,
+            floor_alpha_bar_power: 1.0,
         }
     }
 }

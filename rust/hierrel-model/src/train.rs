@@ -18,7 +18,7 @@
 //! uninterrupted one.
 
 use crate::diffusion::NoiseSource;
-use crate::floor::floor_mask;
+use crate::floor::{floor_mask, out_of_floor_loss, FloorEdges};
 use crate::model::{LayoutModel, ModelConfig, ModelError, CARD_FILE};
 use crate::relation_loss::{box_collision_loss, relation_losses, RelationLossConfig, TripletBatch};
 use crate::tensors::TensorDataset;
@@ -178,8 +178,20 @@ impl TrainConfig {
             return Err(format!("field 'name': expected a plain model name, found '{}'", self.name));
         }
         let l = &self.losses;
-        if l.weights().iter().chain([&l.collision]).any(|w| !w.is_finite() || *w < 0.0) || l.res < 4 {
+        if l.weights().iter().chain([&l.collision, &l.floor]).any(|w| !w.is_finite() || *w < 0.0) || l.res < 4 {
             return Err("field 'losses': expected non-negative finite weights and res ≥ 4".into());
+        }
+        if !(l.floor_alpha_bar_power >= 1.0 && l.floor_alpha_bar_power.is_finite()) {
+            return Err(format!(
+                "field 'losses.floor_alpha_bar_power': expected a finite power ≥ 1, found {}",
+                l.floor_alpha_bar_power
+            ));
+        }
+        if l.floor > 0.0 && !self.model.floor_conditioned {
+            return Err(format!(
+                "field 'losses.floor': the out-of-floor term needs model.floor_conditioned = true (found weight {})",
+                l.floor
+            ));
         }
         Ok(())
     }
@@ -229,6 +241,9 @@ pub struct StepLog {
     pub o2o: f64,
     pub c2c: f64,
     pub collision: f64,
+    /// The out-of-floor term, metres (0 when off).
+    #[serde(default)]
+    pub floor: f64,
     pub seconds: f64,
     #[serde(default)]
     pub lr: f64,
@@ -362,8 +377,9 @@ pub struct Trainer {
     ema: Vec<Tensor>,
     data: TensorDataset,
     triplets: Vec<RoomTriplets>,
-    /// Per data entry, the floor mask (floor-conditioned models only).
+    /// Per data entry, the floor mask and the floor's edges (floor-conditioned models only).
     floors: Vec<Vec<u8>>,
+    floor_edges: Vec<Vec<[f32; 4]>>,
     config_text: String,
 }
 
@@ -434,18 +450,19 @@ impl Trainer {
         model.card.feature_source = scenes[0].feature_source.clone();
         let data = TensorDataset::from_scenes(&refs, model.layout, model.card.bounds.clone(), cfg.data.rotations)
             .map_err(|e| ModelError::Invalid(format!("data: {e}")))?;
-        let floors = if model.floor_conditioned() {
+        let (floors, floor_edges): (Vec<Vec<u8>>, Vec<Vec<[f32; 4]>>) = if model.floor_conditioned() {
             let room = cfg.data.room;
             scenes
                 .iter()
                 .flat_map(|s| {
                     (0..data.turns as i32).map(move |k| {
-                        floor_mask(&if k == 0 { s.floor.clone() } else { rotate_quarter(s, k).floor }, room)
+                        let f = if k == 0 { s.floor.clone() } else { rotate_quarter(s, k).floor };
+                        (floor_mask(&f, room), FloorEdges::segments_of(&f))
                     })
                 })
-                .collect()
+                .unzip()
         } else {
-            Vec::new()
+            (Vec::new(), Vec::new())
         };
         let mut adam = Adam::new(&model, cfg.train.lr);
         // The loaded model weights are the EMA when the run keeps one; the training
@@ -471,7 +488,19 @@ impl Trainer {
         } else if log.exists() {
             std::fs::remove_file(&log).map_err(io(&log))?;
         }
-        Ok(Self { cfg, model, dir: dir.to_path_buf(), step, adam, ema, data, triplets, floors, config_text: text })
+        Ok(Self {
+            cfg,
+            model,
+            dir: dir.to_path_buf(),
+            step,
+            adam,
+            ema,
+            data,
+            triplets,
+            floors,
+            floor_edges,
+            config_text: text,
+        })
     }
 
     /// Number of training entries (rooms × rotations).
@@ -502,8 +531,8 @@ impl Trainer {
         // A fresh tensor: tch's `+=` is in place, and a shallow clone would alter `diffusion`.
         let mut loss = &diffusion * 1.0;
         let lc = &self.cfg.losses;
-        let mut parts = [0.0f64; 4];
-        if lc.any() || lc.collision > 0.0 {
+        let mut parts = [0.0f64; 5];
+        if lc.any() || lc.collision > 0.0 || lc.floor > 0.0 {
             let x0h = self.model.schedule.x0_from(&xt, &out, &t, pred);
             let alpha_bar = self.model.schedule.alpha_bar_at(&t, device);
             if lc.any() {
@@ -525,6 +554,20 @@ impl Trainer {
                 parts[3] = c.double_value(&[]);
                 loss += c * lc.collision;
             }
+            if lc.floor > 0.0 {
+                let rooms: Vec<&[[f32; 4]]> = idx.iter().map(|&i| self.floor_edges[i].as_slice()).collect();
+                let edges = FloorEdges::new(&rooms, device);
+                let f = out_of_floor_loss(
+                    &x0h,
+                    &b.mask,
+                    &edges,
+                    &alpha_bar,
+                    lc.floor_alpha_bar_power,
+                    &self.model.card.bounds,
+                );
+                parts[4] = f.double_value(&[]);
+                loss += f * lc.floor;
+            }
         }
         let progress = self.step as f64 / p.steps.max(1) as f64;
         let r = p.lr_final_ratio.clamp(0.0, 1.0);
@@ -542,6 +585,7 @@ impl Trainer {
             o2o: parts[1],
             c2c: parts[2],
             collision: parts[3],
+            floor: parts[4],
             seconds: t0.elapsed().as_secs_f64(),
             lr: self.adam.lr,
         }
@@ -674,12 +718,13 @@ pub fn write_curve(dir: &Path) -> Result<(), ModelError> {
     let log = read_log(&dir.join(LOG_FILE))?;
     let mut series = Vec::new();
     type Get = fn(&StepLog) -> f64;
-    let parts: [(&str, Get); 5] = [
+    let parts: [(&str, Get); 6] = [
         ("diffusion", |r| r.diffusion),
         ("O2R", |r| r.o2r),
         ("O2O", |r| r.o2o),
         ("C2C", |r| r.c2c),
         ("collision", |r| r.collision),
+        ("floor", |r| r.floor),
     ];
     for (i, (name, get)) in parts.iter().enumerate() {
         if log.iter().any(|r| get(r) > 0.0) {

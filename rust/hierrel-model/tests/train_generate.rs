@@ -142,6 +142,8 @@ fn bad_configurations_and_model_folders_are_named() {
         (tiny("t", 2, false, "").replace("room = \"bedroom\"", "room = \"kitchen\""), "kitchen"),
         (tiny("t", 2, false, "bogus = 1"), "bogus"),
         (tiny("t", 2, false, "form = \"l2\""), "form"),
+        (tiny("t", 2, false, "floor = 0.1"), "losses.floor"),
+        (tiny("t", 2, true, "floor = 0.1\nfloor_alpha_bar_power = 0.5"), "losses.floor_alpha_bar_power"),
     ];
     for (text, needle) in cases {
         let p = write(&d, "bad.toml", &text);
@@ -158,9 +160,12 @@ fn bad_configurations_and_model_folders_are_named() {
 }
 
 fn trained(d: &Path, name: &str, floor: bool) -> LayoutModel {
-    let cfg = write(d, &format!("{name}.toml"), &tiny(name, 4, floor, "iou = \"exact\"\ncollision = 0.1"));
+    let extra =
+        if floor { "iou = \"exact\"\ncollision = 0.1\nfloor = 0.1" } else { "iou = \"exact\"\ncollision = 0.1" };
+    let cfg = write(d, &format!("{name}.toml"), &tiny(name, 4, floor, extra));
     let mut t = Trainer::open(&cfg, &d.join(name), false, Device::Cpu).expect("open");
-    t.run(|r| assert!(r.collision >= 0.0)).expect("run");
+    t.run(|r| assert!(r.collision >= 0.0 && r.floor >= 0.0 && r.floor.is_finite() && (r.floor > 0.0) == floor))
+        .expect("run");
     LayoutModel::load(&d.join(name), Device::Cpu).expect("load")
 }
 
@@ -235,6 +240,14 @@ fn the_four_tasks() {
     let g = generate(&f, &Request { floors: vec![l.clone(), given.floor.clone()], ..req.clone() }, |_, _| {})
         .expect("floor-conditioned");
     assert_eq!(g[0].floor, l);
+    // A version-1 floor model (global floor vector only) is refused with a reason.
+    let card = d.join("f/checkpoint/model.json");
+    let text = std::fs::read_to_string(&card).expect("card");
+    std::fs::create_dir_all(d.join("old")).expect("dir");
+    std::fs::copy(d.join("f/checkpoint/model.safetensors"), d.join("old/model.safetensors")).expect("copy");
+    std::fs::write(d.join("old/model.json"), text.replace("\"version\": 2", "\"version\": 1")).expect("write");
+    let e = LayoutModel::load(&d.join("old"), Device::Cpu).err().expect("old floor model");
+    assert!(e.to_string().contains("version") && e.to_string().contains("retrain"), "{e}");
     assert_eq!(g[1].floor, given.floor);
     assert_eq!(g[2].floor, l);
     let far = FloorPlan::from_polygon(&[
