@@ -264,15 +264,7 @@ mod tests {
     fn l_shaped_mask_has_the_floor_area() {
         // An L of 4 × 4 minus a 2 × 2 corner: 12 m² of the 6.2² m² square (cells cut by
         // the 16 m outline may go either way: ± half a cell along it).
-        let l = [
-            DVec2::new(-2.0, -2.0),
-            DVec2::new(2.0, -2.0),
-            DVec2::new(2.0, 0.0),
-            DVec2::new(0.0, 0.0),
-            DVec2::new(0.0, 2.0),
-            DVec2::new(-2.0, 2.0),
-        ];
-        let m = floor_mask(&FloorPlan::from_polygon(&l), RoomType::Bedroom);
+        let m = floor_mask(&l_floor(), RoomType::Bedroom);
         let cell = (6.2 / FLOOR_RES as f64).powi(2);
         let area = m.iter().filter(|v| **v == 1).count() as f64 * cell;
         assert!((area - 12.0).abs() < 0.8, "{area}");
