@@ -4,15 +4,13 @@
 //! origin, where rooms are centred), and the CNN encoder that turns it into the
 //! denoiser's context ([`FloorEncoder`]).
 
+use crate::denoiser::Context;
+use crate::relation_loss::{footprint_corners, metric_boxes, unit_to_metres};
+use hierrel_data::dataset::Bounds;
 use hierrel_scene::geometry::point_in_polygon;
 use hierrel_scene::{FloorPlan, RoomType};
 use tch::nn::{self, Module};
-use tch::{Kind, Tensor};
-
-use crate::denoiser::Context;
-use crate::relation_loss::{footprint_corners, metric_boxes};
-use hierrel_data::dataset::Bounds;
-use tch::Device;
+use tch::{Device, Kind, Tensor};
 
 /// Side of the floor mask, cells.
 pub const FLOOR_RES: usize = 64;
@@ -47,6 +45,12 @@ pub struct FloorFrame {
 }
 
 impl FloorFrame {
+    /// The frame of a model trained on `bounds` for room type `room`.
+    pub fn new(bounds: &Bounds, room: RoomType) -> Self {
+        let t = &bounds.translations;
+        Self { bounds_xz: [t[0] as f64, t[3] as f64, t[2] as f64, t[5] as f64], half: room.render_half_extent() }
+    }
+
     /// Metres → the slots' unit coordinates along axis `a` (0 = x, 1 = z).
     fn unit_of(self, a: usize, v: &Tensor) -> Tensor {
         let (lo, hi) = (self.bounds_xz[2 * a], self.bounds_xz[2 * a + 1]);
@@ -54,8 +58,7 @@ impl FloorFrame {
     }
     /// The slots' unit coordinates along axis `a` → metres.
     fn metres_of(self, a: usize, u: &Tensor) -> Tensor {
-        let (lo, hi) = (self.bounds_xz[2 * a], self.bounds_xz[2 * a + 1]);
-        (u + 1.0) * (0.5 * (hi - lo)) + lo
+        unit_to_metres(u, self.bounds_xz[2 * a], self.bounds_xz[2 * a + 1])
     }
 }
 
@@ -296,13 +299,13 @@ mod tests {
         let rect = [DVec2::new(-1.0, -1.0), DVec2::new(3.0, -1.0), DVec2::new(3.0, 2.0), DVec2::new(-1.0, 2.0)];
         let vs = nn::VarStore::new(tch::Device::Cpu);
         let enc = FloorEncoder::new(vs.root(), 24, 40, frame());
-        let e = Vec::<f32>::try_from(enc.extent(&mask_tensor(&rect)).view([-1])).unwrap();
+        let e = Vec::<f32>::try_from(enc.extent(&mask_tensor(&rect)).view([-1])).expect("extent as floats");
         for (got, want) in e.iter().zip([-0.4f32, 1.2, -0.6, 0.6]) {
             assert!((got - want).abs() < 0.045, "{e:?}");
         }
         // No floor at all: the whole ±3.1 m square.
         let empty = Tensor::zeros([1, 1, 64, 64], (Kind::Float, tch::Device::Cpu));
-        let e = Vec::<f32>::try_from(enc.extent(&empty).view([-1])).unwrap();
+        let e = Vec::<f32>::try_from(enc.extent(&empty).view([-1])).expect("extent as floats");
         assert!(
             (e[0] - (-3.1 + 2.5) / 2.5 + 1.0).abs() < 1e-5 && (e[3] - ((3.1 + 2.0) / 2.5 - 1.0)).abs() < 1e-5,
             "{e:?}"
@@ -359,7 +362,7 @@ mod tests {
             0.5f64, -1.0, 1.0, 1.0, 3.0, -1.0, -2.5, 2.5, 0.0, 0.0, 1.5, 0.0, 0.0, -2.0, 0.0, 0.0,
         ])
         .view([2, 4, 2]);
-        let d = Vec::<f64>::try_from(outside_distance(&pts, &edges).view([-1])).unwrap();
+        let d = Vec::<f64>::try_from(outside_distance(&pts, &edges).view([-1])).expect("distances as floats");
         // L: inside; in the missing corner (1 m from both inner edges); 1 m past x = 2;
         // 0.5√2 past the (−2, 2) corner. Square: centre; 1 m past x = 0.5; 1.5 m past z = −0.5; centre.
         let want = [0.0, 1.0, 1.0, 0.5f64.sqrt(), 0.0, 1.0, 1.5, 0.0];
@@ -375,7 +378,7 @@ mod tests {
         let p0 = [1.3f64, 0.7, 2.4, -1.1, -2.3, 2.6];
         let pts = Tensor::from_slice(&p0).view([1, 3, 2]).set_requires_grad(true);
         outside_distance(&pts, &edges).sum(Kind::Double).backward();
-        let g = Vec::<f64>::try_from(pts.grad().view([-1])).unwrap();
+        let g = Vec::<f64>::try_from(pts.grad().view([-1])).expect("gradient as floats");
         let h = 1e-6;
         for k in 0..p0.len() {
             let f = |dv: f64| {

@@ -175,11 +175,7 @@ impl LayoutModel {
         let vs = nn::VarStore::new(device);
         let net = Denoiser::new(&(vs.root() / "denoiser"), layout, &dcfg);
         let (global, slot) = net.context_dims();
-        let t = &bounds.translations;
-        let frame = FloorFrame {
-            bounds_xz: [t[0] as f64, t[3] as f64, t[2] as f64, t[5] as f64],
-            half: room.render_half_extent(),
-        };
+        let frame = FloorFrame::new(&bounds, room);
         let floor = cfg.floor_conditioned.then(|| FloorEncoder::new(vs.root() / "floor", global, slot, frame));
         let card = ModelCard {
             format: MODEL_FORMAT.into(),

@@ -24,9 +24,15 @@ pub struct MetricBoxes {
     pub half: Tensor,
 }
 
+/// Unit coordinates (`[-1, 1]` over `lo..hi`, as [`hierrel_data::dataset`] encodes)
+/// → metres, for tensors.
+pub fn unit_to_metres(u: &Tensor, lo: f64, hi: f64) -> Tensor {
+    (u + 1.0) * (0.5 * (hi - lo)) + lo
+}
+
 /// Undoes the bounds normalisation of the box part of `x`.
 pub fn metric_boxes(x: &Tensor, bounds: &Bounds) -> MetricBoxes {
-    let un = |v: Tensor, lo: f32, hi: f32| (v + 1.0) * (0.5 * (hi - lo) as f64) + lo as f64;
+    let un = |v: Tensor, lo: f32, hi: f32| unit_to_metres(&v, lo as f64, hi as f64);
     let (tb, sb) = (&bounds.translations, &bounds.sizes);
     let position =
         Tensor::stack(&(0..3).map(|k| un(x.select(-1, k), tb[k as usize], tb[k as usize + 3])).collect::<Vec<_>>(), -1);
