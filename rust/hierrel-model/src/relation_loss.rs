@@ -274,6 +274,11 @@ pub struct RelationLossConfig {
     /// such weight (default off).
     #[serde(default)]
     pub alpha_bar_weight: bool,
+    /// With `alpha_bar_weight`, each room's triplet losses are weighted by `ᾱ_t` to
+    /// this power (≥ 1): a higher power keeps the triplets to nearly clean steps,
+    /// where `x̄0` is a layout rather than the posterior mean of many.
+    #[serde(default = "default_alpha_bar_power")]
+    pub alpha_bar_power: f64,
     /// Weight of DiffuScene's box-IoU collision term ([`box_collision_loss`]; its
     /// paper uses 0.1), a baseline regulariser, not a triplet loss. 0 = off.
     #[serde(default)]
@@ -289,6 +294,10 @@ pub struct RelationLossConfig {
 }
 
 fn default_floor_power() -> f64 {
+    1.0
+}
+
+fn default_alpha_bar_power() -> f64 {
     1.0
 }
 
@@ -313,6 +322,7 @@ impl Default for RelationLossConfig {
             align_translation: true,
             align_rotation: false,
             alpha_bar_weight: false,
+            alpha_bar_power: 1.0,
             collision: 0.0,
             floor: 0.0,
             floor_alpha_bar_power: 1.0,

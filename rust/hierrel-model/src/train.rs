@@ -181,11 +181,12 @@ impl TrainConfig {
         if l.weights().iter().chain([&l.collision, &l.floor]).any(|w| !w.is_finite() || *w < 0.0) || l.res < 4 {
             return Err("field 'losses': expected non-negative finite weights and res ≥ 4".into());
         }
-        if !(l.floor_alpha_bar_power >= 1.0 && l.floor_alpha_bar_power.is_finite()) {
-            return Err(format!(
-                "field 'losses.floor_alpha_bar_power': expected a finite power ≥ 1, found {}",
-                l.floor_alpha_bar_power
-            ));
+        for (field, power) in
+            [("alpha_bar_power", l.alpha_bar_power), ("floor_alpha_bar_power", l.floor_alpha_bar_power)]
+        {
+            if !(power >= 1.0 && power.is_finite()) {
+                return Err(format!("field 'losses.{field}': expected a finite power ≥ 1, found {power}"));
+            }
         }
         if l.floor > 0.0 && !self.model.floor_conditioned {
             return Err(format!(
@@ -540,8 +541,8 @@ impl Trainer {
                 let rooms: Vec<&RoomTriplets> = idx.iter().map(|&i| &self.triplets[i / turns]).collect();
                 let swap: Vec<bool> = idx.iter().map(|&i| (i % turns) % 2 == 1).collect();
                 let tb = TripletBatch::new(&rooms, &swap, self.model.layout.slots, device);
-                let weights = lc.alpha_bar_weight.then_some(&alpha_bar);
-                let l = relation_losses(&tb, &b.x, &x0h, &self.model.card.bounds, lc, weights);
+                let weights = lc.alpha_bar_weight.then(|| alpha_bar.pow_tensor_scalar(lc.alpha_bar_power));
+                let l = relation_losses(&tb, &b.x, &x0h, &self.model.card.bounds, lc, weights.as_ref());
                 for (k, (lk, w)) in l.iter().zip(lc.weights()).enumerate() {
                     if w > 0.0 {
                         loss += lk * w;

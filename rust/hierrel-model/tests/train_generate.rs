@@ -144,6 +144,7 @@ fn bad_configurations_and_model_folders_are_named() {
         (tiny("t", 2, false, "form = \"l2\""), "form"),
         (tiny("t", 2, false, "floor = 0.1"), "losses.floor"),
         (tiny("t", 2, true, "floor = 0.1\nfloor_alpha_bar_power = 0.5"), "losses.floor_alpha_bar_power"),
+        (tiny("t", 2, false, "alpha_bar_weight = true\nalpha_bar_power = 0"), "losses.alpha_bar_power"),
     ];
     for (text, needle) in cases {
         let p = write(&d, "bad.toml", &text);
@@ -257,4 +258,24 @@ fn the_four_tasks() {
     ]);
     let e = generate(&f, &Request { floors: vec![far], ..req }, |_, _| {}).expect_err("off-grid floor");
     assert!(e.to_string().contains("centred"), "{e}");
+}
+
+#[test]
+fn the_alpha_bar_power_weights_the_triplet_losses_by_a_power_of_alpha_bar() {
+    // Same seed: the first step draws the same rooms, timesteps and noise, so only the
+    // per-room weight ᾱ_t^p differs; with ᾱ_t < 1 a higher power weights every room
+    // less, while the diffusion loss of that step is the same.
+    let d = tmp("abpower");
+    let first = |name: &str, power: f64| {
+        let text = tiny("t", 1, false, &format!("alpha_bar_weight = true\nalpha_bar_power = {power}"));
+        let cfg = write(&d, &format!("{name}.toml"), &text);
+        let mut t = Trainer::open(&cfg, &d.join(name), false, Device::Cpu).expect("open");
+        t.run(|_| {}).expect("run");
+        read_log(&d.join(name).join("log.jsonl")).expect("log").remove(0)
+    };
+    let (p1, p4) = (first("p1", 1.0), first("p4", 4.0));
+    assert_eq!(p1.diffusion, p4.diffusion);
+    for (a, b) in [(p1.o2r, p4.o2r), (p1.o2o, p4.o2o), (p1.c2c, p4.c2c)] {
+        assert!(b > 0.0 && b < a, "ᾱ^4-weighted {b} not below ᾱ-weighted {a}");
+    }
 }
