@@ -277,7 +277,7 @@ pub struct RelationLossConfig {
     /// With `alpha_bar_weight`, each room's triplet losses are weighted by `ᾱ_t` to
     /// this power (≥ 1): a higher power keeps the triplets to nearly clean steps,
     /// where `x̄0` is a layout rather than the posterior mean of many.
-    #[serde(default = "default_alpha_bar_power")]
+    #[serde(default = "default_power")]
     pub alpha_bar_power: f64,
     /// Weight of DiffuScene's box-IoU collision term ([`box_collision_loss`]; its
     /// paper uses 0.1), a baseline regulariser, not a triplet loss. 0 = off.
@@ -289,15 +289,12 @@ pub struct RelationLossConfig {
     #[serde(default)]
     pub floor: f64,
     /// The out-of-floor term weights each room by `ᾱ_t` to this power (≥ 1).
-    #[serde(default = "default_floor_power")]
+    #[serde(default = "default_power")]
     pub floor_alpha_bar_power: f64,
 }
 
-fn default_floor_power() -> f64 {
-    1.0
-}
-
-fn default_alpha_bar_power() -> f64 {
+/// The default of both `ᾱ_t` powers: plain `ᾱ_t` weighting.
+fn default_power() -> f64 {
     1.0
 }
 

@@ -188,6 +188,12 @@ impl TrainConfig {
                 return Err(format!("field 'losses.{field}': expected a finite power ≥ 1, found {power}"));
             }
         }
+        if l.alpha_bar_power != 1.0 && !l.alpha_bar_weight {
+            return Err(format!(
+                "field 'losses.alpha_bar_power': {} has no effect without losses.alpha_bar_weight = true",
+                l.alpha_bar_power
+            ));
+        }
         if l.floor > 0.0 && !self.model.floor_conditioned {
             return Err(format!(
                 "field 'losses.floor': the out-of-floor term needs model.floor_conditioned = true (found weight {})",

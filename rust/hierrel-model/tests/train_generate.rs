@@ -145,6 +145,7 @@ fn bad_configurations_and_model_folders_are_named() {
         (tiny("t", 2, false, "floor = 0.1"), "losses.floor"),
         (tiny("t", 2, true, "floor = 0.1\nfloor_alpha_bar_power = 0.5"), "losses.floor_alpha_bar_power"),
         (tiny("t", 2, false, "alpha_bar_weight = true\nalpha_bar_power = 0"), "losses.alpha_bar_power"),
+        (tiny("t", 2, false, "alpha_bar_power = 3"), "alpha_bar_weight"),
     ];
     for (text, needle) in cases {
         let p = write(&d, "bad.toml", &text);
