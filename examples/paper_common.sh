@@ -3,7 +3,7 @@
 # default synthetic set, seed 0 — the shipped models' training data).
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[1]}")/.."
-bin=target/release/hierrel
+bin=${HIERREL_BIN_OVERRIDE:-target/release/hierrel}
 rooms=("$@")
 [ ${#rooms[@]} -eq 0 ] && rooms=(bedroom livingroom diningroom)
 

@@ -2,7 +2,8 @@
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
-use hierrel_model::generate::{generate, Request, SamplerChoice, Task};
+use hierrel_model::generate::{generate_reported, Request, SamplerChoice, Task};
+use hierrel_model::guidance::{GuidanceConfig, GuidanceMode};
 use hierrel_model::model::{resolve_model, LayoutModel, CARD_FILE};
 use hierrel_model::train::{Trainer, CONFIG_FILE, CURVE_FILE, LOG_FILE};
 use hierrel_scene::io as sio;
@@ -65,7 +66,10 @@ pub struct GenerateArgs {
     /// Rooms sampled together.
     #[arg(long, default_value_t = 64)]
     batch: usize,
-    /// Output folder: one <id>.json and <id>.png per room, and sheet.png.
+    #[command(flatten)]
+    guidance: GuidanceArgs,
+    /// Output folder: one <id>.json and <id>.png per room, sheet.png, and
+    /// settle.json (how far the settle step moved each room's objects).
     #[arg(long)]
     out: PathBuf,
     /// Skip the PNG renders.
@@ -74,6 +78,67 @@ pub struct GenerateArgs {
     /// Sample on CPU even when a GPU is visible.
     #[arg(long)]
     cpu: bool,
+}
+
+/// Physical guidance and the settle step (defaults: the model card's `guidance`,
+/// else guidance `all` with the settle step).
+#[derive(Args, Clone, Default)]
+pub struct GuidanceArgs {
+    /// none (raw samples, bit for bit as without guidance), collision, floor
+    /// (out-of-floor and doors; floor-conditioned models) or all.
+    #[arg(long)]
+    pub guidance: Option<GuidanceMode>,
+    /// Metres moved per metre of overlap-area gradient, for the collision penalty.
+    #[arg(long)]
+    pub collision_weight: Option<f64>,
+    /// The same for the out-of-floor penalty.
+    #[arg(long)]
+    pub floor_weight: Option<f64>,
+    /// The same for the door-clearance penalty.
+    #[arg(long)]
+    pub door_weight: Option<f64>,
+    /// Guide the angles too (radians per m² per radian; 0: translations only).
+    #[arg(long)]
+    pub angle_weight: Option<f64>,
+    /// Guided steps at the end of sampling (default: a fifth of the sampler's steps).
+    #[arg(long)]
+    pub guidance_steps: Option<usize>,
+    /// Largest move per guided step along x and z, metres (default 2 m / steps: 0.2 m for DDIM-50).
+    #[arg(long)]
+    pub guidance_clip: Option<f64>,
+    /// The settle step after sampling: true or false (default: on unless --guidance none).
+    #[arg(long)]
+    pub settle: Option<bool>,
+}
+
+impl GuidanceArgs {
+    /// The card's settings (or the defaults) with these flags on top.
+    pub fn apply(&self, base: Option<&GuidanceConfig>) -> GuidanceConfig {
+        let mut g = base.cloned().unwrap_or_default();
+        if let Some(m) = self.guidance {
+            g.mode = m;
+        }
+        for (dst, src) in [
+            (&mut g.collision_weight, self.collision_weight),
+            (&mut g.floor_weight, self.floor_weight),
+            (&mut g.door_weight, self.door_weight),
+            (&mut g.angle_weight, self.angle_weight),
+        ] {
+            if let Some(v) = src {
+                *dst = v;
+            }
+        }
+        if self.guidance_steps.is_some() {
+            g.last_steps = self.guidance_steps;
+        }
+        if self.guidance_clip.is_some() {
+            g.clip_m = self.guidance_clip;
+        }
+        if self.settle.is_some() {
+            g.settle = self.settle;
+        }
+        g
+    }
 }
 
 #[derive(Subcommand)]
@@ -209,21 +274,31 @@ pub fn generate_cmd(a: GenerateArgs) -> Result<()> {
         seed: a.seed,
         sampler,
         floors: floors.iter().map(|s| s.floor.clone()).collect(),
+        doors: floors.iter().map(|s| s.doors.clone()).collect(),
         task,
+        guidance: a.guidance.apply(model.card.guidance.as_ref()),
         batch: a.batch,
         id_prefix: format!("{}_s{}", model.card.name, a.seed),
     };
     let pb = crate::progress(a.count, "generate");
     let t0 = std::time::Instant::now();
-    let mut scenes = generate(&model, &req, |done, _| pb.set_position(done as u64))?;
+    let generation = generate_reported(&model, &req, |done, _| pb.set_position(done as u64))?;
     pb.finish_and_clear();
     let dt = t0.elapsed().as_secs_f64();
-    for (i, s) in scenes.iter_mut().enumerate() {
-        if let Some(src) = (!floors.is_empty()).then(|| &floors[i % floors.len()]) {
-            s.doors = src.doors.clone();
-        }
-    }
+    let scenes = generation.scenes;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    if !generation.settle.is_empty() {
+        let report = SettleFile::new(&req.guidance, &scenes, &generation.settle);
+        let text = serde_json::to_string_pretty(&report).context("writing settle.json")?;
+        sio::atomic_write(&a.out.join(SETTLE_FILE), text.as_bytes())?;
+        println!(
+            "settle: moved objects {:.3} m on average, at most {:.3} m; {} of {} rooms left with a conflict",
+            report.mean_moved_m,
+            report.max_moved_m,
+            report.unresolved,
+            scenes.len()
+        );
+    }
     let mut views = Vec::new();
     for s in &scenes {
         sio::save_scene(&a.out.join(format!("{}.json", s.id)), s)?;
@@ -239,7 +314,7 @@ pub fn generate_cmd(a: GenerateArgs) -> Result<()> {
     }
     let objs: usize = scenes.iter().map(|s| s.objects.len()).sum();
     println!(
-        "{} {room} rooms ({} objects) from {} with {} in {:.2} s ({:.3} s per room) -> {}",
+        "{} {room} rooms ({} objects) from {} with {}, guidance {}{} in {:.2} s ({:.3} s per room) -> {}",
         scenes.len(),
         objs,
         model.card.name,
@@ -247,11 +322,50 @@ pub fn generate_cmd(a: GenerateArgs) -> Result<()> {
             SamplerChoice::Ddpm => format!("DDPM-{}", model.schedule.steps()),
             SamplerChoice::Ddim { steps, eta } => format!("DDIM-{steps} (η {eta})"),
         },
+        req.guidance.mode,
+        if req.guidance.settles() { " + settle" } else { "" },
         dt,
         dt / scenes.len().max(1) as f64,
         a.out.display()
     );
     Ok(())
+}
+
+/// `settle.json` of a generate output folder ([`sio::SETTLE_REPORT_FILE`]): the
+/// settings and, per room, how far the settle step moved its objects and what it left.
+const SETTLE_FILE: &str = sio::SETTLE_REPORT_FILE;
+
+#[derive(serde::Serialize)]
+struct SettleRoom<'a> {
+    id: &'a str,
+    #[serde(flatten)]
+    report: &'a hierrel_scene::settle::SettleReport,
+}
+
+#[derive(serde::Serialize)]
+struct SettleFile<'a> {
+    format: &'static str,
+    guidance: &'a GuidanceConfig,
+    /// Over all objects of all rooms.
+    mean_moved_m: f64,
+    max_moved_m: f64,
+    /// Rooms with a conflict left.
+    unresolved: usize,
+    rooms: Vec<SettleRoom<'a>>,
+}
+
+impl<'a> SettleFile<'a> {
+    fn new(g: &'a GuidanceConfig, scenes: &'a [Scene], reports: &'a [hierrel_scene::settle::SettleReport]) -> Self {
+        let all: Vec<f64> = reports.iter().flat_map(|r| r.moved_m.iter().copied()).collect();
+        Self {
+            format: "hierrel.settle",
+            guidance: g,
+            mean_moved_m: all.iter().sum::<f64>() / all.len().max(1) as f64,
+            max_moved_m: all.iter().copied().fold(0.0, f64::max),
+            unresolved: reports.iter().filter(|r| !r.resolved()).count(),
+            rooms: scenes.iter().zip(reports).map(|(s, r)| SettleRoom { id: &s.id, report: r }).collect(),
+        }
+    }
 }
 
 pub fn model_cmd(c: ModelCmd) -> Result<()> {

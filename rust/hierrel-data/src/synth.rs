@@ -472,7 +472,7 @@ fn furnish<'s>(kind: RoomType, rng: &mut ChaCha8Rng, sizes: &'s SizeSampler<'s>)
         floor: FloorPlan::from_polygon(&poly),
         walls,
         height,
-        reserved: vec![door.clearance(1.0, 0.1)],
+        reserved: vec![door.clearance_zone()],
         door,
         objects: Vec::new(),
         sizes,
@@ -992,7 +992,7 @@ mod tests {
                     let fp = o.footprint();
                     if o.vertical_range().0 < HIGH {
                         assert!(s.floor.inside_fraction(&fp) > 0.999, "{}: {} off the floor", s.id, o.class);
-                        let door = s.doors[0].clearance(1.0, 0.1);
+                        let door = s.doors[0].clearance_zone();
                         assert!(
                             hierrel_scene::geometry::box_intersection_area(&door, &fp) < 1e-4,
                             "{}: {} blocks the door",

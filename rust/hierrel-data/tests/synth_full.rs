@@ -19,7 +19,7 @@ fn default_sets_pass_the_filters() {
             s.validate().expect("valid");
             assert!((3..=room.max_objects()).contains(&s.objects.len()), "{}", s.id);
             assert!(s.collisions(1e-4).is_empty(), "{}: {:?}", s.id, s.collisions(1e-4));
-            let door = s.doors[0].clearance(1.0, 0.1);
+            let door = s.doors[0].clearance_zone();
             for o in &s.objects {
                 classes.insert(o.class.clone());
                 if o.vertical_range().0 < 1.9 {

@@ -272,7 +272,34 @@ pub fn sample(
     schedule: &NoiseSchedule,
     sampler: &dyn Sampler,
     spec: &SampleSpec<'_>,
+    denoise: impl FnMut(&Tensor, &Tensor) -> Tensor,
+    progress: impl FnMut(usize, usize),
+) -> Tensor {
+    sample_guided(schedule, sampler, spec, denoise, |_| None, progress)
+}
+
+/// What a guidance hook sees at one step of [`sample_guided`].
+pub struct GuideStep<'a> {
+    /// Index of the step (0 for the noisiest) and the number of steps.
+    pub index: usize,
+    pub steps: usize,
+    pub t: usize,
+    pub t_prev: i64,
+    /// The denoised layout `x̄0` predicted at this step (clamped).
+    pub x0: &'a Tensor,
+}
+
+/// [`sample`] with a guidance hook: `guide` may return a move `Δ` of the layout (in
+/// `x0` units, the sample's shape); the step's result `x_{t−1}` is then moved by
+/// `√ᾱ_{t−1}·Δ`, i.e. its layout part by `Δ` (for DDIM exactly the sample it would
+/// have drawn from `x̄0 + Δ`). A hook that returns `None` leaves the step bit for bit
+/// as [`sample`]'s.
+pub fn sample_guided(
+    schedule: &NoiseSchedule,
+    sampler: &dyn Sampler,
+    spec: &SampleSpec<'_>,
     mut denoise: impl FnMut(&Tensor, &Tensor) -> Tensor,
+    mut guide: impl FnMut(&GuideStep<'_>) -> Option<Tensor>,
     mut progress: impl FnMut(usize, usize),
 ) -> Tensor {
     let (shape, device) = (spec.shape.as_slice(), spec.device);
@@ -293,6 +320,9 @@ pub fn sample(
         let eps = schedule.eps_from(&x, &out, &tt, spec.prediction);
         let noise = rng.randn(device);
         x = sampler.step(schedule, &Step { t, t_prev, x_t: &x, x0: &x0, eps: &eps, noise: &noise });
+        if let Some(delta) = guide(&GuideStep { index: k, steps: ts.len(), t, t_prev, x0: &x0 }) {
+            x = &x + delta.to_kind(x.kind()) * schedule.alpha_bar(t_prev).sqrt();
+        }
         progress(k + 1, ts.len());
     }
     if let Some(kn) = &spec.known {

@@ -47,19 +47,35 @@ fn polygon_area(poly: &Tensor, count: &Tensor) -> Tensor {
 pub fn intersection_area(a: &Tensor, b: &Tensor) -> Tensor {
     let (a, b) = (ccw(a), ccw(b));
     let n = a.size()[0];
-    let dev = a.device();
-    let kind = a.kind();
-    let pad = Tensor::zeros([n, CAP - 3, 2], (kind, dev));
-    let mut poly = Tensor::cat(&[a.shallow_clone(), pad], 1); // [N, CAP, 2]
-    let mut count = Tensor::full([n], 3i64, (Kind::Int64, dev));
-    let idx = Tensor::arange(CAP, (Kind::Int64, dev)).unsqueeze(0);
-    for e in 0..3 {
-        let ea = b.select(1, e).unsqueeze(1);
-        let eb = b.select(1, (e + 1) % 3).unsqueeze(1);
+    let count = Tensor::full([n], 3i64, (Kind::Int64, a.device()));
+    clipped_area(&a, &count, &b, CAP)
+}
+
+/// Area `[N]` of the part of each counter-clockwise polygon `subject [N, M, 2]` (its
+/// first `count [N]` vertices; the polygon may be non-convex) that lies inside the
+/// convex counter-clockwise polygon `clip [N, K, 2]`: Sutherland–Hodgman against the
+/// clip's `K` edges with at most `cap` vertices kept (a convex `M`-gon clipped by a
+/// convex `K`-gon has at most `M + K`; a non-convex subject at most `2M + K`).
+pub fn clipped_area(subject: &Tensor, count: &Tensor, clip: &Tensor, cap: i64) -> Tensor {
+    let n = subject.size()[0];
+    let m = subject.size()[1];
+    let dev = subject.device();
+    let kind = subject.kind();
+    let mut poly = if m >= cap {
+        subject.narrow(1, 0, cap)
+    } else {
+        Tensor::cat(&[subject.shallow_clone(), Tensor::zeros([n, cap - m, 2], (kind, dev))], 1)
+    }; // [N, cap, 2]
+    let mut count = count.clamp_max(cap);
+    let idx = Tensor::arange(cap, (Kind::Int64, dev)).unsqueeze(0);
+    let k = clip.size()[1];
+    for e in 0..k {
+        let ea = clip.select(1, e).unsqueeze(1);
+        let eb = clip.select(1, (e + 1) % k).unsqueeze(1);
         let cnt = count.unsqueeze(1).clamp_min(1);
         let valid = idx.lt_tensor(&count.unsqueeze(1));
         let next = (&idx + 1).remainder_tensor(&cnt);
-        let q = poly.gather(1, &next.unsqueeze(-1).expand([-1, CAP, 2], false), false);
+        let q = poly.gather(1, &next.unsqueeze(-1).expand([-1, cap, 2], false), false);
         let dp = cross2(&ea, &eb, &poly);
         let dq = cross2(&ea, &eb, &q);
         let inside_p = dp.ge(0.0);
@@ -71,12 +87,12 @@ pub fn intersection_area(a: &Tensor, b: &Tensor) -> Tensor {
         let emit_p = inside_p.logical_and(&valid);
         let emit_x = inside_p.logical_xor(&inside_q).logical_and(&valid);
         // Candidates in order p_0, x_0, p_1, x_1, ...
-        let cand = Tensor::stack(&[&poly, &x], 2).reshape([n, 2 * CAP, 2]);
-        let flag = Tensor::stack(&[emit_p, emit_x], 2).reshape([n, 2 * CAP]);
+        let cand = Tensor::stack(&[&poly, &x], 2).reshape([n, 2 * cap, 2]);
+        let flag = Tensor::stack(&[emit_p, emit_x], 2).reshape([n, 2 * cap]);
         let order = flag.logical_not().to_kind(Kind::Int64).argsort_stable(true, 1, false);
-        let picked = cand.gather(1, &order.unsqueeze(-1).expand([-1, 2 * CAP, 2], false), false);
-        poly = picked.narrow(1, 0, CAP);
-        count = flag.sum_dim_intlist(1, false, Kind::Int64).clamp_max(CAP);
+        let picked = cand.gather(1, &order.unsqueeze(-1).expand([-1, 2 * cap, 2], false), false);
+        poly = picked.narrow(1, 0, cap);
+        count = flag.sum_dim_intlist(1, false, Kind::Int64).clamp_max(cap);
     }
     polygon_area(&poly, &count).clamp_min(0.0)
 }

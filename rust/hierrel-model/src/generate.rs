@@ -12,11 +12,13 @@
 //! Room `i` of a request is sampled from seed `seed + i`, so a room does not depend
 //! on how many others are generated with it.
 
-use crate::diffusion::{sample, Ddim, Ddpm, Known, SampleSpec, Sampler};
+use crate::diffusion::{sample_guided, Ddim, Ddpm, Known, SampleSpec, Sampler};
 use crate::floor::floor_mask;
+use crate::guidance::{guidance_delta, GuidanceConfig, GuideGeometry};
 use crate::model::{LayoutModel, ModelError};
 use hierrel_data::dataset::SlotLayout;
-use hierrel_scene::{FeatureSource, FloorPlan, Scene, SceneObject};
+use hierrel_scene::settle::{settle, SettleReport};
+use hierrel_scene::{Door, FeatureSource, FloorPlan, Scene, SceneObject};
 use tch::{Kind, Tensor};
 
 /// Which sampler to run.
@@ -48,7 +50,14 @@ pub struct Request {
     /// Floor plans (required by floor-conditioned models, refused by the others):
     /// room `i` gets `floors[i % floors.len()]`.
     pub floors: Vec<FloorPlan>,
+    /// The doors of each floor plan (`doors[i % len]` for room `i`; may be empty):
+    /// their clearance zones are kept free by guidance and the settle step, and the
+    /// rooms carry them.
+    pub doors: Vec<Vec<Door>>,
     pub task: Task,
+    /// Physical guidance during sampling and the settle step after it (on by default;
+    /// [`GuidanceConfig::none`] gives the raw samples).
+    pub guidance: GuidanceConfig,
     /// Rooms sampled together (memory/speed trade-off; results do not depend on it).
     pub batch: usize,
     /// Prefix of the room ids (`<prefix>_0000`, ...).
@@ -62,7 +71,9 @@ impl Default for Request {
             seed: 0,
             sampler: SamplerChoice::Ddim { steps: 50, eta: 1.0 },
             floors: Vec::new(),
+            doors: Vec::new(),
             task: Task::Unconditional,
+            guidance: GuidanceConfig::default(),
             batch: 64,
             id_prefix: "room".into(),
         }
@@ -142,12 +153,28 @@ pub fn footprint_rectangle(objects: &[SceneObject]) -> FloorPlan {
     FloorPlan::rectangle(lo, hi)
 }
 
+/// Generated rooms with what the settle step did to each (empty when it did not run).
+#[derive(Debug, Clone)]
+pub struct Generation {
+    pub scenes: Vec<Scene>,
+    pub settle: Vec<SettleReport>,
+}
+
 /// Generates `req.count` rooms; `progress(done_rooms, total_rooms)`.
 pub fn generate(
     model: &LayoutModel,
     req: &Request,
-    mut progress: impl FnMut(usize, usize),
+    progress: impl FnMut(usize, usize),
 ) -> Result<Vec<Scene>, ModelError> {
+    Ok(generate_reported(model, req, progress)?.scenes)
+}
+
+/// [`generate`] with the settle reports.
+pub fn generate_reported(
+    model: &LayoutModel,
+    req: &Request,
+    mut progress: impl FnMut(usize, usize),
+) -> Result<Generation, ModelError> {
     let lay = model.layout;
     let name = &model.card.name;
     let masks: Vec<Vec<u8>> = match (req.floors.is_empty(), model.floor_conditioned()) {
@@ -178,6 +205,12 @@ pub fn generate(
         SamplerChoice::Ddpm => Box::new(Ddpm),
         SamplerChoice::Ddim { steps, eta } => Box::new(Ddim { steps, eta }),
     };
+    let n_steps = sampler.timesteps(&model.schedule).len();
+    let gcfg = &req.guidance;
+    gcfg.validate(n_steps, model.floor_conditioned()).map_err(ModelError::Invalid)?;
+    let guided = gcfg.guided_steps(n_steps);
+    let clip = gcfg.clip(n_steps);
+    let mut reports = Vec::new();
     let device = model.device();
     let (s, d) = (lay.slots as i64, lay.dim() as i64);
     let mut out = Vec::with_capacity(req.count);
@@ -200,8 +233,38 @@ pub fn generate(
             prediction: model.prediction(),
             known: kn.as_ref().map(|(v, m)| Known { values: v, mask: m }),
         };
-        let x =
-            sample(&model.schedule, sampler.as_ref(), &spec, |xt, t| model.forward(xt, t, floor.as_ref()), |_, _| {});
+        let geo = if req.floors.is_empty() {
+            GuideGeometry::none()
+        } else {
+            let fl: Vec<&FloorPlan> = (start..start + n).map(|i| &req.floors[i % req.floors.len()]).collect();
+            let no_doors: Vec<Door> = Vec::new();
+            let ds: Vec<&[Door]> =
+                (start..start + n)
+                    .map(|i| {
+                        if req.doors.is_empty() {
+                            no_doors.as_slice()
+                        } else {
+                            req.doors[i % req.doors.len()].as_slice()
+                        }
+                    })
+                    .collect();
+            GuideGeometry::new(&fl, &ds, device)
+        };
+        let movable = match &kn {
+            Some((_, m)) => m.select(-1, 0).lt(0.5),
+            None => Tensor::ones([n as i64, s], (Kind::Bool, device)),
+        };
+        let x = sample_guided(
+            &model.schedule,
+            sampler.as_ref(),
+            &spec,
+            |xt, t| model.forward(xt, t, floor.as_ref()),
+            |st| {
+                (guided > 0 && st.index + guided >= st.steps)
+                    .then(|| guidance_delta(gcfg, clip, st.x0, &movable, &geo, &model.card.bounds, &lay).0)
+            },
+            |_, _| {},
+        );
         let x = x.to_device(tch::Device::Cpu).to_kind(Kind::Float).contiguous();
         let flat: Vec<f32> = Vec::<f32>::try_from(x.flatten(0, -1))?;
         for (i, row) in flat.chunks_exact((s * d) as usize).enumerate() {
@@ -216,24 +279,40 @@ pub fn generate(
                 Task::Unconditional => {}
             }
             let k = start + i;
-            let floor = if req.floors.is_empty() {
-                footprint_rectangle(&objects)
-            } else {
-                req.floors[k % req.floors.len()].clone()
-            };
-            out.push(Scene {
+            let has_floor = !req.floors.is_empty();
+            let doors = if req.doors.is_empty() { Vec::new() } else { req.doors[k % req.doors.len()].clone() };
+            let mut scene = Scene {
                 id: format!("{}_{:04}", req.id_prefix, k),
                 room_type: lay.room,
-                floor,
-                doors: Vec::new(),
+                floor: if has_floor {
+                    req.floors[k % req.floors.len()].clone()
+                } else {
+                    FloorPlan { polygons: Vec::new() }
+                },
+                doors,
                 ceiling_height: 2.8,
                 objects,
                 feature_source: model.card.feature_source.clone(),
                 split: None,
-            });
+            };
+            if gcfg.settles() {
+                let fixed: Vec<bool> = match &req.task {
+                    Task::Complete(given) => (0..scene.objects.len()).map(|j| j < given.len()).collect(),
+                    _ => Vec::new(),
+                };
+                let opts = hierrel_scene::settle::SettleOptions {
+                    keep_on_floor: has_floor && gcfg.settle_options.keep_on_floor,
+                    ..gcfg.settle_options.clone()
+                };
+                reports.push(settle(&mut scene, &fixed, &opts));
+            }
+            if !has_floor {
+                scene.floor = footprint_rectangle(&scene.objects);
+            }
+            out.push(scene);
         }
         start += n;
         progress(start, req.count);
     }
-    Ok(out)
+    Ok(Generation { scenes: out, settle: reports })
 }

@@ -10,6 +10,7 @@ pub mod diffusion;
 pub mod exact_iou;
 pub mod floor;
 pub mod generate;
+pub mod guidance;
 pub mod model;
 pub mod raster;
 pub mod relation_loss;

@@ -119,6 +119,10 @@ pub struct ModelCard {
     /// The training configuration (TOML text) for the record.
     #[serde(default)]
     pub training: String,
+    /// Sampling-time guidance and settle defaults for this model (absent: the
+    /// defaults of [`crate::guidance::GuidanceConfig`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub guidance: Option<crate::guidance::GuidanceConfig>,
 }
 
 /// A denoiser with its card, on a device.
@@ -191,6 +195,7 @@ impl LayoutModel {
             parameters: parameter_count(&vs),
             feature_source: Default::default(),
             training: String::new(),
+            guidance: None,
         };
         Ok(Self { vs, net, floor, schedule: cfg.schedule(), layout, card })
     }

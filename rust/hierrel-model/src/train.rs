@@ -135,6 +135,10 @@ pub struct TrainConfig {
     pub losses: RelationLossConfig,
     #[serde(default)]
     pub triplets: TripletConfig,
+    /// Sampling-time guidance and settle settings written into the model card
+    /// (absent: the defaults of [`crate::guidance::GuidanceConfig`]).
+    #[serde(default)]
+    pub guidance: Option<crate::guidance::GuidanceConfig>,
 }
 
 impl TrainConfig {
@@ -164,6 +168,9 @@ impl TrainConfig {
         }
         if !(0.0..1.0).contains(&t.ema_decay) {
             return Err(format!("field 'train.ema_decay': expected 0 ≤ d < 1, found {}", t.ema_decay));
+        }
+        if let Some(g) = &self.guidance {
+            g.validate(self.model.diffusion_steps, self.model.floor_conditioned)?;
         }
         if t.checkpoint_every == 0 {
             return Err("field 'train.checkpoint_every': expected at least 1".into());
@@ -455,6 +462,7 @@ impl Trainer {
         };
         model.card.training = text.clone();
         model.card.feature_source = scenes[0].feature_source.clone();
+        model.card.guidance = cfg.guidance.clone();
         let data = TensorDataset::from_scenes(&refs, model.layout, model.card.bounds.clone(), cfg.data.rotations)
             .map_err(|e| ModelError::Invalid(format!("data: {e}")))?;
         let (floors, floor_edges): (Vec<Vec<u8>>, Vec<Vec<[f32; 4]>>) = if model.floor_conditioned() {

@@ -16,6 +16,9 @@ pub const SCENE_FORMAT: &str = "hierrel.scene";
 pub const SCENE_SET_FORMAT: &str = "hierrel.scene_set";
 /// File name of the scene set inside a data-set folder.
 pub const SCENE_SET_FILE: &str = "scenes.json";
+/// The settle step's report beside generated rooms (`hierrel generate`); not a scene
+/// file, so folder loading skips it.
+pub const SETTLE_REPORT_FILE: &str = "settle.json";
 
 #[derive(Debug, thiserror::Error)]
 pub enum IoError {
@@ -169,7 +172,8 @@ pub fn load_scene_set(path: &Path) -> Result<SceneSet, IoError> {
 }
 
 /// Loads rooms from a scene file, a scene-set file, or a folder (its `scenes.json`
-/// if present, else every `*.json` scene or scene-set file in it, sorted by name).
+/// if present, else every `*.json` scene or scene-set file in it, sorted by name,
+/// except the settle report [`SETTLE_REPORT_FILE`]).
 pub fn load_scenes(path: &Path) -> Result<Vec<Scene>, IoError> {
     if path.is_dir() {
         let set = path.join(SCENE_SET_FILE);
@@ -180,6 +184,7 @@ pub fn load_scenes(path: &Path) -> Result<Vec<Scene>, IoError> {
             .map_err(io_err(path))?
             .filter_map(|e| e.ok().map(|e| e.path()))
             .filter(|p| p.extension().is_some_and(|e| e == "json"))
+            .filter(|p| p.file_name().is_none_or(|n| n != SETTLE_REPORT_FILE))
             .collect();
         files.sort();
         let mut out = Vec::new();

@@ -12,6 +12,7 @@ pub mod metrics;
 pub mod plot;
 pub mod render;
 pub mod scene;
+pub mod settle;
 
 pub use classes::RoomType;
 pub use geometry::OrientedBox;

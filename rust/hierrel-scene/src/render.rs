@@ -181,7 +181,7 @@ pub fn render_view(scene: &Scene, opts: &ViewOptions) -> RgbImage {
         draw_line(&mut img, vp.to_px(c - t), vp.to_px(c + t), wall + 2.0, [250, 250, 250]);
         // The door leaf, opened into the room, and its clearance outline.
         draw_line(&mut img, vp.to_px(c - t), vp.to_px(c - t + n * d.width as f64), 2.0, [150, 90, 40]);
-        let cl = box_px(&vp, &d.clearance(1.0, 0.1));
+        let cl = box_px(&vp, &d.clearance_zone());
         for i in 0..4 {
             draw_line(&mut img, cl[i], cl[(i + 1) % 4], 1.0, [190, 160, 130]);
         }

@@ -105,6 +105,18 @@ pub struct Door {
 }
 
 impl Door {
+    /// Depth (m) of the clearance zone in front of a door, into the room.
+    pub const CLEARANCE_DEPTH_M: f64 = 1.0;
+    /// Extra width (m) of the clearance zone on each side of the opening.
+    pub const CLEARANCE_SIDE_M: f64 = 0.1;
+
+    /// The zone that furniture keeps free in the data, the renders and the settle
+    /// step: [`Door::clearance`] at [`Door::CLEARANCE_DEPTH_M`] and
+    /// [`Door::CLEARANCE_SIDE_M`].
+    pub fn clearance_zone(&self) -> OrientedBox {
+        self.clearance(Self::CLEARANCE_DEPTH_M, Self::CLEARANCE_SIDE_M)
+    }
+
     /// The clearance that must stay free of furniture: a rectangle inside the room,
     /// as wide as the door plus `side` on each side and `depth` deep.
     pub fn clearance(&self, depth: f64, side: f64) -> OrientedBox {
@@ -189,6 +201,26 @@ impl FloorPlan {
             }
         }
         out
+    }
+
+    /// [`FloorPlan::boundary_edges`] oriented with the floor on their left (each
+    /// polygon taken counter-clockwise), so `(−d.y, d.x)` of an edge `d` points in.
+    pub fn boundary_edges_ccw(&self) -> Vec<(DVec2, DVec2)> {
+        let ccw = FloorPlan {
+            polygons: self
+                .polygons
+                .iter()
+                .map(|p| {
+                    let mut p = p.clone();
+                    let v: Vec<DVec2> = p.iter().map(|q| DVec2::new(q[0] as f64, q[1] as f64)).collect();
+                    if geometry::signed_area(&v) < 0.0 {
+                        p.reverse();
+                    }
+                    p
+                })
+                .collect(),
+        };
+        ccw.boundary_edges()
     }
 
     /// Triangles covering the floor: vertices (x, z) and index triples.

@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# The guidance ablation (docs/results.md): for each shipped model, 1000 rooms per row
+# — raw / collision guidance only / floor guidance only (floor models) / all / all +
+# settle (the default) / settle alone (the calibration: a post-hoc push-apart) —
+# scored by `hierrel eval` against the training rooms (floor models on the held-out
+# test floors). Image metrics (FID, KID, SCA) for raw, settle alone and the default;
+# the other rows geometric only. Seed from $SEED (default 1).
+#   examples/paper_guidance.sh [room ...]
+# Writes out/paper/guidance/<model>/<row>/{metrics.json,metrics.md,...}.
+source "$(dirname "${BASH_SOURCE[0]}")/paper_common.sh"
+n=${PAPER_COUNT:-1000}
+seed=${SEED:-1}
+row() { # row MODEL NAME FULL(0/1) FLOORARGS... -- GENERATE ARGS...
+  local model=$1 name=$2 full=$3; shift 3
+  local floor=() ev=()
+  while [ "$1" != "--" ]; do floor+=("$1"); shift; done; shift
+  local dir=out/paper/guidance/$model/s$seed/$name
+  [ -f "$dir/metrics.json" ] && return 0
+  rm -rf "$dir/rooms"
+  "$bin" generate --model "$model" "${floor[@]}" --count "$n" --seed "$seed" --no-render "$@" --out "$dir/rooms" | tail -1
+  [ "$full" = 1 ] || ev+=(--geometric-only)
+  [ ${#floor[@]} -gt 0 ] && ev+=(--floor-conditioned)
+  "$bin" eval --generated "$dir/rooms" --reference "$data" "${ev[@]}" --out "$dir" > /dev/null
+}
+for room in "${rooms[@]}"; do
+  data=$(paper_data "$room")
+  floors=out/paper/data/$room-test
+  [ -f "$floors/scenes.json" ] || bash examples/paper_floor.sh "$room" > /dev/null
+  for model in "$room-uncond" "$room-uncond-baseline"; do
+    row "$model" raw 1 -- --guidance none
+    row "$model" collision 0 -- --guidance collision --settle false
+    row "$model" all-settle 1 -- --guidance all
+    [ "$model" = "$room-uncond" ] && row "$model" settle-only 1 -- --guidance none --settle true
+  done
+  for model in "$room-floor" "$room-floor-baseline"; do
+    f=(--floor "$floors")
+    row "$model" raw 1 "${f[@]}" -- --guidance none
+    row "$model" collision 0 "${f[@]}" -- --guidance collision --settle false
+    row "$model" floor 0 "${f[@]}" -- --guidance floor --settle false
+    row "$model" all 0 "${f[@]}" -- --guidance all --settle false
+    row "$model" all-settle 1 "${f[@]}" -- --guidance all
+    [ "$model" = "$room-floor" ] && row "$model" settle-only 1 "${f[@]}" -- --guidance none --settle true
+  done
+done

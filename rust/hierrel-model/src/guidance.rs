@@ -1,0 +1,484 @@
+//! Physical guidance at sampling time (after PhyScene): during the last `K` denoising
+//! steps the posterior mean is moved along the negative gradient of differentiable
+//! penalties evaluated on the denoised layout `x̄0`, on the boxes' ground-plane
+//! translations (and, when [`GuidanceConfig::angle_weight`] is above 0, their
+//! angles) only: sizes, classes and features stay the network's.
+//!
+//! The penalties are areas in m², so a weight (1/m) turns a gradient (m²/m) into a
+//! move in metres:
+//!
+//! * **collision** — the exact footprint intersection, plus the square of the
+//!   separating-axis penetration depth, of every pair of real objects
+//!   whose vertical extents overlap by more than [`COLLISION_TOL`] (the rule of
+//!   Col_obj: a pendant lamp above a bed is no collision and feels no push),
+//!   by Sutherland–Hodgman clipping of the rotated boxes ([`clipped_area`]);
+//! * **floor** — the part of each footprint outside the floor polygon (any simple
+//!   polygon, L-shapes included: the floor is the subject clipped by the box), plus
+//!   the mean distance of its corners outside the floor times its half-perimeter, so
+//!   an object wholly off the floor still feels a pull back;
+//! * **door** — the footprint area inside each door's clearance zone, for objects
+//!   whose bottom is below [`DOOR_HEIGHT_M`].
+//!
+//! Per step, each object's move is clipped to ±`clip` metres along x and along z.
+//! PhyScene clips each element to ±0.1 in normalised units, which is 25–35 cm at our
+//! bounds; we clip in metres instead so the limit means the same in every room type,
+//! and by default spread a total of [`DEFAULT_TRAVEL_M`] over the guided steps
+//! (20 cm a step for DDIM-50's last 10). Measured on 200 bedrooms (docs/results.md):
+//! 5 cm a step leaves Col_obj at 0.29, 10 cm at 0.16, 20 cm at 0.06 and 30 cm at
+//! 0.05, with D_obj improving alongside (0.177 → 0.141; raw 0.191), so 20 cm is the
+//! knee: the network still re-denoises around each move, and the 10–30 cm overlaps
+//! the raw models make are undone within the window.
+//! The move is applied to the sample as `√ᾱ_{t−1}·Δ` (the layout part of `x_{t−1}`
+//! moves by `Δ`), which for DDIM is the same as moving `x̄0` by `Δ`. Objects that
+//! are known (the kept objects of completion) never move.
+
+use crate::exact_iou::clipped_area;
+use crate::floor::{outside_distance, FloorEdges};
+use crate::relation_loss::metric_boxes;
+use hierrel_data::dataset::{Bounds, SlotLayout};
+use hierrel_scene::metrics::COLLISION_TOL;
+use hierrel_scene::settle::{SettleOptions, DOOR_HEIGHT_M};
+use hierrel_scene::{Door, FloorPlan};
+use serde::{Deserialize, Serialize};
+use tch::{Device, Kind, Tensor};
+
+/// Total travel (m) the default clip allows over the guided steps.
+pub const DEFAULT_TRAVEL_M: f64 = 2.0;
+/// Largest angle change (radians) per guided step when angles are guided.
+pub const ANGLE_CLIP_RAD: f64 = 0.035;
+
+/// Which penalties guide sampling.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum GuidanceMode {
+    /// Raw sampling: no guidance (and no settle unless asked for).
+    None,
+    /// Pairwise footprint overlap only.
+    Collision,
+    /// Out-of-floor and door clearance only (floor-conditioned models).
+    Floor,
+    /// Every penalty that applies: collision, and floor and doors when there is a floor.
+    #[default]
+    All,
+}
+
+impl GuidanceMode {
+    pub fn collision(self) -> bool {
+        matches!(self, GuidanceMode::Collision | GuidanceMode::All)
+    }
+    pub fn floor(self) -> bool {
+        matches!(self, GuidanceMode::Floor | GuidanceMode::All)
+    }
+}
+
+impl std::str::FromStr for GuidanceMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "none" => Ok(Self::None),
+            "collision" => Ok(Self::Collision),
+            "floor" => Ok(Self::Floor),
+            "all" => Ok(Self::All),
+            other => Err(format!("expected none, collision, floor or all, found '{other}'")),
+        }
+    }
+}
+
+impl std::fmt::Display for GuidanceMode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::None => "none",
+            Self::Collision => "collision",
+            Self::Floor => "floor",
+            Self::All => "all",
+        })
+    }
+}
+
+/// Guidance and settle settings (a model card's `guidance`, a training config's
+/// `[guidance]`, the CLI's `--guidance*` flags).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GuidanceConfig {
+    pub mode: GuidanceMode,
+    /// Metres moved per metre of overlap-area gradient (1/m).
+    pub collision_weight: f64,
+    /// The same for the out-of-floor penalty.
+    pub floor_weight: f64,
+    /// The same for the door-clearance penalty.
+    pub door_weight: f64,
+    /// Radians turned per m² of penalty per radian (0: angles are not guided).
+    pub angle_weight: f64,
+    /// Guided steps at the end of sampling (default: a fifth of the sampler's steps).
+    pub last_steps: Option<usize>,
+    /// Largest move per guided step along x and along z, metres (default:
+    /// [`DEFAULT_TRAVEL_M`] / `last_steps`).
+    pub clip_m: Option<f64>,
+    /// Run the settle step after sampling (default: on unless `mode` is `none`).
+    pub settle: Option<bool>,
+    pub settle_options: SettleOptions,
+}
+
+impl Default for GuidanceConfig {
+    fn default() -> Self {
+        Self {
+            mode: GuidanceMode::All,
+            collision_weight: 3.0,
+            floor_weight: 3.0,
+            door_weight: 3.0,
+            angle_weight: 0.0,
+            last_steps: None,
+            clip_m: None,
+            settle: None,
+            settle_options: SettleOptions::default(),
+        }
+    }
+}
+
+impl GuidanceConfig {
+    /// Raw sampling: no guidance, no settle.
+    pub fn none() -> Self {
+        Self { mode: GuidanceMode::None, ..Self::default() }
+    }
+
+    /// Whether the settle step runs.
+    pub fn settles(&self) -> bool {
+        self.settle.unwrap_or(self.mode != GuidanceMode::None)
+    }
+
+    /// The guided steps for a sampler of `steps` steps.
+    pub fn guided_steps(&self, steps: usize) -> usize {
+        if self.mode == GuidanceMode::None {
+            return 0;
+        }
+        self.last_steps.unwrap_or_else(|| (steps / 5).max(1))
+    }
+
+    /// The per-step clip (m) for a sampler of `steps` steps.
+    pub fn clip(&self, steps: usize) -> f64 {
+        self.clip_m.unwrap_or_else(|| DEFAULT_TRAVEL_M / self.guided_steps(steps).max(1) as f64)
+    }
+
+    /// Checks every number against a sampler of `steps` steps and whether the model
+    /// sees a floor; errors name the setting.
+    pub fn validate(&self, steps: usize, floor_conditioned: bool) -> Result<(), String> {
+        for (name, v) in [
+            ("guidance.collision_weight", self.collision_weight),
+            ("guidance.floor_weight", self.floor_weight),
+            ("guidance.door_weight", self.door_weight),
+            ("guidance.angle_weight", self.angle_weight),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("{name}: expected a finite weight ≥ 0, found {v}"));
+            }
+        }
+        if let Some(c) = self.clip_m {
+            if !(c.is_finite() && c > 0.0 && c <= 10.0) {
+                return Err(format!("guidance.clip_m: expected metres in (0, 10], found {c}"));
+            }
+        }
+        if let Some(k) = self.last_steps {
+            if k == 0 || k > steps {
+                return Err(format!(
+                    "guidance.last_steps: expected 1 to {steps} (the sampler's steps), found {k} (use guidance 'none' for raw sampling)"
+                ));
+            }
+        }
+        if self.mode == GuidanceMode::Floor && !floor_conditioned {
+            return Err("guidance 'floor': the model is unconditional and has no floor plan to keep to (use 'collision' or 'all')".into());
+        }
+        let s = &self.settle_options;
+        if s.max_iterations > 1000 || !(s.margin_m.is_finite() && (0.0..=0.1).contains(&s.margin_m)) {
+            return Err(format!(
+                "guidance.settle_options: expected max_iterations ≤ 1000 and margin_m in [0, 0.1] m, found {} and {}",
+                s.max_iterations, s.margin_m
+            ));
+        }
+        if !(s.snap_degrees.is_finite() && (0.0..=45.0).contains(&s.snap_degrees)) {
+            return Err(format!("guidance.settle_options.snap_degrees: expected 0 to 45, found {}", s.snap_degrees));
+        }
+        Ok(())
+    }
+}
+
+/// The floors and door zones of one batch as tensors.
+pub struct GuideGeometry {
+    /// Floor polygons `[B, P, V, 2]` (counter-clockwise), vertex counts `[B, P]`
+    /// (0 for padding), and the floor outline edges.
+    floor: Option<(Tensor, Tensor, FloorEdges)>,
+    /// Door clearance corners `[B, Z, 4, 2]` and validity `[B, Z]`.
+    doors: Option<(Tensor, Tensor)>,
+}
+
+impl GuideGeometry {
+    /// No floor, no doors (unconditional rooms).
+    pub fn none() -> Self {
+        Self { floor: None, doors: None }
+    }
+
+    /// The floors and doors of the rooms of a batch, one entry per room.
+    pub fn new(floors: &[&FloorPlan], doors: &[&[Door]], device: Device) -> Self {
+        let b = floors.len();
+        let floor = (b > 0).then(|| {
+            let polys: Vec<Vec<Vec<[f32; 2]>>> = floors
+                .iter()
+                .map(|f| {
+                    f.polygons
+                        .iter()
+                        .map(|p| {
+                            let mut p = p.clone();
+                            let v: Vec<glam::DVec2> =
+                                p.iter().map(|q| glam::DVec2::new(q[0] as f64, q[1] as f64)).collect();
+                            if hierrel_scene::geometry::signed_area(&v) < 0.0 {
+                                p.reverse();
+                            }
+                            p
+                        })
+                        .collect()
+                })
+                .collect();
+            let np = polys.iter().map(|r| r.len()).max().unwrap_or(1).max(1);
+            let nv = polys.iter().flatten().map(|p| p.len()).max().unwrap_or(3).max(3);
+            let mut pts = vec![0f32; b * np * nv * 2];
+            let mut count = vec![0i64; b * np];
+            for (r, room) in polys.iter().enumerate() {
+                for (k, p) in room.iter().enumerate() {
+                    count[r * np + k] = p.len() as i64;
+                    for (v, q) in p.iter().enumerate() {
+                        let at = ((r * np + k) * nv + v) * 2;
+                        pts[at] = q[0];
+                        pts[at + 1] = q[1];
+                    }
+                }
+            }
+            let segs: Vec<Vec<[f32; 4]>> = floors.iter().map(|f| FloorEdges::segments_of(f)).collect();
+            let seg_refs: Vec<&[[f32; 4]]> = segs.iter().map(|s| s.as_slice()).collect();
+            (
+                Tensor::from_slice(&pts).view([b as i64, np as i64, nv as i64, 2]).to_device(device),
+                Tensor::from_slice(&count).view([b as i64, np as i64]).to_device(device),
+                FloorEdges::new(&seg_refs, device),
+            )
+        });
+        let nz = doors.iter().map(|d| d.len()).max().unwrap_or(0);
+        let doors = (nz > 0).then(|| {
+            let mut pts = vec![0f32; b * nz * 8];
+            let mut valid = vec![false; b * nz];
+            for (r, ds) in doors.iter().enumerate() {
+                for (k, d) in ds.iter().enumerate() {
+                    valid[r * nz + k] = true;
+                    for (c, p) in d.clearance_zone().corners().iter().enumerate() {
+                        let at = ((r * nz + k) * 4 + c) * 2;
+                        pts[at] = p.x as f32;
+                        pts[at + 1] = p.y as f32;
+                    }
+                }
+            }
+            (
+                Tensor::from_slice(&pts).view([b as i64, nz as i64, 4, 2]).to_device(device),
+                Tensor::from_slice(&valid).view([b as i64, nz as i64]).to_device(device),
+            )
+        });
+        Self { floor, doors }
+    }
+
+    pub fn has_floor(&self) -> bool {
+        self.floor.is_some()
+    }
+}
+
+/// Footprint corners `[B, S, 4, 2]` (counter-clockwise) from centres `[B, S, 2]`,
+/// half-extents `[B, S, 2]` and yaws `[B, S]`, as [`crate::relation_loss::footprint_corners`].
+fn corners(pxz: &Tensor, half: &Tensor, yaw: &Tensor) -> Tensor {
+    let (px, pz) = (pxz.select(-1, 0), pxz.select(-1, 1));
+    let (hx, hz) = (half.select(-1, 0), half.select(-1, 1));
+    let (c, s) = (yaw.cos(), yaw.sin());
+    let corner = |sx: f64, sz: f64| {
+        let wx = &px + &c * &hx * sx + &s * &hz * sz;
+        let wz = &pz - &s * &hx * sx + &c * &hz * sz;
+        Tensor::stack(&[wx, wz], -1)
+    };
+    Tensor::stack(&[corner(-1.0, -1.0), corner(1.0, -1.0), corner(1.0, 1.0), corner(-1.0, 1.0)], 2)
+}
+
+/// The separating-axis penetration depth `[N]` (m, 0 when apart) of box pairs given
+/// by their corners `[N, 4, 2]`: the smallest overlap of their projections on the
+/// four edge normals. Unlike the overlap area it has a gradient when one footprint
+/// lies wholly inside the other (a nightstand inside a bed), and it grows with the
+/// depth, so deep overlaps are pushed hardest.
+fn penetration_depth(a: &Tensor, b: &Tensor) -> Tensor {
+    let axis = |c: &Tensor, i: i64, j: i64| {
+        let e = c.select(1, j) - c.select(1, i);
+        &e / e.norm_scalaropt_dim(2, [-1], true).clamp_min(1e-9)
+    };
+    let axes = [axis(a, 0, 1), axis(a, 1, 2), axis(b, 0, 1), axis(b, 1, 2)];
+    let mut depth: Option<Tensor> = None;
+    for u in &axes {
+        let proj = |c: &Tensor| (c * u.unsqueeze(1)).sum_dim_intlist(-1, false, c.kind()); // [N, 4]
+        let (pa, pb) = (proj(a), proj(b));
+        let over = pa.amax(-1, false).minimum(&pb.amax(-1, false)) - pa.amin(-1, false).maximum(&pb.amin(-1, false));
+        depth = Some(match depth {
+            None => over,
+            Some(d) => d.minimum(&over),
+        });
+    }
+    depth.map(|d| d.clamp_min(0.0)).unwrap_or_else(|| a.zeros_like())
+}
+
+/// The penalties (m², each already weighted) of a layout whose real-object
+/// footprints are `corners [B, S, 4, 2]`.
+struct Penalty {
+    collision: Tensor,
+    floor: Tensor,
+    door: Tensor,
+}
+
+/// The real (non-empty) slots of a layout `[B, S, D]`: arg-max class not "empty".
+pub fn real_slots(x0: &Tensor, lay: &SlotLayout) -> Tensor {
+    let cls = x0.narrow(-1, lay.class_range().start as i64, (lay.n_classes() + 1) as i64);
+    cls.argmax(-1, false).ne(lay.n_classes() as i64)
+}
+
+fn penalties(
+    cfg: &GuidanceConfig,
+    corners: &Tensor,
+    real: &Tensor,
+    half: &Tensor,
+    y_range: (&Tensor, &Tensor),
+    geo: &GuideGeometry,
+) -> Penalty {
+    let (b, s) = (corners.size()[0], corners.size()[1]);
+    let dev = corners.device();
+    let kind = corners.kind();
+    let zero = || Tensor::zeros([], (kind, dev));
+    let (bottom, top) = y_range;
+    let mut pen = Penalty { collision: zero(), floor: zero(), door: zero() };
+    if cfg.mode.collision() && cfg.collision_weight > 0.0 {
+        let vertical = top.unsqueeze(2).minimum(&top.unsqueeze(1)) - bottom.unsqueeze(2).maximum(&bottom.unsqueeze(1));
+        let upper = Tensor::ones([s, s], (Kind::Bool, dev)).triu(1).unsqueeze(0);
+        let pairs = real
+            .unsqueeze(2)
+            .logical_and(&real.unsqueeze(1))
+            .logical_and(&upper)
+            .logical_and(&vertical.gt(COLLISION_TOL));
+        let idx = pairs.nonzero(); // [N, 3]: room, i, j
+        if idx.size()[0] > 0 {
+            let flat = corners.view([b * s, 4, 2]);
+            let (r, i, j) = (idx.select(1, 0), idx.select(1, 1), idx.select(1, 2));
+            let a = flat.index_select(0, &(&r * s + &i));
+            let c = flat.index_select(0, &(&r * s + &j));
+            let four = Tensor::full([idx.size()[0]], 4i64, (Kind::Int64, dev));
+            let area = clipped_area(&a, &four, &c, 12);
+            let depth = penetration_depth(&a, &c);
+            pen.collision = (area + &depth * &depth).sum(kind) * cfg.collision_weight;
+        }
+    }
+    if cfg.mode.floor() && cfg.floor_weight > 0.0 {
+        if let Some((poly, count, edges)) = &geo.floor {
+            let idx = real.nonzero(); // [N, 2]
+            let n = idx.size()[0];
+            if n > 0 {
+                let (np, nv) = (poly.size()[1], poly.size()[2]);
+                let (r, i) = (idx.select(1, 0), idx.select(1, 1));
+                let boxes = corners.view([b * s, 4, 2]).index_select(0, &(&r * s + &i)); // [N, 4, 2]
+                let subj = poly.index_select(0, &r).view([n * np, nv, 2]).to_kind(kind);
+                let cnt = count.index_select(0, &r).view([n * np]);
+                let clip = boxes.unsqueeze(1).expand([n, np, 4, 2], false).reshape([n * np, 4, 2]);
+                let inside =
+                    clipped_area(&subj, &cnt, &clip, 2 * nv + 8).view([n, np]).sum_dim_intlist(-1, false, kind);
+                let h = half.view([b * s, 2]).index_select(0, &(&r * s + &i));
+                let area = h.select(-1, 0) * h.select(-1, 1) * 4.0;
+                let outside = (&area - inside).clamp_min(0.0).sum(kind);
+                // Corners off the floor, each against its own room's outline.
+                let far = outside_distance(&corners.view([b, s * 4, 2]), edges).view([b, s, 4]);
+                let pull =
+                    (far.mean_dim(-1, false, kind) * (half.select(-1, 0) + half.select(-1, 1)) * real.to_kind(kind))
+                        .sum(kind);
+                pen.floor = (outside + pull).sum(kind) * cfg.floor_weight;
+            }
+        }
+        if let (Some((zones, valid)), true) = (&geo.doors, cfg.door_weight > 0.0) {
+            let nz = zones.size()[1];
+            let low = real.logical_and(&bottom.lt(DOOR_HEIGHT_M)).unsqueeze(2).logical_and(&valid.unsqueeze(1)); // [B, S, Z]
+            let idx = low.nonzero(); // room, slot, zone
+            let n = idx.size()[0];
+            if n > 0 {
+                let (r, i, z) = (idx.select(1, 0), idx.select(1, 1), idx.select(1, 2));
+                let boxes = corners.view([b * s, 4, 2]).index_select(0, &(&r * s + &i));
+                let zc = zones.view([b * nz, 4, 2]).index_select(0, &(&r * nz + &z)).to_kind(kind);
+                let four = Tensor::full([n], 4i64, (Kind::Int64, dev));
+                pen.door = clipped_area(&boxes, &four, &zc, 12).sum(kind) * cfg.door_weight;
+            }
+        }
+    }
+    pen
+}
+
+/// The penalty totals of one layout (m², weighted), for reports and tests.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PenaltyValues {
+    pub collision: f64,
+    pub floor: f64,
+    pub door: f64,
+}
+
+/// The guidance move for a denoised layout `x0 [B, S, D]` (normalised units, the
+/// same shape; zero outside the x, z and angle channels): one clipped gradient step
+/// on the penalties. `movable [B, S]` (bool) marks slots that may move.
+pub fn guidance_delta(
+    cfg: &GuidanceConfig,
+    clip_m: f64,
+    x0: &Tensor,
+    movable: &Tensor,
+    geo: &GuideGeometry,
+    bounds: &Bounds,
+    lay: &SlotLayout,
+) -> (Tensor, PenaltyValues) {
+    let x0 = x0.detach().to_kind(Kind::Float);
+    let real = real_slots(&x0, lay);
+    let m = metric_boxes(&x0, bounds);
+    let pos = m.position.detach();
+    let half3 = m.half.detach();
+    let pxz = Tensor::stack(&[pos.select(-1, 0), pos.select(-1, 2)], -1).set_requires_grad(true);
+    let half = Tensor::stack(&[half3.select(-1, 0), half3.select(-1, 2)], -1);
+    let (c, s) = (x0.select(-1, 6), x0.select(-1, 7));
+    let yaw0 = s.atan2(&c);
+    let guide_angle = cfg.angle_weight > 0.0;
+    let yaw = yaw0.detach().set_requires_grad(guide_angle);
+    let (y, hy) = (pos.select(-1, 1), half3.select(-1, 1));
+    let (bottom, top) = (&y - &hy, &y + &hy);
+    let pen = tch::with_grad(|| {
+        let corners = corners(&pxz, &half, &yaw);
+        let p = penalties(cfg, &corners, &real, &half, (&bottom, &top), geo);
+        let total = &p.collision + &p.floor + &p.door;
+        if total.requires_grad() {
+            total.backward();
+        }
+        PenaltyValues {
+            collision: p.collision.double_value(&[]),
+            floor: p.floor.double_value(&[]),
+            door: p.door.double_value(&[]),
+        }
+    });
+    let may = real.logical_and(movable).to_kind(Kind::Float);
+    let delta = x0.zeros_like();
+    let g = pxz.grad();
+    if g.defined() {
+        let step = (-g).clamp(-clip_m, clip_m) * may.unsqueeze(-1);
+        let tb = &bounds.translations;
+        for (ch, axis, k) in [(0i64, 0i64, 0usize), (2, 1, 2)] {
+            let span = (0.5 * (tb[k + 3] - tb[k]) as f64).max(1e-6);
+            let _ = delta.select(-1, ch).copy_(&(step.select(-1, axis) / span));
+        }
+    }
+    if guide_angle {
+        let g = yaw.grad();
+        if g.defined() {
+            let dyaw = (-g * cfg.angle_weight).clamp(-ANGLE_CLIP_RAD, ANGLE_CLIP_RAD) * &may;
+            let r = (&c * &c + &s * &s).sqrt();
+            let new = &yaw0 + dyaw;
+            let _ = delta.select(-1, 6).copy_(&(&r * new.cos() - &c));
+            let _ = delta.select(-1, 7).copy_(&(&r * new.sin() - &s));
+        }
+    }
+    (delta, pen)
+}
