@@ -46,6 +46,19 @@ class HierrelSettings(bpy.types.PropertyGroup):
         default="ddim",
     )
     steps: bpy.props.IntProperty(name="Steps", description="DDIM steps", default=50, min=1, max=1000)
+    physical: bpy.props.BoolProperty(
+        name="Keep physical",
+        description="Guide sampling away from collisions, walls and door zones, then settle what is left "
+        "(off: the network's raw samples)",
+        default=True,
+    )
+    guidance_weight: bpy.props.FloatProperty(
+        name="Guidance weight",
+        description="Metres moved per metre of overlap-area gradient, for the collision, floor and door penalties",
+        default=3.0,
+        min=0.0,
+        soft_max=10.0,
+    )
 
 
 class HIERREL_PT_panel(bpy.types.Panel):
@@ -66,6 +79,11 @@ class HIERREL_PT_panel(bpy.types.Panel):
         sub = row.row(align=True)
         sub.enabled = s.sampler == "ddim"
         sub.prop(s, "steps")
+        row = col.row(align=True)
+        row.prop(s, "physical")
+        sub = row.row(align=True)
+        sub.enabled = s.physical
+        sub.prop(s, "guidance_weight", text="Weight")
         col.separator()
         col.operator("hierrel.generate", icon="HOME")
         obj = context.active_object

@@ -18,6 +18,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional
 
+# The settle step's report beside the generated rooms (hierrel_scene::io::SETTLE_REPORT_FILE).
+SETTLE_REPORT = "settle.json"
+
 
 class BackendError(RuntimeError):
     """A problem reported to the Blender user."""
@@ -207,9 +210,16 @@ class Job:
         """The generated scenes with their .glb files, in order."""
         out = []
         for f in sorted(self.out.glob("*.json")):
+            if f.name == SETTLE_REPORT:
+                continue
             doc = json.loads(f.read_text())
             out.append((doc, self.glb / f"{doc['id']}.glb"))
         return out
+
+    def settle_report(self) -> Optional[dict]:
+        """The settle step's report (settle.json), when the step ran."""
+        f = self.out / SETTLE_REPORT
+        return json.loads(f.read_text()) if f.is_file() else None
 
     def cleanup(self) -> None:
         shutil.rmtree(self.workdir, ignore_errors=True)

@@ -25,6 +25,11 @@ def prefs(context):
 def _common_args(settings, model: str, count: int, seed: int) -> list:
     args = ["--count", count, "--seed", seed, "--sampler", settings.sampler, "--steps", settings.steps]
     args += ["--eta", 1.0 if settings.sampler == "ddim" else 0.0]
+    if settings.physical:
+        w = settings.guidance_weight
+        args += ["--guidance", "all", "--collision-weight", w, "--floor-weight", w, "--door-weight", w]
+    else:
+        args += ["--guidance", "none"]
     return args + (["--model", model] if model else ["--room", settings.room_type])
 
 
@@ -157,7 +162,18 @@ class HIERREL_OT_generate(_JobOperator, bpy.types.Operator):
             width = max(xs) - min(xs)
             made.append(build.room_collection(doc, glb, (x, self._centre[1])))
             x += width + 1.0
-        self.report({"INFO"}, f"HierRel: {len(made)} room(s) generated")
+        self.report({"INFO"}, f"HierRel: {len(made)} room(s) generated{_settle_note(job)}")
+
+
+def _settle_note(job) -> str:
+    """How far the settle step moved the furniture, for the status report."""
+    r = job.settle_report()
+    if not r:
+        return ""
+    note = f"; settle moved furniture {r['mean_moved_m'] * 100:.0f} cm on average (at most {r['max_moved_m'] * 100:.0f} cm)"
+    if r["unresolved"]:
+        note += f", {r['unresolved']} room(s) still with a conflict"
+    return note
 
 
 def _selected_room(context):

@@ -22,23 +22,26 @@ row() { # row MODEL NAME FULL(0/1) FLOORARGS... -- GENERATE ARGS...
   [ ${#floor[@]} -gt 0 ] && ev+=(--floor-conditioned)
   "$bin" eval --generated "$dir/rooms" --reference "$data" "${ev[@]}" --out "$dir" > /dev/null
 }
+# Rows in order of importance (each room: the default and raw first), so a cut-short
+# run still has the headline comparison.
 for room in "${rooms[@]}"; do
   data=$(paper_data "$room")
   floors=out/paper/data/$room-test
   [ -f "$floors/scenes.json" ] || bash examples/paper_floor.sh "$room" > /dev/null
-  for model in "$room-uncond" "$room-uncond-baseline"; do
-    row "$model" raw 1 -- --guidance none
-    row "$model" collision 0 -- --guidance collision --settle false
-    row "$model" all-settle 1 -- --guidance all
-    [ "$model" = "$room-uncond" ] && row "$model" settle-only 1 -- --guidance none --settle true
-  done
-  for model in "$room-floor" "$room-floor-baseline"; do
-    f=(--floor "$floors")
-    row "$model" raw 1 "${f[@]}" -- --guidance none
-    row "$model" collision 0 "${f[@]}" -- --guidance collision --settle false
-    row "$model" floor 0 "${f[@]}" -- --guidance floor --settle false
-    row "$model" all 0 "${f[@]}" -- --guidance all --settle false
-    row "$model" all-settle 1 "${f[@]}" -- --guidance all
-    [ "$model" = "$room-floor" ] && row "$model" settle-only 1 "${f[@]}" -- --guidance none --settle true
+  f=(--floor "$floors")
+  row "$room-uncond" all-settle 1 -- --guidance all
+  row "$room-uncond" raw 1 -- --guidance none
+  row "$room-floor" all-settle 1 "${f[@]}" -- --guidance all
+  row "$room-floor" raw 1 "${f[@]}" -- --guidance none
+  row "$room-uncond" collision 0 -- --guidance collision --settle false
+  row "$room-floor" collision 0 "${f[@]}" -- --guidance collision --settle false
+  row "$room-floor" floor 0 "${f[@]}" -- --guidance floor --settle false
+  row "$room-floor" all 0 "${f[@]}" -- --guidance all --settle false
+  row "$room-uncond" settle-only 1 -- --guidance none --settle true
+  row "$room-floor" settle-only 1 "${f[@]}" -- --guidance none --settle true
+  for model in "$room-uncond-baseline" "$room-floor-baseline"; do
+    fl=(); [ "$model" = "$room-floor-baseline" ] && fl=("${f[@]}")
+    row "$model" all-settle 0 "${fl[@]}" -- --guidance all
+    row "$model" raw 0 "${fl[@]}" -- --guidance none
   done
 done

@@ -22,7 +22,7 @@ pub struct EvalArgs {
     /// Report R_out (floor-conditioned generation).
     #[arg(long)]
     floor_conditioned: bool,
-    /// Output folder: metrics.json, metrics.md, kde.png, angles.png, sheet.png.
+    /// Output folder: metrics.json, metrics.md, kde.png, angles.png, sheet.png, side_by_side.png.
     #[arg(long)]
     out: PathBuf,
     #[command(flatten)]
@@ -72,13 +72,37 @@ impl BackboneChoice {
     }
 }
 
+/// The settle step's displacement from `settle.json` beside the generated rooms.
+fn settle_summary(generated: &std::path::Path) -> Result<Option<report::SettleSummary>> {
+    let f = if generated.is_dir() {
+        generated.join(sio::SETTLE_REPORT_FILE)
+    } else {
+        generated.with_file_name(sio::SETTLE_REPORT_FILE)
+    };
+    if !f.is_file() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(&f).with_context(|| format!("reading {}", f.display()))?;
+    let v: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("{}: not JSON", f.display()))?;
+    let num = |k: &str| {
+        v.get(k)
+            .and_then(serde_json::Value::as_f64)
+            .with_context(|| format!("{}: field '{k}': expected a number", f.display()))
+    };
+    Ok(Some(report::SettleSummary {
+        mean_moved_m: num("mean_moved_m")?,
+        max_moved_m: num("max_moved_m")?,
+        unresolved_rooms: num("unresolved")? as usize,
+    }))
+}
+
 pub fn eval(a: EvalArgs) -> Result<()> {
     let generated = sio::load_scenes(&a.generated)?;
     let all_ref = sio::load_scenes(&a.reference)?;
     let reference: Vec<_> = match a.reference_split.as_str() {
-        "train" => all_ref.into_iter().filter(|s| s.split != Some(Split::Test)).collect(),
-        "test" => all_ref.into_iter().filter(|s| s.split == Some(Split::Test)).collect(),
-        "all" => all_ref,
+        "train" => all_ref.iter().filter(|s| s.split != Some(Split::Test)).cloned().collect(),
+        "test" => all_ref.iter().filter(|s| s.split == Some(Split::Test)).cloned().collect(),
+        "all" => all_ref.clone(),
         other => bail!("--reference-split: expected train, test or all, found '{other}'"),
     };
     if generated.is_empty() {
@@ -111,14 +135,28 @@ pub fn eval(a: EvalArgs) -> Result<()> {
         ..Default::default()
     };
     let pb = crate::progress(1, "features");
-    let (r, d) = report::evaluate(&generated, &reference, backbone.as_ref(), &opts, |stage, done, total| {
+    let (mut r, d) = report::evaluate(&generated, &reference, backbone.as_ref(), &opts, |stage, done, total| {
         pb.set_message(stage.to_string());
         pb.set_length(total as u64);
         pb.set_position(done as u64);
     })?;
     pb.finish_and_clear();
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    r.settle = settle_summary(&a.generated)?;
     report::write(&a.out, &r, &d, &generated, &reference)?;
+    // Side by side: a floor-conditioned room beside the data room of its floor (any
+    // split: the floors are usually held-out test rooms), else the reference rooms in order.
+    let partners: Vec<&hierrel_scene::Scene> = generated
+        .iter()
+        .enumerate()
+        .map(|(i, g)| {
+            a.floor_conditioned
+                .then(|| all_ref.iter().find(|s| s.floor == g.floor))
+                .flatten()
+                .unwrap_or(&reference[i % reference.len()])
+        })
+        .collect();
+    report::write_side_by_side(&a.out, &generated, &partners, a.floor_conditioned)?;
     print!("{}", report::markdown(&r));
     println!("-> {}", a.out.display());
     Ok(())

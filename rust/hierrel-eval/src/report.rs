@@ -89,7 +89,28 @@ pub struct EvalReport {
     pub objects_per_room_generated: f64,
     pub objects_per_room_reference: f64,
     pub pairs: Vec<PairRow>,
+    /// Wall adherence per wall class (floor-conditioned evaluations).
+    #[serde(default)]
+    pub wall: Option<Vec<metrics::WallRow>>,
+    /// Share of chairs facing their nearest table, generated and reference.
+    #[serde(default)]
+    pub facing_generated: Option<f64>,
+    #[serde(default)]
+    pub facing_reference: Option<f64>,
+    /// What the settle step moved (from the generated folder's settle.json).
+    #[serde(default)]
+    pub settle: Option<SettleSummary>,
     pub timings: Timings,
+}
+
+/// The settle step's displacement over a generated set.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SettleSummary {
+    /// Mean and largest ground-plane move over all objects (m).
+    pub mean_moved_m: f64,
+    pub max_moved_m: f64,
+    /// Rooms the settle step could not clear of every conflict.
+    pub unresolved_rooms: usize,
 }
 
 /// What the report pictures need beyond the numbers.
@@ -189,6 +210,10 @@ pub fn evaluate(
                 expected_generated: p.expected_generated,
             })
             .collect(),
+        wall: opts.floor_conditioned.then(|| metrics::wall_adherence(generated, reference)),
+        facing_generated: metrics::facing_share(generated),
+        facing_reference: metrics::facing_share(reference),
+        settle: None,
         timings,
     };
     Ok((report, EvalDetails { pairs, colliding: col.colliding, out_of_floor }))
@@ -255,6 +280,30 @@ pub fn markdown(r: &EvalReport) -> String {
             fmt(Some(p.expected_generated), 3),
             fmt(Some((p.expected_generated - p.expected_reference).abs()), 3)
         );
+    }
+    s += "\n## What a designer checks\n\n";
+    s += &format!(
+        "Chairs facing their nearest table (within {:.0}°): generated {}, reference {}.\n",
+        metrics::FACING_DEGREES,
+        fmt(r.facing_generated, 3),
+        fmt(r.facing_reference, 3)
+    );
+    if let Some(st) = &r.settle {
+        s += &format!(
+            "Settle step: objects moved {:.3} m on average, at most {:.3} m; {} room(s) left with a conflict.\n",
+            st.mean_moved_m, st.max_moved_m, st.unresolved_rooms
+        );
+    }
+    if let Some(rows) = &r.wall {
+        s += &format!(
+            "\nWall adherence (back within {:.0} cm of a wall; classes with ≥ {:.0} % of the data's instances so):\n\n",
+            metrics::WALL_DISTANCE_M * 100.0,
+            metrics::WALL_CLASS_SHARE * 100.0
+        );
+        s += "| class | reference | generated | generated instances |\n|---|---:|---:|---:|\n";
+        for w in rows {
+            s += &format!("| {} | {:.3} | {} | {} |\n", w.class, w.reference, fmt(w.generated, 3), w.generated_count);
+        }
     }
     let t = &r.timings;
     s += &format!(
@@ -376,6 +425,35 @@ pub fn write(
         .collect();
     if !views.is_empty() {
         png(&contact_sheet(&views, 5, 2000), &dir.join("sheet.png"))?;
+    }
+    Ok(())
+}
+
+/// `side_by_side.png`: each generated room beside a data room (`partners[i]`, for a
+/// floor-conditioned run the data room of the same floor), collisions outlined red
+/// and out-of-floor objects orange in both, four pairs a row.
+pub fn write_side_by_side(
+    dir: &Path,
+    generated: &[Scene],
+    partners: &[&Scene],
+    floor_conditioned: bool,
+) -> Result<(), hierrel_scene::io::IoError> {
+    let marked = |s: &Scene, label: String| {
+        let one = std::slice::from_ref(s);
+        let col = metrics::collisions(one).colliding.remove(0);
+        let out = if floor_conditioned { metrics::out_of_floor(one).1.remove(0) } else { Vec::new() };
+        let mut highlight: Vec<(usize, [u8; 3])> = out.iter().map(|i| (*i, [255, 140, 0])).collect();
+        highlight.extend(col.iter().map(|i| (*i, [230, 0, 0])));
+        let title = Some(format!("{label}: {} coll., {} out", col.len(), out.len()));
+        render_view(s, &ViewOptions { size: 300, title, highlight, legend: false })
+    };
+    let mut views = Vec::new();
+    for (k, (g, d)) in generated.iter().zip(partners).take(20).enumerate() {
+        views.push(marked(g, format!("gen {k}")));
+        views.push(marked(d, "data".into()));
+    }
+    if !views.is_empty() {
+        png(&contact_sheet(&views, 8, 2400), &dir.join("side_by_side.png"))?;
     }
     Ok(())
 }

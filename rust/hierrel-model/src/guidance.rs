@@ -16,7 +16,8 @@
 //!   polygon, L-shapes included: the floor is the subject clipped by the box), plus
 //!   the mean distance of its corners outside the floor times its half-perimeter, so
 //!   an object wholly off the floor still feels a pull back;
-//! * **door** — the footprint area inside each door's clearance zone, for objects
+//! * **door** — the footprint area inside each door's clearance zone (plus the
+//!   squared penetration depth, as for collisions), for objects
 //!   whose bottom is below [`DOOR_HEIGHT_M`].
 //!
 //! Per step, each object's move is clipped to ±`clip` metres along x and along z.
@@ -266,7 +267,17 @@ impl GuideGeometry {
             for (r, ds) in doors.iter().enumerate() {
                 for (k, d) in ds.iter().enumerate() {
                     valid[r * nz + k] = true;
-                    for (c, p) in d.clearance_zone().corners().iter().enumerate() {
+                    // The zone mirrored through the wall as well: its area beyond the wall is
+                    // off the floor anyway, and the shortest way out of it then never
+                    // points into the wall.
+                    let z = d.clearance_zone();
+                    let inward = z.axis_z();
+                    let deep = hierrel_scene::OrientedBox::new(
+                        z.center - inward * z.half.y,
+                        glam::DVec2::new(z.half.x, 2.0 * z.half.y),
+                        z.yaw,
+                    );
+                    for (c, p) in deep.corners().iter().enumerate() {
                         let at = ((r * nz + k) * 4 + c) * 2;
                         pts[at] = p.x as f32;
                         pts[at + 1] = p.y as f32;
@@ -301,8 +312,8 @@ fn corners(pxz: &Tensor, half: &Tensor, yaw: &Tensor) -> Tensor {
 }
 
 /// The separating-axis penetration depth `[N]` (m, 0 when apart) of box pairs given
-/// by their corners `[N, 4, 2]`: the smallest overlap of their projections on the
-/// four edge normals. Unlike the overlap area it has a gradient when one footprint
+/// by their corners `[N, 4, 2]`: over the four edge normals, the shortest move that
+/// separates their projections. Unlike the overlap area it has a gradient when one footprint
 /// lies wholly inside the other (a nightstand inside a bed), and it grows with the
 /// depth, so deep overlaps are pushed hardest.
 fn penetration_depth(a: &Tensor, b: &Tensor) -> Tensor {
@@ -315,7 +326,8 @@ fn penetration_depth(a: &Tensor, b: &Tensor) -> Tensor {
     for u in &axes {
         let proj = |c: &Tensor| (c * u.unsqueeze(1)).sum_dim_intlist(-1, false, c.kind()); // [N, 4]
         let (pa, pb) = (proj(a), proj(b));
-        let over = pa.amax(-1, false).minimum(&pb.amax(-1, false)) - pa.amin(-1, false).maximum(&pb.amin(-1, false));
+        // The shorter way out along `u` (for a contained box too: not the overlap).
+        let over = (pa.amax(-1, false) - pb.amin(-1, false)).minimum(&(pb.amax(-1, false) - pa.amin(-1, false)));
         depth = Some(match depth {
             None => over,
             Some(d) => d.minimum(&over),
@@ -406,7 +418,8 @@ fn penalties(
                 let boxes = corners.view([b * s, 4, 2]).index_select(0, &(&r * s + &i));
                 let zc = zones.view([b * nz, 4, 2]).index_select(0, &(&r * nz + &z)).to_kind(kind);
                 let four = Tensor::full([n], 4i64, (Kind::Int64, dev));
-                pen.door = clipped_area(&boxes, &four, &zc, 12).sum(kind) * cfg.door_weight;
+                let depth = penetration_depth(&boxes, &zc);
+                pen.door = (clipped_area(&boxes, &four, &zc, 12) + &depth * &depth).sum(kind) * cfg.door_weight;
             }
         }
     }
@@ -481,4 +494,161 @@ pub fn guidance_delta(
         }
     }
     (delta, pen)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec2;
+    use hierrel_scene::{FeatureSource, RoomType, Scene, SceneObject};
+
+    fn obj(class: &str, x: f32, z: f32, hx: f32, hz: f32) -> SceneObject {
+        SceneObject {
+            class: class.into(),
+            size: [hx, 0.4, hz],
+            position: [x, 0.4, z],
+            yaw: 0.0,
+            feature: [0.0; hierrel_scene::FEATURE_DIM],
+            model_id: None,
+        }
+    }
+
+    fn bounds() -> Bounds {
+        Bounds {
+            translations: [-3.0, 0.0, -3.0, 3.0, 2.8, 3.0],
+            sizes: [0.05, 0.05, 0.05, 1.5, 1.5, 1.5],
+            angles: [-3.15, 3.15],
+            features: [-1.0, 1.0],
+        }
+    }
+
+    /// Encodes rooms as a `[B, S, D]` layout.
+    fn layout(rooms: &[Vec<SceneObject>]) -> (Tensor, SlotLayout) {
+        let lay = SlotLayout::new(RoomType::Bedroom);
+        let mut all = Vec::new();
+        for objects in rooms {
+            let s = Scene {
+                id: "t".into(),
+                room_type: RoomType::Bedroom,
+                floor: FloorPlan::rectangle(DVec2::splat(-3.0), DVec2::splat(3.0)),
+                doors: Vec::new(),
+                ceiling_height: 2.8,
+                objects: objects.clone(),
+                feature_source: FeatureSource::Zero,
+                split: None,
+            };
+            all.extend(lay.encode(&s, &bounds()).expect("encode").0);
+        }
+        let t = Tensor::from_slice(&all).view([rooms.len() as i64, lay.slots as i64, lay.dim() as i64]);
+        (t, lay)
+    }
+
+    fn metres(delta: &Tensor, room: i64, slot: i64) -> (f64, f64) {
+        (delta.double_value(&[room, slot, 0]) * 3.0, delta.double_value(&[room, slot, 2]) * 3.0)
+    }
+
+    #[test]
+    fn overlaps_are_pushed_apart_fixed_and_valid_slots_stay() {
+        let cfg = GuidanceConfig::default();
+        // Room 0: a nightstand 10 cm into a bed's side, and a pendant lamp above the bed;
+        // room 1: a nightstand wholly inside a bed; room 2: a valid room.
+        let mut lamp = obj("pendant_lamp", 0.0, 0.0, 0.3, 0.3);
+        lamp.position[1] = 2.4;
+        lamp.size[1] = 0.2;
+        let (x, lay) = layout(&[
+            vec![obj("double_bed", 0.0, 0.0, 0.8, 1.0), obj("nightstand", 0.95, 0.0, 0.25, 0.25), lamp],
+            vec![obj("double_bed", 0.0, 0.0, 0.8, 1.0), obj("nightstand", 0.3, 0.1, 0.25, 0.25)],
+            vec![obj("double_bed", 0.0, 0.0, 0.8, 1.0), obj("nightstand", 1.2, 0.0, 0.25, 0.25)],
+        ]);
+        let movable = Tensor::ones([3, lay.slots as i64], (Kind::Bool, Device::Cpu));
+        let (d, pen) = guidance_delta(&cfg, 0.2, &x, &movable, &GuideGeometry::none(), &bounds(), &lay);
+        assert!(pen.collision > 0.0 && pen.floor == 0.0 && pen.door == 0.0);
+        let (bed, stand, lamp) = (metres(&d, 0, 0), metres(&d, 0, 1), metres(&d, 0, 2));
+        assert!(bed.0 < -1e-3 && stand.0 > 1e-3, "{bed:?} {stand:?}");
+        assert!(stand.0 <= 0.2 + 1e-6, "clipped: {stand:?}");
+        assert_eq!(lamp, (0.0, 0.0), "a lamp above the bed is no collision");
+        // Containment still pushes (the depth term), outward along x.
+        assert!(metres(&d, 1, 1).0 > 1e-3, "{:?}", metres(&d, 1, 1));
+        assert_eq!(metres(&d, 2, 0), (0.0, 0.0));
+        assert_eq!(metres(&d, 2, 1), (0.0, 0.0));
+        // Only the channels of x and z move.
+        let other = d.narrow(-1, 3, lay.dim() as i64 - 3).abs().sum(Kind::Float).double_value(&[]);
+        assert_eq!(other + d.select(-1, 1).abs().sum(Kind::Float).double_value(&[]), 0.0);
+        // A fixed bed stays; the nightstand alone moves.
+        let fixed = Tensor::from_slice(&[false, true, true, true, true, true, true, true, true, true, true, true])
+            .view([1, 12])
+            .expand([3, 12], false);
+        let (d, _) = guidance_delta(&cfg, 0.2, &x, &fixed, &GuideGeometry::none(), &bounds(), &lay);
+        assert_eq!(metres(&d, 0, 0), (0.0, 0.0));
+        assert!(metres(&d, 0, 1).0 > 1e-3);
+        // Repeated steps separate the pair.
+        let mut y = x.shallow_clone();
+        for _ in 0..10 {
+            let (d, _) = guidance_delta(&cfg, 0.05, &y, &movable, &GuideGeometry::none(), &bounds(), &lay);
+            y = &y + d;
+        }
+        let (_, pen) = guidance_delta(&cfg, 0.05, &y, &movable, &GuideGeometry::none(), &bounds(), &lay);
+        assert!(pen.collision < 1e-6, "{pen:?}");
+    }
+
+    #[test]
+    fn objects_off_an_l_floor_or_in_a_door_zone_are_pulled_in() {
+        let cfg = GuidanceConfig::default();
+        let l = FloorPlan::from_polygon(&[
+            DVec2::new(-2.0, -2.0),
+            DVec2::new(2.0, -2.0),
+            DVec2::new(2.0, 0.0),
+            DVec2::new(0.0, 0.0),
+            DVec2::new(0.0, 2.0),
+            DVec2::new(-2.0, 2.0),
+        ]);
+        // Room 0: a wardrobe in the notch; room 1: one wholly outside (beyond x = 2);
+        // room 2: a chair in front of a door in the wall z = −2.
+        let door = Door { center: [0.0, -2.0], width: 0.9, inward: [0.0, 1.0] };
+        let (x, lay) = layout(&[
+            vec![obj("wardrobe", 0.4, 0.6, 0.5, 0.3)],
+            vec![obj("wardrobe", 2.8, -1.0, 0.5, 0.3)],
+            vec![obj("chair", 0.1, -1.6, 0.3, 0.3)],
+        ]);
+        let floors = [&l, &l, &l];
+        let no: Vec<Door> = Vec::new();
+        let geo = GuideGeometry::new(&floors, &[&no, &no, std::slice::from_ref(&door)], Device::Cpu);
+        let movable = Tensor::ones([3, lay.slots as i64], (Kind::Bool, Device::Cpu));
+        let (d, pen) = guidance_delta(&cfg, 0.2, &x, &movable, &geo, &bounds(), &lay);
+        assert!(pen.floor > 0.0 && pen.door > 0.0);
+        let notch = metres(&d, 0, 0);
+        assert!(notch.0 < -1e-3 || notch.1 < -1e-3, "{notch:?}");
+        assert!(metres(&d, 1, 0).0 < -1e-3, "{:?}", metres(&d, 1, 0));
+        // Out of the door zone by the shorter way, sideways here, and never into the wall.
+        let chair = metres(&d, 2, 0);
+        assert!(chair.0 > 1e-3 && chair.1 >= 0.0, "out of the door zone: {chair:?}");
+        // Collision-only guidance leaves them.
+        let only = GuidanceConfig { mode: GuidanceMode::Collision, ..cfg.clone() };
+        let (d, _) = guidance_delta(&only, 0.2, &x, &movable, &geo, &bounds(), &lay);
+        assert_eq!(d.abs().sum(Kind::Float).double_value(&[]), 0.0);
+    }
+
+    #[test]
+    fn bad_settings_are_refused_with_the_field_named() {
+        let ok = GuidanceConfig::default();
+        assert!(ok.validate(50, false).is_ok());
+        assert_eq!((ok.guided_steps(50), ok.clip(50)), (10, 0.2));
+        let cases = [
+            (GuidanceConfig { collision_weight: -1.0, ..ok.clone() }, "collision_weight"),
+            (GuidanceConfig { floor_weight: f64::NAN, ..ok.clone() }, "floor_weight"),
+            (GuidanceConfig { door_weight: f64::INFINITY, ..ok.clone() }, "door_weight"),
+            (GuidanceConfig { last_steps: Some(51), ..ok.clone() }, "last_steps"),
+            (GuidanceConfig { last_steps: Some(0), ..ok.clone() }, "last_steps"),
+            (GuidanceConfig { clip_m: Some(0.0), ..ok.clone() }, "clip_m"),
+            (GuidanceConfig { mode: GuidanceMode::Floor, ..ok.clone() }, "unconditional"),
+        ];
+        for (cfg, needle) in cases {
+            let e = cfg.validate(50, false).expect_err(needle);
+            assert!(e.contains(needle), "{needle}: {e}");
+        }
+        assert!(GuidanceConfig { mode: GuidanceMode::Floor, ..ok.clone() }.validate(50, true).is_ok());
+        assert!(!GuidanceConfig::none().settles() && ok.settles());
+        assert_eq!("collision".parse::<GuidanceMode>(), Ok(GuidanceMode::Collision));
+        assert!("strong".parse::<GuidanceMode>().is_err());
+    }
 }

@@ -280,3 +280,84 @@ fn the_alpha_bar_power_weights_the_triplet_losses_by_a_power_of_alpha_bar() {
         assert!(b > 0.0 && b < a, "ᾱ^4-weighted {b} not below ᾱ-weighted {a}");
     }
 }
+
+#[test]
+fn guidance_and_settle_make_rooms_valid_and_none_is_raw() {
+    use hierrel_model::diffusion::{sample, Ddim, Known, SampleSpec};
+    use hierrel_model::generate::generate_reported;
+    use hierrel_model::guidance::{GuidanceConfig, GuidanceMode};
+    use hierrel_scene::metrics::{collisions, out_of_floor};
+    let d = tmp("guidance");
+    let m = trained(&d, "u", false);
+    let ddim = SamplerChoice::Ddim { steps: 8, eta: 1.0 };
+    let raw_req = Request { count: 6, seed: 3, sampler: ddim, guidance: GuidanceConfig::none(), ..Default::default() };
+    let raw = generate_reported(&m, &raw_req, |_, _| {}).expect("raw");
+    assert!(raw.settle.is_empty());
+    // `none` is exactly the plain sampler's output decoded.
+    let (s, dim) = (m.layout.slots as i64, m.layout.dim() as i64);
+    let spec = SampleSpec {
+        shape: vec![6, s, dim],
+        device: Device::Cpu,
+        seed: 3,
+        prediction: m.prediction(),
+        known: None::<Known<'_>>,
+    };
+    let x = sample(&m.schedule, &Ddim { steps: 8, eta: 1.0 }, &spec, |xt, t| m.forward(xt, t, None), |_, _| {});
+    let flat: Vec<f32> = Vec::<f32>::try_from(x.flatten(0, -1)).expect("values");
+    for (k, row) in flat.chunks_exact((s * dim) as usize).enumerate() {
+        assert_eq!(m.layout.decode(row, &m.card.bounds), raw.scenes[k].objects, "room {k}");
+    }
+    // The default (guidance + settle) leaves no collision, and is deterministic.
+    let req = Request { guidance: GuidanceConfig::default(), ..raw_req.clone() };
+    let a = generate_reported(&m, &req, |_, _| {}).expect("guided");
+    assert_eq!(collisions(&a.scenes).col_obj, 0.0, "{:?}", a.settle);
+    assert_eq!(a.settle.len(), 6);
+    let b = generate_reported(&m, &req, |_, _| {}).expect("guided");
+    assert_eq!(a.scenes, b.scenes);
+    // A room that is valid already (raw without collisions) moves less than 1 cm in the settle step.
+    let again: Vec<_> = raw.scenes.iter().map(|s| s.clone()).collect();
+    for mut s in again {
+        let before = collisions(std::slice::from_ref(&s)).col_obj;
+        let r = hierrel_scene::settle::settle(&mut s, &[], &Default::default());
+        if before == 0.0 {
+            assert!(r.max_moved_m < 0.01, "{r:?}");
+        }
+    }
+    // Completion: the kept objects never move, guidance or not.
+    let given = hierrel_data::synth::synthesize(
+        &hierrel_data::synth::SynthConfig { room: RoomType::Bedroom, count: 1, seed: 9, test_fraction: 0.0 },
+        &hierrel_data::future::shipped_extent_table().expect("table"),
+    )
+    .expect("synth")
+    .scenes
+    .remove(0);
+    let keep: Vec<_> = given.objects.iter().take(3).cloned().collect();
+    let c = generate_reported(&m, &Request { task: Task::Complete(keep.clone()), ..req.clone() }, |_, _| {})
+        .expect("complete");
+    for (s, r) in c.scenes.iter().zip(&c.settle) {
+        assert_eq!(&s.objects[..3], &keep[..]);
+        assert!(r.moved_m[..3].iter().all(|v| *v == 0.0));
+    }
+    // Floor-conditioned on an L: every object ends on the floor.
+    let f = trained(&d, "f", true);
+    let l = FloorPlan::from_polygon(&[
+        glam::DVec2::new(-2.0, -2.0),
+        glam::DVec2::new(2.0, -2.0),
+        glam::DVec2::new(2.0, 0.0),
+        glam::DVec2::new(0.0, 0.0),
+        glam::DVec2::new(0.0, 2.0),
+        glam::DVec2::new(-2.0, 2.0),
+    ]);
+    let g = generate_reported(&f, &Request { floors: vec![l], ..req.clone() }, |_, _| {}).expect("floor");
+    let resolved: Vec<_> =
+        g.scenes.iter().zip(&g.settle).filter(|(_, r)| r.resolved()).map(|(s, _)| s.clone()).collect();
+    assert_eq!(out_of_floor(&resolved).0, 0.0);
+    assert_eq!(collisions(&resolved).col_obj, 0.0);
+    // Bad settings: refused before sampling, naming the setting.
+    let bad = |g: GuidanceConfig| {
+        generate_reported(&m, &Request { guidance: g, ..req.clone() }, |_, _| {}).expect_err("refused").to_string()
+    };
+    assert!(bad(GuidanceConfig { last_steps: Some(9), ..Default::default() }).contains("last_steps"));
+    assert!(bad(GuidanceConfig { collision_weight: -1.0, ..Default::default() }).contains("collision_weight"));
+    assert!(bad(GuidanceConfig { mode: GuidanceMode::Floor, ..Default::default() }).contains("unconditional"));
+}

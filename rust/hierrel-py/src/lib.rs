@@ -177,6 +177,49 @@ fn load_scenes(path: PathBuf) -> PyResult<Vec<Scene>> {
     sio::load_scenes(&path).map(wrap).map_err(err)
 }
 
+/// The settle step of generation on one room: the smallest translations (and
+/// near-axis angle snaps) that remove its collisions (the Col_obj rule), keep every
+/// footprint on the floor (`keep_on_floor`) and door clearances free. `fixed[i]`
+/// objects never move. Returns the settled room and the report (`moved_m` per
+/// object, `mean_moved_m`, `max_moved_m`, `snapped`, `iterations`, and the
+/// conflicts left: `collisions_left`, `outside_left`, `door_left`).
+#[pyfunction]
+#[pyo3(signature = (scene, fixed=None, keep_on_floor=true, max_iterations=40))]
+fn settle<'py>(
+    py: Python<'py>,
+    scene: PyRef<'_, Scene>,
+    fixed: Option<Vec<bool>>,
+    keep_on_floor: bool,
+    max_iterations: usize,
+) -> PyResult<(Scene, Bound<'py, pyo3::types::PyDict>)> {
+    use hierrel_scene::settle::{settle as run, SettleOptions};
+    if max_iterations > 1000 {
+        return Err(PyValueError::new_err(format!("max_iterations: expected at most 1000, found {max_iterations}")));
+    }
+    let mut s = scene.inner.clone();
+    s.validate().map_err(err)?;
+    let fixed = fixed.unwrap_or_default();
+    if fixed.len() > s.objects.len() {
+        return Err(PyValueError::new_err(format!(
+            "fixed: expected at most {} flags (one per object), found {}",
+            s.objects.len(),
+            fixed.len()
+        )));
+    }
+    let r = run(&mut s, &fixed, &SettleOptions { keep_on_floor, max_iterations, ..SettleOptions::default() });
+    let d = pyo3::types::PyDict::new(py);
+    d.set_item("moved_m", r.moved_m.clone())?;
+    d.set_item("mean_moved_m", r.mean_moved_m)?;
+    d.set_item("max_moved_m", r.max_moved_m)?;
+    d.set_item("snapped", r.snapped.clone())?;
+    d.set_item("iterations", r.iterations)?;
+    d.set_item("collisions_left", r.collisions_left)?;
+    d.set_item("outside_left", r.outside_left)?;
+    d.set_item("door_left", r.door_left)?;
+    d.set_item("resolved", r.resolved())?;
+    Ok((Scene { inner: s }, d))
+}
+
 /// Writes rooms as a data-set folder (`scenes.json`).
 #[pyfunction]
 fn save_scenes(path: PathBuf, scenes: Vec<PyRef<'_, Scene>>) -> PyResult<()> {
@@ -471,6 +514,7 @@ fn _hierrel(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Triplets>()?;
     m.add_class::<Library>()?;
     m.add_function(wrap_pyfunction!(load_scenes, m)?)?;
+    m.add_function(wrap_pyfunction!(settle, m)?)?;
     m.add_function(wrap_pyfunction!(save_scenes, m)?)?;
     m.add_function(wrap_pyfunction!(synthesize, m)?)?;
     m.add_function(wrap_pyfunction!(import_front, m)?)?;

@@ -294,6 +294,99 @@ pub fn angles_of(scenes: &[Scene], class: &str) -> Vec<f64> {
     scenes.iter().flat_map(|s| &s.objects).filter(|o| o.class == class).map(|o| o.yaw as f64).collect()
 }
 
+/// Distance (m) within which an object's back counts as against a wall.
+pub const WALL_DISTANCE_M: f64 = 0.10;
+/// Share of the data's instances a class needs against a wall to be a wall class.
+pub const WALL_CLASS_SHARE: f64 = 0.80;
+/// Largest angle (degrees) between a chair's front and the direction to its table.
+pub const FACING_DEGREES: f64 = 30.0;
+/// Chairs that are pulled up to a table (lounge seating — armchairs, lounge chairs — is not).
+pub const CHAIR_CLASSES: [&str; 4] = ["chair", "chinese_chair", "dining_chair", "dressing_chair"];
+/// What those chairs are pulled up to.
+pub const TABLE_CLASSES: [&str; 4] = ["desk", "dining_table", "dressing_table", "table"];
+
+/// True when the midpoint of `o`'s back edge (local −z) lies within
+/// [`WALL_DISTANCE_M`] of the floor outline.
+pub fn back_to_wall(o: &crate::scene::SceneObject, edges: &[(glam::DVec2, glam::DVec2)]) -> bool {
+    let fp = o.footprint();
+    let back = fp.center - fp.axis_z() * fp.half.y;
+    edges.iter().any(|(a, b)| crate::geometry::point_segment_distance(back, *a, *b) <= WALL_DISTANCE_M)
+}
+
+/// Per class: instances and how many stand with their back to a wall.
+pub fn wall_counts(scenes: &[Scene]) -> BTreeMap<String, (usize, usize)> {
+    let mut m: BTreeMap<String, (usize, usize)> = BTreeMap::new();
+    for s in scenes {
+        let edges = s.floor.boundary_edges();
+        for o in &s.objects {
+            let e = m.entry(o.class.clone()).or_default();
+            e.0 += 1;
+            e.1 += usize::from(back_to_wall(o, &edges));
+        }
+    }
+    m
+}
+
+/// One wall class: the share of its instances with the back to a wall.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct WallRow {
+    pub class: String,
+    pub reference: f64,
+    /// `None` when the generated rooms hold no instance.
+    pub generated: Option<f64>,
+    pub generated_count: usize,
+}
+
+/// Wall adherence: for every class whose reference instances stand with their back
+/// within [`WALL_DISTANCE_M`] of a wall in at least [`WALL_CLASS_SHARE`] of cases,
+/// the generated share beside the reference share (floor-conditioned rooms: the floor
+/// is the room's).
+pub fn wall_adherence(generated: &[Scene], reference: &[Scene]) -> Vec<WallRow> {
+    let (g, r) = (wall_counts(generated), wall_counts(reference));
+    r.into_iter()
+        .filter(|(_, (n, w))| *n > 0 && *w as f64 / *n as f64 >= WALL_CLASS_SHARE)
+        .map(|(class, (n, w))| {
+            let (gn, gw) = g.get(&class).copied().unwrap_or((0, 0));
+            WallRow {
+                reference: w as f64 / n as f64,
+                generated: (gn > 0).then(|| gw as f64 / gn as f64),
+                generated_count: gn,
+                class,
+            }
+        })
+        .collect()
+}
+
+/// Facing: the share of chairs ([`CHAIR_CLASSES`]) in rooms with a table
+/// ([`TABLE_CLASSES`]) whose front points within [`FACING_DEGREES`] of the centre of
+/// their nearest table; `None` when there is no such chair.
+pub fn facing_share(scenes: &[Scene]) -> Option<f64> {
+    let (mut n, mut ok) = (0usize, 0usize);
+    for s in scenes {
+        let tables: Vec<glam::DVec2> = s
+            .objects
+            .iter()
+            .filter(|o| TABLE_CLASSES.contains(&o.class.as_str()))
+            .map(|o| o.footprint().center)
+            .collect();
+        if tables.is_empty() {
+            continue;
+        }
+        for o in s.objects.iter().filter(|o| CHAIR_CLASSES.contains(&o.class.as_str())) {
+            let fp = o.footprint();
+            let Some(t) = tables.iter().min_by(|a, b| a.distance(fp.center).total_cmp(&b.distance(fp.center))) else {
+                continue;
+            };
+            let to = *t - fp.center;
+            n += 1;
+            if to.length() > 1e-9 && fp.axis_z().angle_to(to).abs().to_degrees() <= FACING_DEGREES {
+                ok += 1;
+            }
+        }
+    }
+    (n > 0).then(|| ok as f64 / n as f64)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -386,5 +479,46 @@ mod tests {
         let (worst, _) =
             d_obj(&[room("g", vec![obj("double_bed", 0.0, 0.0, 0.5, 0.5)])], &reference, RoomType::Bedroom);
         assert!((worst - DISTANCE_MAX).abs() < 1e-12);
+    }
+
+    #[test]
+    fn wall_adherence_and_facing_follow_their_definitions() {
+        use crate::scene::{FeatureSource, FloorPlan, SceneObject};
+        use glam::DVec2;
+        let obj = |class: &str, x: f32, z: f32, yaw: f32| SceneObject {
+            class: class.into(),
+            size: [0.5, 0.5, 0.3],
+            position: [x, 0.5, z],
+            yaw,
+            feature: [0.0; crate::FEATURE_DIM],
+            model_id: None,
+        };
+        let room = |objects| Scene {
+            id: "r".into(),
+            room_type: RoomType::DiningRoom,
+            floor: FloorPlan::rectangle(DVec2::splat(-2.0), DVec2::splat(2.0)),
+            doors: Vec::new(),
+            ceiling_height: 2.8,
+            objects,
+            feature_source: FeatureSource::Zero,
+            split: None,
+        };
+        // Back 5 cm from the z = −2 wall (front +z), and one 50 cm away.
+        let against = obj("wardrobe", 0.0, -1.65, 0.0);
+        let away = obj("wardrobe", 0.0, -1.2, 0.0);
+        let data = vec![room(vec![against.clone()]), room(vec![against.clone(), obj("wine_cabinet", 0.0, 0.0, 0.0)])];
+        let rows = wall_adherence(&[room(vec![against, away])], &data);
+        assert_eq!(rows.len(), 1, "{rows:?}");
+        assert_eq!((rows[0].class.as_str(), rows[0].reference, rows[0].generated), ("wardrobe", 1.0, Some(0.5)));
+        // A chair south of its table facing it (+z), one facing away, one at 25°.
+        let table = obj("dining_table", 0.0, 0.0, 0.0);
+        let s = room(vec![
+            table,
+            obj("dining_chair", 0.0, -1.0, 0.0),
+            obj("dining_chair", 0.0, 1.0, 0.0),
+            obj("dining_chair", -1.0, 0.0, 25f32.to_radians() + std::f32::consts::FRAC_PI_2),
+        ]);
+        assert_eq!(facing_share(std::slice::from_ref(&s)), Some(2.0 / 3.0));
+        assert_eq!(facing_share(&[room(vec![obj("dining_chair", 0.0, 0.0, 0.0)])]), None);
     }
 }

@@ -32,6 +32,7 @@ from ._hierrel import (
     import_front,
     load_scenes,
     save_scenes,
+    settle,
     synthesize,
 )
 from .worker import binary, evaluate, generate
@@ -43,6 +44,7 @@ __all__ = [
     "evaluate",
     "generate",
     "geometric_metrics",
+    "settle",
     "Scene",
     "Triplets",
     "__version__",

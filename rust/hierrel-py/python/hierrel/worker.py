@@ -56,15 +56,26 @@ def generate(
     rearrange: Optional[Scene] = None,
     complete: Optional[Scene] = None,
     out: Optional[os.PathLike] = None,
+    guidance: Optional[str] = None,
+    guidance_weight: Optional[float] = None,
+    settle: Optional[bool] = None,
 ) -> list[Scene]:
     """Generates rooms with a trained model (a folder or a shipped model's name;
     default ``<room>-uncond`` or ``<room>-floor`` with ``floor``).
 
     ``floor``: take the floor plan of this scene (floor-conditioned models);
     ``rearrange``: re-place this scene's objects; ``complete``: keep this scene's
-    objects and add the rest. ``out``: keep the JSON and PNG files there."""
+    objects and add the rest. ``out``: keep the JSON and PNG files there (and
+    ``settle.json``).
+
+    Physical guidance and the settle step are on by default (the model card's
+    settings, else ``all`` with the settle step): ``guidance`` is ``"none"`` (raw
+    samples), ``"collision"``, ``"floor"`` or ``"all"``; ``guidance_weight`` sets the
+    collision, floor and door weights together (metres per metre of area gradient);
+    ``settle`` switches the settle step (default: on unless ``guidance="none"``)."""
     with tempfile.TemporaryDirectory(prefix="hierrel-gen-") as tmp:
         args = ["generate", "--count", count, "--seed", seed, "--sampler", sampler, "--steps", steps, "--eta", eta]
+        args += guidance_args(guidance, guidance_weight, settle)
         if model is not None:
             args += ["--model", model]
         if room is not None:
@@ -78,10 +89,28 @@ def generate(
         if out is None:
             args.append("--no-render")
         _run(args + ["--out", dest])
-        scenes = []
-        for f in sorted(dest.glob("*.json")):
-            scenes.extend(load_scenes(f))
-        return scenes
+        return load_scenes(dest)
+
+
+GUIDANCE_MODES = ("none", "collision", "floor", "all")
+
+
+def guidance_args(guidance: Optional[str], weight: Optional[float], settle: Optional[bool]) -> list:
+    """The ``hierrel generate`` flags for guidance settings (``None``: the engine's
+    default); bad values raise :class:`HierrelError` before any process starts."""
+    args: list = []
+    if guidance is not None:
+        if guidance not in GUIDANCE_MODES:
+            raise HierrelError(f"guidance: expected one of {', '.join(GUIDANCE_MODES)}, found {guidance!r}")
+        args += ["--guidance", guidance]
+    if weight is not None:
+        w = float(weight)
+        if not (w >= 0.0 and w < float("inf")):
+            raise HierrelError(f"guidance_weight: expected a finite weight >= 0, found {weight!r}")
+        args += ["--collision-weight", w, "--floor-weight", w, "--door-weight", w]
+    if settle is not None:
+        args += ["--settle", "true" if settle else "false"]
+    return args
 
 
 def evaluate(
