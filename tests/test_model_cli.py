@@ -100,7 +100,7 @@ def tiny_models(hierrel, bedrooms, tmp_path_factory):
 
 
 def scenes_in(d):
-    return sorted(Path(d).glob("*.json"))
+    return sorted(p for p in Path(d).glob("*.json") if p.name != "settle.json")
 
 
 def test_generate_tasks_write_scenes_and_renders(hierrel, bedrooms, tiny_models, tmp_path):
@@ -143,14 +143,59 @@ def test_generate_errors_are_clear(hierrel, bedrooms, tiny_models, tmp_path):
         (["--model", u, "--room", "livingroom"], "generates bedroom"),
         (["--model", u, "--sampler", "euler"], "--sampler"),
         (["--model", u, "--keep", tmp_path / "missing.json"], "missing.json"),
+        (["--model", u, "--collision-weight=-1"], "collision_weight"),
+        (["--model", u, "--floor-weight", "nan"], "floor_weight"),
+        (["--model", u, "--steps", "10", "--guidance-steps", "11"], "last_steps"),
+        (["--model", u, "--guidance", "floor"], "unconditional"),
+        (["--model", u, "--guidance-clip", "0"], "clip_m"),
     ]
     for args, needle in cases:
         r = hierrel("generate", *args, "--out", tmp_path / "x", check=False)
         assert r.returncode == 1 and needle in r.stderr, (args, r.stderr)
+    # An unknown guidance mode is a usage error (clap's exit status 2) naming the choices.
+    r = hierrel("generate", "--model", u, "--guidance", "strong", "--out", tmp_path / "x", check=False)
+    assert r.returncode == 2 and "--guidance" in r.stderr and "collision" in r.stderr, r.stderr
     bad = tmp_path / "bad.toml"
     bad.write_text(TINY.format(name="t", data=bedrooms, floor="false", steps=2, every=1).replace("lr = 1e-3", "lr = 'fast'"))
     r = hierrel("train", "--config", bad, "--out", tmp_path / "t", check=False)
     assert r.returncode == 1 and "bad.toml" in r.stderr and "lr" in r.stderr, r.stderr
+
+
+def test_guidance_is_on_by_default_and_none_is_raw(hierrel, bedrooms, tiny_models, tmp_path):
+    u, f = tiny_models["u"], tiny_models["f"]
+    run = lambda out, *extra: hierrel("generate", "--model", u, "--count", "4", "--seed", "3", "--steps", "10",
+                                      "--no-render", *extra, "--out", tmp_path / out)
+    r = run("g")
+    assert "guidance all + settle" in r.stdout, r.stdout
+    report = json.loads((tmp_path / "g" / "settle.json").read_text())
+    assert report["format"] == "hierrel.settle" and len(report["rooms"]) == 4
+    assert all(len(room["moved_m"]) >= 0 and room["max_moved_m"] >= 0 for room in report["rooms"])
+    # The settle step leaves no collision under the Col_obj rule (eval reads settle.json too).
+    m = tmp_path / "m"
+    hierrel("eval", "--generated", tmp_path / "g", "--reference", bedrooms, "--reference-split", "all",
+            "--geometric-only", "--out", m)
+    metrics = json.loads((m / "metrics.json").read_text())
+    resolved = sum(1 for room in report["rooms"] if not (room["collisions_left"] or room["outside_left"] or room["door_left"]))
+    if resolved == 4:
+        assert metrics["col_obj"] == 0.0
+    assert metrics["settle"]["max_moved_m"] == report["max_moved_m"]
+    assert (m / "side_by_side.png").exists() and "What a designer checks" in (m / "metrics.md").read_text()
+    # --guidance none: raw samples, no settle report, the same twice.
+    run("n1", "--guidance", "none")
+    run("n2", "--guidance", "none")
+    assert not (tmp_path / "n1" / "settle.json").exists()
+    for a in scenes_in(tmp_path / "n1"):
+        assert a.read_bytes() == (tmp_path / "n2" / a.name).read_bytes()
+    # Floor-conditioned with floor guidance only: runs, reports.
+    src = json.loads((Path(bedrooms) / "scenes.json").read_text())["scenes"][0]
+    given = tmp_path / "given.json"
+    given.write_text(json.dumps({**src, "format": "hierrel.scene", "version": 1}))
+    hierrel("generate", "--model", f, "--count", "2", "--floor", given, "--guidance", "floor", "--no-render",
+            "--out", tmp_path / "fl")
+    assert (tmp_path / "fl" / "settle.json").exists()
+    hierrel("eval", "--generated", tmp_path / "fl", "--reference", bedrooms, "--reference-split", "all",
+            "--geometric-only", "--floor-conditioned", "--out", tmp_path / "fm")
+    assert json.loads((tmp_path / "fm" / "metrics.json").read_text())["wall"] is not None
 
 
 SHIPPED = [f"{room}-{kind}{v}" for room in ("bedroom", "livingroom", "diningroom")

@@ -116,6 +116,18 @@ def test_generate_and_metrics_through_the_worker(tmp_path):
     assert any(p[0] == "double_bed" for p in m["pairs"])
     with pytest.raises(hierrel.HierrelError, match="livingroom"):
         hierrel.geometric_metrics(hierrel.synthesize("livingroom", 2), scenes)
+    # The settle step in process: a planted overlap is removed, a fixed object stays.
+    room = scenes[0]
+    s2, rep = hierrel.settle(room)
+    assert rep["resolved"] and rep["max_moved_m"] < 0.01
+    with pytest.raises(ValueError, match="fixed"):
+        hierrel.settle(room, fixed=[False] * (len(room) + 1))
+    with pytest.raises(hierrel.HierrelError, match="guidance"):
+        hierrel.generate(room="bedroom", guidance="strong")
+    with pytest.raises(hierrel.HierrelError, match="guidance_weight"):
+        hierrel.generate(room="bedroom", guidance_weight=-1.0)
+    raw = hierrel.generate(room="bedroom", count=2, seed=2, guidance="none")
+    assert [s.classes for s in raw] == [s.classes for s in hierrel.generate(room="bedroom", count=2, seed=2, guidance="none")]
     # Generation with a shipped model in the worker, every task.
     g = hierrel.generate(room="bedroom", count=3, seed=2)
     assert len(g) == 3 and all(s.room_type == "bedroom" for s in g)

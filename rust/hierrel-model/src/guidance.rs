@@ -480,7 +480,7 @@ pub fn guidance_delta(
         let tb = &bounds.translations;
         for (ch, axis, k) in [(0i64, 0i64, 0usize), (2, 1, 2)] {
             let span = (0.5 * (tb[k + 3] - tb[k]) as f64).max(1e-6);
-            let _ = delta.select(-1, ch).copy_(&(step.select(-1, axis) / span));
+            delta.select(-1, ch).copy_(&(step.select(-1, axis) / span));
         }
     }
     if guide_angle {
@@ -489,8 +489,8 @@ pub fn guidance_delta(
             let dyaw = (-g * cfg.angle_weight).clamp(-ANGLE_CLIP_RAD, ANGLE_CLIP_RAD) * &may;
             let r = (&c * &c + &s * &s).sqrt();
             let new = &yaw0 + dyaw;
-            let _ = delta.select(-1, 6).copy_(&(&r * new.cos() - &c));
-            let _ = delta.select(-1, 7).copy_(&(&r * new.sin() - &s));
+            delta.select(-1, 6).copy_(&(&r * new.cos() - &c));
+            delta.select(-1, 7).copy_(&(&r * new.sin() - &s));
         }
     }
     (delta, pen)
@@ -626,6 +626,26 @@ mod tests {
         let only = GuidanceConfig { mode: GuidanceMode::Collision, ..cfg.clone() };
         let (d, _) = guidance_delta(&only, 0.2, &x, &movable, &geo, &bounds(), &lay);
         assert_eq!(d.abs().sum(Kind::Float).double_value(&[]), 0.0);
+    }
+
+    #[test]
+    fn angles_move_only_when_asked_and_stay_unit() {
+        // A nightstand turned 10° with a corner in a bed: with an angle weight its yaw
+        // changes too, and (cos, sin) stays a unit vector.
+        let mut stand = obj("nightstand", 0.98, 0.0, 0.25, 0.25);
+        stand.yaw = 0.17;
+        let (x, lay) = layout(&[vec![obj("double_bed", 0.0, 0.0, 0.8, 1.0), stand]]);
+        let movable = Tensor::ones([1, lay.slots as i64], (Kind::Bool, Device::Cpu));
+        let plain = GuidanceConfig::default();
+        let (d, _) = guidance_delta(&plain, 0.2, &x, &movable, &GuideGeometry::none(), &bounds(), &lay);
+        assert_eq!(d.narrow(-1, 6, 2).abs().sum(Kind::Float).double_value(&[]), 0.0);
+        let turning = GuidanceConfig { angle_weight: 1.0, ..plain };
+        let (d, _) = guidance_delta(&turning, 0.2, &x, &movable, &GuideGeometry::none(), &bounds(), &lay);
+        let y = &x + &d;
+        let (c, s) = (y.double_value(&[0, 1, 6]), y.double_value(&[0, 1, 7]));
+        let turned = s.atan2(c) - 0.17;
+        assert!(turned.abs() > 1e-4 && turned.abs() <= ANGLE_CLIP_RAD + 1e-6, "{turned}");
+        assert!((c * c + s * s - 1.0).abs() < 1e-5);
     }
 
     #[test]

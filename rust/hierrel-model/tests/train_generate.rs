@@ -315,7 +315,7 @@ fn guidance_and_settle_make_rooms_valid_and_none_is_raw() {
     let b = generate_reported(&m, &req, |_, _| {}).expect("guided");
     assert_eq!(a.scenes, b.scenes);
     // A room that is valid already (raw without collisions) moves less than 1 cm in the settle step.
-    let again: Vec<_> = raw.scenes.iter().map(|s| s.clone()).collect();
+    let again: Vec<_> = raw.scenes.to_vec();
     for mut s in again {
         let before = collisions(std::slice::from_ref(&s)).col_obj;
         let r = hierrel_scene::settle::settle(&mut s, &[], &Default::default());

@@ -107,7 +107,7 @@ def guidance_args(guidance: Optional[str], weight: Optional[float], settle: Opti
         w = float(weight)
         if not (w >= 0.0 and w < float("inf")):
             raise HierrelError(f"guidance_weight: expected a finite weight >= 0, found {weight!r}")
-        args += ["--collision-weight", w, "--floor-weight", w, "--door-weight", w]
+        args += [f"--collision-weight={w}", f"--floor-weight={w}", f"--door-weight={w}"]
     if settle is not None:
         args += ["--settle", "true" if settle else "false"]
     return args
