@@ -54,8 +54,8 @@ class HierrelSettings(bpy.types.PropertyGroup):
     )
     guidance_weight: bpy.props.FloatProperty(
         name="Guidance weight",
-        description="Metres moved per metre of overlap-area gradient, for the collision, floor and door penalties",
-        default=3.0,
+        description="Weight of the collision, floor and door penalties (0: no guidance, only the settle step)",
+        default=1.0,
         min=0.0,
         soft_max=10.0,
     )

@@ -88,13 +88,14 @@ pub struct GuidanceArgs {
     /// (out-of-floor and doors; floor-conditioned models) or all.
     #[arg(long)]
     pub guidance: Option<GuidanceMode>,
-    /// Metres moved per metre of overlap-area gradient, for the collision penalty.
+    /// Weight of the collision penalty (the penalties are all m²; weights trade them
+    /// off where several act on one object; 0 switches one off; default 1).
     #[arg(long)]
     pub collision_weight: Option<f64>,
-    /// The same for the out-of-floor penalty.
+    /// Weight of the out-of-floor penalty.
     #[arg(long)]
     pub floor_weight: Option<f64>,
-    /// The same for the door-clearance penalty.
+    /// Weight of the door-clearance penalty.
     #[arg(long)]
     pub door_weight: Option<f64>,
     /// Guide the angles too (radians per m² per radian; 0: translations only).

@@ -4,34 +4,43 @@
 //! translations (and, when [`GuidanceConfig::angle_weight`] is above 0, their
 //! angles) only: sizes, classes and features stay the network's.
 //!
-//! The penalties are areas in m², so a weight (1/m) turns a gradient (m²/m) into a
-//! move in metres:
+//! The penalties are areas in m² (each object's footprint, whatever the room's
+//! scale), weighted by dimensionless weights that set how the terms trade off where
+//! several act on one object:
 //!
 //! * **collision** — the exact footprint intersection, plus the square of the
-//!   separating-axis penetration depth, of every pair of real objects
-//!   whose vertical extents overlap by more than [`COLLISION_TOL`] (the rule of
-//!   Col_obj: a pendant lamp above a bed is no collision and feels no push),
-//!   by Sutherland–Hodgman clipping of the rotated boxes ([`clipped_area`]);
+//!   separating-axis penetration depth, of every pair of real objects whose vertical
+//!   extents overlap by more than [`COLLISION_TOL`] (the rule of Col_obj: a pendant
+//!   lamp above a bed is no collision and feels no push), by Sutherland–Hodgman
+//!   clipping of the rotated boxes ([`clipped_area`]); the depth term gives a push
+//!   when one footprint lies wholly inside the other, where the area is flat;
 //! * **floor** — the part of each footprint outside the floor polygon (any simple
 //!   polygon, L-shapes included: the floor is the subject clipped by the box), plus
 //!   the mean distance of its corners outside the floor times its half-perimeter, so
 //!   an object wholly off the floor still feels a pull back;
 //! * **door** — the footprint area inside each door's clearance zone (plus the
-//!   squared penetration depth, as for collisions), for objects
-//!   whose bottom is below [`DOOR_HEIGHT_M`].
+//!   squared penetration depth, as for collisions), for objects whose bottom is below
+//!   [`DOOR_HEIGHT_M`]; the zone is mirrored through the wall so the shortest way out
+//!   never points into it.
 //!
-//! Per step, each object's move is clipped to ±`clip` metres along x and along z.
-//! PhyScene clips each element to ±0.1 in normalised units, which is 25–35 cm at our
-//! bounds; we clip in metres instead so the limit means the same in every room type,
-//! and by default spread a total of [`DEFAULT_TRAVEL_M`] over the guided steps
-//! (20 cm a step for DDIM-50's last 10). Measured on 200 bedrooms (docs/results.md):
-//! 5 cm a step leaves Col_obj at 0.29, 10 cm at 0.16, 20 cm at 0.06 and 30 cm at
-//! 0.05, with D_obj improving alongside (0.177 → 0.141; raw 0.191), so 20 cm is the
-//! knee: the network still re-denoises around each move, and the 10–30 cm overlaps
-//! the raw models make are undone within the window.
+//! **The step.** A plain gradient step on an area moves an object by a constant
+//! amount whatever the overlap's depth (the gradient of `ℓ·d` is the contact length
+//! `ℓ`), so a 1 cm contact is pushed as far as a 30 cm one — measured, that costs
+//! FID (+16 % on 1000 bedrooms at 20 cm a step). Each object instead takes Polyak's
+//! step on its share `P` of the penalty (its floor and door terms, half of each pair
+//! term): `Δ = −P·g/|g|²`, the move that clears the share to first order (a 10 cm
+//! overlap moves 10 cm, split between the two objects), then clipped to ±`clip`
+//! metres along x and along z. PhyScene clips each element to ±0.1 in normalised
+//! units, 25–35 cm at our bounds; we clip in metres so the limit means the same in
+//! every room type, and by default spread [`DEFAULT_TRAVEL_M`] over the guided steps
+//! (20 cm a step for DDIM-50's last 10 steps): the clip only bounds wild steps (an
+//! object far off the floor), the step size itself follows the overlap.
+//!
 //! The move is applied to the sample as `√ᾱ_{t−1}·Δ` (the layout part of `x_{t−1}`
-//! moves by `Δ`), which for DDIM is the same as moving `x̄0` by `Δ`. Objects that
-//! are known (the kept objects of completion) never move.
+//! moves by `Δ`), which for DDIM is the same as moving `x̄0` by `Δ`; the network then
+//! denoises the next step around the moved objects. Objects that are known (the kept
+//! objects of completion) never move. Measured on 1000 rooms per model in
+//! docs/results.md.
 
 use crate::exact_iou::clipped_area;
 use crate::floor::{outside_distance, FloorEdges};
@@ -102,11 +111,12 @@ impl std::fmt::Display for GuidanceMode {
 #[serde(deny_unknown_fields, default)]
 pub struct GuidanceConfig {
     pub mode: GuidanceMode,
-    /// Metres moved per metre of overlap-area gradient (1/m).
+    /// Weight of the collision penalty (dimensionless; the terms are all m², and a
+    /// weight sets how they trade off where several act on one object; 0 switches it off).
     pub collision_weight: f64,
-    /// The same for the out-of-floor penalty.
+    /// Weight of the out-of-floor penalty.
     pub floor_weight: f64,
-    /// The same for the door-clearance penalty.
+    /// Weight of the door-clearance penalty.
     pub door_weight: f64,
     /// Radians turned per m² of penalty per radian (0: angles are not guided).
     pub angle_weight: f64,
@@ -124,9 +134,9 @@ impl Default for GuidanceConfig {
     fn default() -> Self {
         Self {
             mode: GuidanceMode::All,
-            collision_weight: 3.0,
-            floor_weight: 3.0,
-            door_weight: 3.0,
+            collision_weight: 1.0,
+            floor_weight: 1.0,
+            door_weight: 1.0,
             angle_weight: 0.0,
             last_steps: None,
             clip_m: None,
@@ -342,6 +352,9 @@ struct Penalty {
     collision: Tensor,
     floor: Tensor,
     door: Tensor,
+    /// Each object's share `[B·S]`: its floor and door terms and half of each of
+    /// its pair terms (so the shares add up to the total).
+    per_object: Tensor,
 }
 
 /// The real (non-empty) slots of a layout `[B, S, D]`: arg-max class not "empty".
@@ -363,7 +376,8 @@ fn penalties(
     let kind = corners.kind();
     let zero = || Tensor::zeros([], (kind, dev));
     let (bottom, top) = y_range;
-    let mut pen = Penalty { collision: zero(), floor: zero(), door: zero() };
+    let mut pen =
+        Penalty { collision: zero(), floor: zero(), door: zero(), per_object: Tensor::zeros([b * s], (kind, dev)) };
     if cfg.mode.collision() && cfg.collision_weight > 0.0 {
         let vertical = top.unsqueeze(2).minimum(&top.unsqueeze(1)) - bottom.unsqueeze(2).maximum(&bottom.unsqueeze(1));
         let upper = Tensor::ones([s, s], (Kind::Bool, dev)).triu(1).unsqueeze(0);
@@ -381,7 +395,11 @@ fn penalties(
             let four = Tensor::full([idx.size()[0]], 4i64, (Kind::Int64, dev));
             let area = clipped_area(&a, &four, &c, 12);
             let depth = penetration_depth(&a, &c);
-            pen.collision = (area + &depth * &depth).sum(kind) * cfg.collision_weight;
+            let pair = (area + &depth * &depth) * cfg.collision_weight;
+            pen.collision = pair.sum(kind);
+            let half_pair = &pair * 0.5;
+            pen.per_object =
+                pen.per_object.index_add(0, &(&r * s + &i), &half_pair).index_add(0, &(&r * s + &j), &half_pair);
         }
     }
     if cfg.mode.floor() && cfg.floor_weight > 0.0 {
@@ -399,13 +417,15 @@ fn penalties(
                     clipped_area(&subj, &cnt, &clip, 2 * nv + 8).view([n, np]).sum_dim_intlist(-1, false, kind);
                 let h = half.view([b * s, 2]).index_select(0, &(&r * s + &i));
                 let area = h.select(-1, 0) * h.select(-1, 1) * 4.0;
-                let outside = (&area - inside).clamp_min(0.0).sum(kind);
+                let outside = (&area - inside).clamp_min(0.0) * cfg.floor_weight;
                 // Corners off the floor, each against its own room's outline.
                 let far = outside_distance(&corners.view([b, s * 4, 2]), edges).view([b, s, 4]);
                 let pull =
                     (far.mean_dim(-1, false, kind) * (half.select(-1, 0) + half.select(-1, 1)) * real.to_kind(kind))
-                        .sum(kind);
-                pen.floor = (outside + pull).sum(kind) * cfg.floor_weight;
+                        .view([b * s])
+                        * cfg.floor_weight;
+                pen.floor = outside.sum(kind) + pull.sum(kind);
+                pen.per_object = pen.per_object.index_add(0, &(&r * s + &i), &outside) + pull;
             }
         }
         if let (Some((zones, valid)), true) = (&geo.doors, cfg.door_weight > 0.0) {
@@ -419,7 +439,9 @@ fn penalties(
                 let zc = zones.view([b * nz, 4, 2]).index_select(0, &(&r * nz + &z)).to_kind(kind);
                 let four = Tensor::full([n], 4i64, (Kind::Int64, dev));
                 let depth = penetration_depth(&boxes, &zc);
-                pen.door = (clipped_area(&boxes, &four, &zc, 12) + &depth * &depth).sum(kind) * cfg.door_weight;
+                let term = (clipped_area(&boxes, &four, &zc, 12) + &depth * &depth) * cfg.door_weight;
+                pen.door = term.sum(kind);
+                pen.per_object = pen.per_object.index_add(0, &(&r * s + &i), &term);
             }
         }
     }
@@ -435,8 +457,8 @@ pub struct PenaltyValues {
 }
 
 /// The guidance move for a denoised layout `x0 [B, S, D]` (normalised units, the
-/// same shape; zero outside the x, z and angle channels): one clipped gradient step
-/// on the penalties. `movable [B, S]` (bool) marks slots that may move.
+/// same shape; zero outside the x, z and angle channels): one clipped Polyak step
+/// per object on its share of the penalties. `movable [B, S]` (bool) marks slots that may move.
 pub fn guidance_delta(
     cfg: &GuidanceConfig,
     clip_m: f64,
@@ -459,24 +481,30 @@ pub fn guidance_delta(
     let yaw = yaw0.detach().set_requires_grad(guide_angle);
     let (y, hy) = (pos.select(-1, 1), half3.select(-1, 1));
     let (bottom, top) = (&y - &hy, &y + &hy);
-    let pen = tch::with_grad(|| {
+    let (b, n) = (x0.size()[0], x0.size()[1]);
+    let (pen, share) = tch::with_grad(|| {
         let corners = corners(&pxz, &half, &yaw);
         let p = penalties(cfg, &corners, &real, &half, (&bottom, &top), geo);
         let total = &p.collision + &p.floor + &p.door;
         if total.requires_grad() {
             total.backward();
         }
-        PenaltyValues {
+        let values = PenaltyValues {
             collision: p.collision.double_value(&[]),
             floor: p.floor.double_value(&[]),
             door: p.door.double_value(&[]),
-        }
+        };
+        (values, p.per_object.detach().view([b, n]))
     });
     let may = real.logical_and(movable).to_kind(Kind::Float);
     let delta = x0.zeros_like();
     let g = pxz.grad();
     if g.defined() {
-        let step = (-g).clamp(-clip_m, clip_m) * may.unsqueeze(-1);
+        // Polyak's step per object: −P·g/|g|², the move that clears the object's share
+        // of the penalty to first order (for an overlap of depth d along a contact of
+        // length ℓ: P = ℓd, |g| = ℓ, a move of d), then clipped.
+        let g2 = (&g * &g).sum_dim_intlist(-1, true, Kind::Float).clamp_min(1e-9);
+        let step = (-&g * share.unsqueeze(-1) / g2).clamp(-clip_m, clip_m) * may.unsqueeze(-1);
         let tb = &bounds.translations;
         for (ch, axis, k) in [(0i64, 0i64, 0usize), (2, 1, 2)] {
             let span = (0.5 * (tb[k + 3] - tb[k]) as f64).max(1e-6);

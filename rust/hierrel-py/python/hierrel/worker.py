@@ -71,7 +71,8 @@ def generate(
     Physical guidance and the settle step are on by default (the model card's
     settings, else ``all`` with the settle step): ``guidance`` is ``"none"`` (raw
     samples), ``"collision"``, ``"floor"`` or ``"all"``; ``guidance_weight`` sets the
-    collision, floor and door weights together (metres per metre of area gradient);
+    collision, floor and door weights together (relative weights of penalties in m²;
+    0 switches guidance off while keeping the settle step);
     ``settle`` switches the settle step (default: on unless ``guidance="none"``)."""
     with tempfile.TemporaryDirectory(prefix="hierrel-gen-") as tmp:
         args = ["generate", "--count", count, "--seed", seed, "--sampler", sampler, "--steps", steps, "--eta", eta]
