@@ -1,0 +1,60 @@
+//! The cost of physical guidance and the settle step at sampling time, side by side
+//! with raw sampling in one run: one room at DDIM-50 (batch 1) and 1000 rooms
+//! (batch 64), for a shipped unconditional and floor-conditioned model, runs
+//! interleaved (raw, guided, raw, guided, ...) so drift hits both alike.
+//! Run with `cargo bench -p hierrel-model --bench guidance` (both cores); prints a
+//! markdown table of medians and the guided/raw ratio.
+
+use hierrel_data::future::shipped_extent_table;
+use hierrel_data::synth::{synthesize, SynthConfig};
+use hierrel_model::generate::{generate_reported, Request, SamplerChoice};
+use hierrel_model::guidance::GuidanceConfig;
+use hierrel_model::model::{resolve_model, LayoutModel};
+use hierrel_scene::RoomType;
+use std::time::Instant;
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn main() {
+    let quick = std::env::var("HIERREL_BENCH_QUICK").is_ok();
+    let table = shipped_extent_table().expect("table");
+    let floors =
+        synthesize(&SynthConfig { room: RoomType::Bedroom, count: 200, seed: 777, test_fraction: 0.0 }, &table)
+            .expect("synth")
+            .scenes;
+    println!("| model | rooms | batch | raw median s | guided + settle median s | ratio | runs |");
+    println!("|---|---:|---:|---:|---:|---:|---:|");
+    for name in ["bedroom-uncond", "bedroom-floor"] {
+        let dir = resolve_model(name).expect("shipped model (run from the workspace)");
+        let model = LayoutModel::load(&dir, tch::Device::Cpu).expect("load");
+        let floor = model.floor_conditioned();
+        for (count, batch, runs) in
+            [(1usize, 1usize, if quick { 3 } else { 15 }), (1000, 64, if quick { 1 } else { 3 })]
+        {
+            let base = Request {
+                count,
+                seed: 1,
+                sampler: SamplerChoice::Ddim { steps: 50, eta: 1.0 },
+                batch,
+                floors: if floor { floors.iter().map(|s| s.floor.clone()).collect() } else { Vec::new() },
+                doors: if floor { floors.iter().map(|s| s.doors.clone()).collect() } else { Vec::new() },
+                ..Default::default()
+            };
+            let raw = Request { guidance: GuidanceConfig::none(), ..base.clone() };
+            let guided = Request { guidance: GuidanceConfig::default(), ..base };
+            let (mut tr, mut tg) = (Vec::new(), Vec::new());
+            for _ in 0..runs {
+                for (req, out) in [(&raw, &mut tr), (&guided, &mut tg)] {
+                    let t = Instant::now();
+                    std::hint::black_box(generate_reported(&model, req, |_, _| {}).expect("generate"));
+                    out.push(t.elapsed().as_secs_f64());
+                }
+            }
+            let (r, g) = (median(tr), median(tg));
+            println!("| {name} | {count} | {batch} | {r:.3} | {g:.3} | {:.2} | {runs} |", g / r);
+        }
+    }
+}
