@@ -23,22 +23,27 @@ row() { # row MODEL NAME FULL(0/1) FLOORARGS... -- GENERATE ARGS...
   "$bin" eval --generated "$dir/rooms" --reference "$data" "${ev[@]}" --out "$dir" > /dev/null
 }
 # Rows in order of importance (each room: the default and raw first), so a cut-short
-# run still has the headline comparison.
+# run still has the headline comparison. settle-only is the calibration (a plain
+# post-hoc push-apart, no squaring up); settle-square is the whole settle step without
+# guidance; all-settle-nosq the default without squaring up.
 for room in "${rooms[@]}"; do
   data=$(paper_data "$room")
   floors=out/paper/data/$room-test
   [ -f "$floors/scenes.json" ] || bash examples/paper_floor.sh "$room" > /dev/null
   f=(--floor "$floors")
-  row "$room-uncond" all-settle 1 -- --guidance all
-  row "$room-uncond" raw 1 -- --guidance none
-  row "$room-floor" all-settle 1 "${f[@]}" -- --guidance all
-  row "$room-floor" raw 1 "${f[@]}" -- --guidance none
+  for m in "$room-uncond" "$room-floor"; do
+    fl=(); [ "$m" = "$room-floor" ] && fl=("${f[@]}")
+    row "$m" all-settle 1 "${fl[@]}" -- --guidance all
+    row "$m" raw 1 "${fl[@]}" -- --guidance none
+    row "$m" settle-only 1 "${fl[@]}" -- --guidance none --settle true --square-up false
+    row "$m" settle-square 1 "${fl[@]}" -- --guidance none --settle true
+  done
   row "$room-uncond" collision 0 -- --guidance collision --settle false
+  row "$room-uncond" all-settle-nosq 0 -- --guidance all --square-up false
   row "$room-floor" collision 0 "${f[@]}" -- --guidance collision --settle false
   row "$room-floor" floor 0 "${f[@]}" -- --guidance floor --settle false
   row "$room-floor" all 0 "${f[@]}" -- --guidance all --settle false
-  row "$room-uncond" settle-only 1 -- --guidance none --settle true
-  row "$room-floor" settle-only 1 "${f[@]}" -- --guidance none --settle true
+  row "$room-floor" all-settle-nosq 0 "${f[@]}" -- --guidance all --square-up false
   for model in "$room-uncond-baseline" "$room-floor-baseline"; do
     fl=(); [ "$model" = "$room-floor-baseline" ] && fl=("${f[@]}")
     row "$model" all-settle 0 "${fl[@]}" -- --guidance all

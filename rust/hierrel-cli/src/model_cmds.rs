@@ -110,6 +110,10 @@ pub struct GuidanceArgs {
     /// The settle step after sampling: true or false (default: on unless --guidance none).
     #[arg(long)]
     pub settle: Option<bool>,
+    /// In the settle step, turn every near-axis yaw (within 10°) square to the axis
+    /// where that adds no conflict (default: the card's setting).
+    #[arg(long)]
+    pub square_up: Option<bool>,
 }
 
 impl GuidanceArgs {
@@ -137,6 +141,9 @@ impl GuidanceArgs {
         }
         if self.settle.is_some() {
             g.settle = self.settle;
+        }
+        if let Some(v) = self.square_up {
+            g.settle_options.square_up = v;
         }
         g
     }

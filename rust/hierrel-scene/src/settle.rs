@@ -47,11 +47,24 @@ pub struct SettleOptions {
     pub keep_on_floor: bool,
     /// Keep door clearances free.
     pub keep_doors_free: bool,
+    /// Snap every near-axis yaw (within `snap_degrees`) to the axis before resolving
+    /// conflicts, where that adds no conflict (default on: 94–99 % of the data's
+    /// objects stand square, and on 1000 bedrooms this alone takes FID from 11.9 to
+    /// 6.9); off, only the objects of a conflict are snapped, and only when that is
+    /// the move that helps.
+    pub square_up: bool,
 }
 
 impl Default for SettleOptions {
     fn default() -> Self {
-        Self { max_iterations: 40, margin_m: 0.002, snap_degrees: 10.0, keep_on_floor: true, keep_doors_free: true }
+        Self {
+            max_iterations: 40,
+            margin_m: 0.002,
+            snap_degrees: 10.0,
+            keep_on_floor: true,
+            keep_doors_free: true,
+            square_up: true,
+        }
     }
 }
 
@@ -221,6 +234,27 @@ pub fn settle(scene: &mut Scene, fixed: &[bool], opts: &SettleOptions) -> Settle
     let mut snapped = Vec::new();
     let mut iterations = 0;
     let objs = &mut scene.objects;
+    if opts.square_up {
+        // Near-axis yaws to the axis first, wherever that adds no conflict energy: the
+        // data's furniture stands square to the walls (94–99 % of the synthetic rooms'
+        // objects), the network's drifts a few degrees.
+        for i in (0..n).filter(|i| movable(*i)) {
+            let yaw = objs[i].yaw as f64;
+            let axis = nearest_axis_yaw(yaw);
+            let off = wrap_angle(yaw - axis).abs();
+            if off <= 1e-6 || off > snap_tol {
+                continue;
+            }
+            let before = ctx.energy(objs, i);
+            let old = objs[i].yaw;
+            objs[i].yaw = axis as f32;
+            if ctx.energy(objs, i) > before + 1e-9 {
+                objs[i].yaw = old;
+            } else {
+                snapped.push(i);
+            }
+        }
+    }
     for _ in 0..opts.max_iterations {
         iterations += 1;
         let mut changed = false;
