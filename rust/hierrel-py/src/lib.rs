@@ -179,18 +179,20 @@ fn load_scenes(path: PathBuf) -> PyResult<Vec<Scene>> {
 
 /// The settle step of generation on one room: the smallest translations (and
 /// near-axis angle snaps) that remove its collisions (the Col_obj rule), keep every
-/// footprint on the floor (`keep_on_floor`) and door clearances free. `fixed[i]`
+/// footprint on the floor (`keep_on_floor`) and door clearances free, after turning
+/// near-axis yaws square (`square_up`) where that adds no conflict. `fixed[i]`
 /// objects never move. Returns the settled room and the report (`moved_m` per
 /// object, `mean_moved_m`, `max_moved_m`, `snapped`, `iterations`, and the
 /// conflicts left: `collisions_left`, `outside_left`, `door_left`).
 #[pyfunction]
-#[pyo3(signature = (scene, fixed=None, keep_on_floor=true, max_iterations=40))]
+#[pyo3(signature = (scene, fixed=None, keep_on_floor=true, max_iterations=40, square_up=true))]
 fn settle<'py>(
     py: Python<'py>,
     scene: PyRef<'_, Scene>,
     fixed: Option<Vec<bool>>,
     keep_on_floor: bool,
     max_iterations: usize,
+    square_up: bool,
 ) -> PyResult<(Scene, Bound<'py, pyo3::types::PyDict>)> {
     use hierrel_scene::settle::{settle as run, SettleOptions};
     if max_iterations > 1000 {
@@ -206,7 +208,8 @@ fn settle<'py>(
             fixed.len()
         )));
     }
-    let r = run(&mut s, &fixed, &SettleOptions { keep_on_floor, max_iterations, ..SettleOptions::default() });
+    let r =
+        run(&mut s, &fixed, &SettleOptions { keep_on_floor, max_iterations, square_up, ..SettleOptions::default() });
     let d = pyo3::types::PyDict::new(py);
     d.set_item("moved_m", r.moved_m.clone())?;
     d.set_item("mean_moved_m", r.mean_moved_m)?;

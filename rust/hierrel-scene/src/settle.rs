@@ -494,6 +494,27 @@ mod tests {
     }
 
     #[test]
+    fn near_axis_yaws_are_squared_up_unless_asked_not_to() {
+        let objects = vec![obj("double_bed", 0.0, 0.0, 0.8, 1.0, 0.07), obj("wardrobe", 2.0, 2.0, 0.5, 0.3, 0.5)];
+        let mut s = room(objects.clone(), square(3.0));
+        let r = settle(&mut s, &[], &SettleOptions::default());
+        assert_eq!((r.snapped.clone(), r.max_moved_m), (vec![0], 0.0));
+        assert_eq!(s.objects[0].yaw, 0.0);
+        // 29° is no near-axis yaw: left.
+        assert_eq!(s.objects[1].yaw, 0.5);
+        let mut s = room(objects.clone(), square(3.0));
+        let r = settle(&mut s, &[], &SettleOptions { square_up: false, ..SettleOptions::default() });
+        assert!(r.snapped.is_empty() && s.objects == objects);
+        // Not where squaring up would make a collision: the bed's corner would enter it.
+        // (The squared bed's side would run 3 cm into the nightstand at its foot.)
+        let tight = vec![obj("double_bed", 0.0, 0.0, 0.8, 1.0, 0.07), obj("nightstand", 1.02, -0.85, 0.25, 0.15, 0.0)];
+        let mut s = room(tight.clone(), square(3.0));
+        assert_eq!(collisions(std::slice::from_ref(&s)).col_obj, 0.0);
+        let r = settle(&mut s, &[], &SettleOptions::default());
+        assert!(r.snapped.is_empty() && s.objects == tight, "{r:?}");
+    }
+
+    #[test]
     fn fixed_objects_never_move_and_doors_stay_free() {
         let mut s = room(
             vec![obj("double_bed", 0.0, 0.0, 0.8, 1.0, 0.0), obj("wardrobe", 0.5, 0.0, 0.5, 0.3, 0.0)],
