@@ -342,14 +342,7 @@ mod tests {
     }
 
     fn l_floor() -> FloorPlan {
-        FloorPlan::from_polygon(&[
-            DVec2::new(-2.0, -2.0),
-            DVec2::new(2.0, -2.0),
-            DVec2::new(2.0, 0.0),
-            DVec2::new(0.0, 0.0),
-            DVec2::new(0.0, 2.0),
-            DVec2::new(-2.0, 2.0),
-        ])
+        FloorPlan::l_shape(2.0)
     }
 
     #[test]

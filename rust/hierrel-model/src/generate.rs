@@ -10,7 +10,12 @@
 //!   generated (they may stay empty).
 //!
 //! Room `i` of a request is sampled from seed `seed + i`, so a room does not depend
-//! on how many others are generated with it.
+//! on how many others are generated with it (to float precision: batched kernels
+//! round differently, by well under a millimetre with guidance on).
+//!
+//! By default sampling is guided and followed by the settle step ([`crate::guidance`],
+//! [`hierrel_scene::settle`]), so every room is physically valid whatever the network;
+//! [`GuidanceConfig::none`] gives the raw samples.
 
 use crate::diffusion::{sample_guided, Ddim, Ddpm, Known, SampleSpec, Sampler};
 use crate::floor::floor_mask;

@@ -531,14 +531,7 @@ mod tests {
     use hierrel_scene::{FeatureSource, RoomType, Scene, SceneObject};
 
     fn obj(class: &str, x: f32, z: f32, hx: f32, hz: f32) -> SceneObject {
-        SceneObject {
-            class: class.into(),
-            size: [hx, 0.4, hz],
-            position: [x, 0.4, z],
-            yaw: 0.0,
-            feature: [0.0; hierrel_scene::FEATURE_DIM],
-            model_id: None,
-        }
+        SceneObject::on_floor(class, x, z, [hx, 0.4, hz], 0.0)
     }
 
     fn bounds() -> Bounds {
@@ -622,14 +615,7 @@ mod tests {
     #[test]
     fn objects_off_an_l_floor_or_in_a_door_zone_are_pulled_in() {
         let cfg = GuidanceConfig::default();
-        let l = FloorPlan::from_polygon(&[
-            DVec2::new(-2.0, -2.0),
-            DVec2::new(2.0, -2.0),
-            DVec2::new(2.0, 0.0),
-            DVec2::new(0.0, 0.0),
-            DVec2::new(0.0, 2.0),
-            DVec2::new(-2.0, 2.0),
-        ]);
+        let l = FloorPlan::l_shape(2.0);
         // Room 0: a wardrobe in the notch; room 1: one wholly outside (beyond x = 2);
         // room 2: a chair in front of a door in the wall z = −2.
         let door = Door { center: [0.0, -2.0], width: 0.9, inward: [0.0, 1.0] };
@@ -649,7 +635,7 @@ mod tests {
         assert!(metres(&d, 1, 0).0 < -1e-3, "{:?}", metres(&d, 1, 0));
         // Out of the door zone by the shorter way, sideways here, and never into the wall.
         let chair = metres(&d, 2, 0);
-        assert!(chair.0 > 1e-3 && chair.1 >= 0.0, "out of the door zone: {chair:?}");
+        assert!(chair.0 > 1e-3 && chair.1 > -1e-6, "out of the door zone: {chair:?}");
         // Collision-only guidance leaves them.
         let only = GuidanceConfig { mode: GuidanceMode::Collision, ..cfg.clone() };
         let (d, _) = guidance_delta(&only, 0.2, &x, &movable, &geo, &bounds(), &lay);

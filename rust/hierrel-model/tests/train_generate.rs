@@ -183,13 +183,18 @@ fn the_four_tasks() {
         assert!(s.objects.len() <= 12);
         s.validate().expect("valid scene");
     }
-    // Deterministic by seed, and room i does not depend on the batch it was drawn in.
-    let b = generate(&m, &Request { batch: 1, ..req.clone() }, |_, _| {}).expect("generate");
-    for (x, y) in a.iter().zip(&b) {
-        assert_eq!(x.objects.len(), y.objects.len());
-        for (o, p) in x.objects.iter().zip(&y.objects) {
-            assert_eq!(o.class, p.class);
-            assert!((o.position[0] - p.position[0]).abs() < 1e-4);
+    // Deterministic by seed, and room i does not depend on the batch it was drawn in
+    // (to float precision: 0.1 mm raw; guidance's Polyak steps divide by squared
+    // gradients, so batched float rounding may grow to a fraction of a millimetre).
+    for (g, tol) in [(hierrel_model::guidance::GuidanceConfig::none(), 1e-4), (Default::default(), 1e-3)] {
+        let a = generate(&m, &Request { guidance: g.clone(), ..req.clone() }, |_, _| {}).expect("generate");
+        let b = generate(&m, &Request { batch: 1, guidance: g, ..req.clone() }, |_, _| {}).expect("generate");
+        for (x, y) in a.iter().zip(&b) {
+            assert_eq!(x.objects.len(), y.objects.len());
+            for (o, p) in x.objects.iter().zip(&y.objects) {
+                assert_eq!(o.class, p.class);
+                assert!((o.position[0] - p.position[0]).abs() < tol, "{} vs {}", o.position[0], p.position[0]);
+            }
         }
     }
     let later = generate(&m, &Request { count: 1, seed: 12, ..req.clone() }, |_, _| {}).expect("generate");
@@ -231,14 +236,7 @@ fn the_four_tasks() {
     // Floor-conditioned: requires a floor, uses it as the room's floor (an L works).
     let f = trained(&d, "f", true);
     assert!(generate(&f, &req, |_, _| {}).expect_err("needs floor").to_string().contains("floor-conditioned"));
-    let l = FloorPlan::from_polygon(&[
-        glam::DVec2::new(-2.0, -2.0),
-        glam::DVec2::new(2.0, -2.0),
-        glam::DVec2::new(2.0, 0.0),
-        glam::DVec2::new(0.0, 0.0),
-        glam::DVec2::new(0.0, 2.0),
-        glam::DVec2::new(-2.0, 2.0),
-    ]);
+    let l = FloorPlan::l_shape(2.0);
     let g = generate(&f, &Request { floors: vec![l.clone(), given.floor.clone()], ..req.clone() }, |_, _| {})
         .expect("floor-conditioned");
     assert_eq!(g[0].floor, l);
@@ -340,14 +338,7 @@ fn guidance_and_settle_make_rooms_valid_and_none_is_raw() {
     }
     // Floor-conditioned on an L: every object ends on the floor.
     let f = trained(&d, "f", true);
-    let l = FloorPlan::from_polygon(&[
-        glam::DVec2::new(-2.0, -2.0),
-        glam::DVec2::new(2.0, -2.0),
-        glam::DVec2::new(2.0, 0.0),
-        glam::DVec2::new(0.0, 0.0),
-        glam::DVec2::new(0.0, 2.0),
-        glam::DVec2::new(-2.0, 2.0),
-    ]);
+    let l = FloorPlan::l_shape(2.0);
     let g = generate_reported(&f, &Request { floors: vec![l], ..req.clone() }, |_, _| {}).expect("floor");
     let resolved: Vec<_> =
         g.scenes.iter().zip(&g.settle).filter(|(_, r)| r.resolved()).map(|(s, _)| s.clone()).collect();

@@ -485,14 +485,7 @@ mod tests {
     fn wall_adherence_and_facing_follow_their_definitions() {
         use crate::scene::{FeatureSource, FloorPlan, SceneObject};
         use glam::DVec2;
-        let obj = |class: &str, x: f32, z: f32, yaw: f32| SceneObject {
-            class: class.into(),
-            size: [0.5, 0.5, 0.3],
-            position: [x, 0.5, z],
-            yaw,
-            feature: [0.0; crate::FEATURE_DIM],
-            model_id: None,
-        };
+        let obj = |class: &str, x: f32, z: f32, yaw: f32| SceneObject::on_floor(class, x, z, [0.5, 0.5, 0.3], yaw);
         let room = |objects| Scene {
             id: "r".into(),
             room_type: RoomType::DiningRoom,

@@ -67,6 +67,19 @@ fn zero_feature() -> [f32; FEATURE_DIM] {
 }
 
 impl SceneObject {
+    /// An object standing on the floor (bottom at y = 0) at `(x, z)` with half-extents
+    /// `half`, turned by `yaw`, with a zero shape feature and no model.
+    pub fn on_floor(class: &str, x: f32, z: f32, half: [f32; 3], yaw: f32) -> Self {
+        Self {
+            class: class.into(),
+            size: half,
+            position: [x, half[1], z],
+            yaw,
+            feature: [0.0; FEATURE_DIM],
+            model_id: None,
+        }
+    }
+
     /// Ground-plane footprint as an oriented box.
     pub fn footprint(&self) -> OrientedBox {
         OrientedBox::new(
@@ -137,6 +150,19 @@ pub struct FloorPlan {
 impl FloorPlan {
     pub fn from_polygon(poly: &[DVec2]) -> Self {
         Self { polygons: vec![poly.iter().map(|p| [p.x as f32, p.y as f32]).collect()] }
+    }
+
+    /// An L: the square `±half` with its (+x, +z) quarter missing (counter-clockwise).
+    pub fn l_shape(half: f64) -> Self {
+        let h = half;
+        Self::from_polygon(&[
+            DVec2::new(-h, -h),
+            DVec2::new(h, -h),
+            DVec2::new(h, 0.0),
+            DVec2::new(0.0, 0.0),
+            DVec2::new(0.0, h),
+            DVec2::new(-h, h),
+        ])
     }
 
     /// The axis-aligned rectangle from `lo` to `hi` (counter-clockwise).

@@ -410,14 +410,7 @@ mod tests {
     use crate::scene::{Door, FeatureSource, FloorPlan};
 
     fn obj(class: &str, x: f32, z: f32, hx: f32, hz: f32, yaw: f32) -> SceneObject {
-        SceneObject {
-            class: class.into(),
-            size: [hx, 0.4, hz],
-            position: [x, 0.4, z],
-            yaw,
-            feature: [0.0; crate::FEATURE_DIM],
-            model_id: None,
-        }
+        SceneObject::on_floor(class, x, z, [hx, 0.4, hz], yaw)
     }
 
     fn room(objects: Vec<SceneObject>, floor: FloorPlan) -> Scene {
@@ -439,14 +432,7 @@ mod tests {
 
     /// An L: 4 × 4 m with the (+x, +z) 2 × 2 m quarter missing.
     fn l_floor() -> FloorPlan {
-        FloorPlan::from_polygon(&[
-            DVec2::new(-2.0, -2.0),
-            DVec2::new(2.0, -2.0),
-            DVec2::new(2.0, 0.0),
-            DVec2::new(0.0, 0.0),
-            DVec2::new(0.0, 2.0),
-            DVec2::new(-2.0, 2.0),
-        ])
+        FloorPlan::l_shape(2.0)
     }
 
     #[test]
