@@ -161,6 +161,17 @@ fn bad_configurations_and_model_folders_are_named() {
     assert!(matches!(e, ModelError::File { .. }) && e.to_string().contains("model.json"), "{e}");
 }
 
+/// One synthetic bedroom whose objects the tasks are given.
+fn given_room() -> hierrel_scene::Scene {
+    hierrel_data::synth::synthesize(
+        &hierrel_data::synth::SynthConfig { room: RoomType::Bedroom, count: 1, seed: 9, test_fraction: 0.0 },
+        &hierrel_data::future::shipped_extent_table().expect("table"),
+    )
+    .expect("synth")
+    .scenes
+    .remove(0)
+}
+
 fn trained(d: &Path, name: &str, floor: bool) -> LayoutModel {
     let extra =
         if floor { "iou = \"exact\"\ncollision = 0.1\nfloor = 0.1" } else { "iou = \"exact\"\ncollision = 0.1" };
@@ -202,13 +213,7 @@ fn the_four_tasks() {
     let ddpm = generate(&m, &Request { count: 1, sampler: SamplerChoice::Ddpm, ..req.clone() }, |_, _| {});
     assert_eq!(ddpm.expect("ddpm").len(), 1);
     // Rearrangement keeps classes, sizes and features and the object count.
-    let given = hierrel_data::synth::synthesize(
-        &hierrel_data::synth::SynthConfig { room: RoomType::Bedroom, count: 1, seed: 9, test_fraction: 0.0 },
-        &hierrel_data::future::shipped_extent_table().expect("table"),
-    )
-    .expect("synth")
-    .scenes
-    .remove(0);
+    let given = given_room();
     let r = generate(&m, &Request { task: Task::Rearrange(given.objects.clone()), ..req.clone() }, |_, _| {})
         .expect("rearrange");
     for s in &r {
@@ -322,13 +327,7 @@ fn guidance_and_settle_make_rooms_valid_and_none_is_raw() {
         }
     }
     // Completion: the kept objects never move, guidance or not.
-    let given = hierrel_data::synth::synthesize(
-        &hierrel_data::synth::SynthConfig { room: RoomType::Bedroom, count: 1, seed: 9, test_fraction: 0.0 },
-        &hierrel_data::future::shipped_extent_table().expect("table"),
-    )
-    .expect("synth")
-    .scenes
-    .remove(0);
+    let given = given_room();
     let keep: Vec<_> = given.objects.iter().take(3).cloned().collect();
     let c = generate_reported(&m, &Request { task: Task::Complete(keep.clone()), ..req.clone() }, |_, _| {})
         .expect("complete");
