@@ -24,8 +24,8 @@ row() { # row MODEL NAME FULL(0/1) FLOORARGS... -- GENERATE ARGS...
 }
 # Rows in order of importance (each room: the default and raw first), so a cut-short
 # run still has the headline comparison. settle-only is the calibration (a plain
-# post-hoc push-apart, no squaring up); settle-square is the whole settle step without
-# guidance; all-settle-nosq the default without squaring up.
+# post-hoc push-apart); settle-square the same with near-axis yaws squared up;
+# all-settle-square the default with them squared up (--square-up true).
 for room in "${rooms[@]}"; do
   data=$(paper_data "$room")
   floors=out/paper/data/$room-test
@@ -35,15 +35,14 @@ for room in "${rooms[@]}"; do
     fl=(); [ "$m" = "$room-floor" ] && fl=("${f[@]}")
     row "$m" all-settle 1 "${fl[@]}" -- --guidance all
     row "$m" raw 1 "${fl[@]}" -- --guidance none
-    row "$m" settle-only 1 "${fl[@]}" -- --guidance none --settle true --square-up false
-    row "$m" settle-square 1 "${fl[@]}" -- --guidance none --settle true
+    row "$m" settle-only 1 "${fl[@]}" -- --guidance none --settle true
+    row "$m" all-settle-square 1 "${fl[@]}" -- --guidance all --square-up true
+    row "$m" settle-square 0 "${fl[@]}" -- --guidance none --settle true --square-up true
   done
   row "$room-uncond" collision 0 -- --guidance collision --settle false
-  row "$room-uncond" all-settle-nosq 0 -- --guidance all --square-up false
   row "$room-floor" collision 0 "${f[@]}" -- --guidance collision --settle false
   row "$room-floor" floor 0 "${f[@]}" -- --guidance floor --settle false
   row "$room-floor" all 0 "${f[@]}" -- --guidance all --settle false
-  row "$room-floor" all-settle-nosq 0 "${f[@]}" -- --guidance all --square-up false
   for model in "$room-uncond-baseline" "$room-floor-baseline"; do
     fl=(); [ "$model" = "$room-floor-baseline" ] && fl=("${f[@]}")
     row "$model" all-settle 0 "${fl[@]}" -- --guidance all

@@ -111,7 +111,7 @@ pub struct GuidanceArgs {
     #[arg(long)]
     pub settle: Option<bool>,
     /// In the settle step, turn every near-axis yaw (within 10°) square to the axis
-    /// where that adds no conflict (default: the card's setting).
+    /// where that adds no conflict (default: the card's setting, else false).
     #[arg(long)]
     pub square_up: Option<bool>,
 }

@@ -185,7 +185,7 @@ fn load_scenes(path: PathBuf) -> PyResult<Vec<Scene>> {
 /// object, `mean_moved_m`, `max_moved_m`, `snapped`, `iterations`, and the
 /// conflicts left: `collisions_left`, `outside_left`, `door_left`).
 #[pyfunction]
-#[pyo3(signature = (scene, fixed=None, keep_on_floor=true, max_iterations=40, square_up=true))]
+#[pyo3(signature = (scene, fixed=None, keep_on_floor=true, max_iterations=40, square_up=false))]
 fn settle<'py>(
     py: Python<'py>,
     scene: PyRef<'_, Scene>,

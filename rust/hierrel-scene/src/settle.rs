@@ -48,10 +48,11 @@ pub struct SettleOptions {
     /// Keep door clearances free.
     pub keep_doors_free: bool,
     /// Snap every near-axis yaw (within `snap_degrees`) to the axis before resolving
-    /// conflicts, where that adds no conflict (default on: 94–99 % of the data's
-    /// objects stand square, and on 1000 bedrooms this alone takes FID from 11.9 to
-    /// 6.9); off, only the objects of a conflict are snapped, and only when that is
-    /// the move that helps.
+    /// conflicts, where that adds no conflict. Off by default: only the objects of a
+    /// conflict are snapped, and only when that is the move that helps. (94–99 % of
+    /// the data's objects stand square; on 1000 bedrooms squaring up takes FID from
+    /// 11.9 to 6.9 and SCA from 0.93 to 0.88, but on dining rooms FID rises from 10.0
+    /// to 16.5 while SCA falls, so it is an option: docs/results.md.)
     pub square_up: bool,
 }
 
@@ -63,7 +64,7 @@ impl Default for SettleOptions {
             snap_degrees: 10.0,
             keep_on_floor: true,
             keep_doors_free: true,
-            square_up: true,
+            square_up: false,
         }
     }
 }
@@ -480,23 +481,24 @@ mod tests {
     }
 
     #[test]
-    fn near_axis_yaws_are_squared_up_unless_asked_not_to() {
+    fn near_axis_yaws_are_squared_up_when_asked() {
         let objects = vec![obj("double_bed", 0.0, 0.0, 0.8, 1.0, 0.07), obj("wardrobe", 2.0, 2.0, 0.5, 0.3, 0.5)];
+        let square_up = SettleOptions { square_up: true, ..SettleOptions::default() };
         let mut s = room(objects.clone(), square(3.0));
-        let r = settle(&mut s, &[], &SettleOptions::default());
+        let r = settle(&mut s, &[], &square_up);
         assert_eq!((r.snapped.clone(), r.max_moved_m), (vec![0], 0.0));
         assert_eq!(s.objects[0].yaw, 0.0);
         // 29° is no near-axis yaw: left.
         assert_eq!(s.objects[1].yaw, 0.5);
         let mut s = room(objects.clone(), square(3.0));
-        let r = settle(&mut s, &[], &SettleOptions { square_up: false, ..SettleOptions::default() });
+        let r = settle(&mut s, &[], &SettleOptions::default());
         assert!(r.snapped.is_empty() && s.objects == objects);
         // Not where squaring up would make a collision: the bed's corner would enter it.
         // (The squared bed's side would run 3 cm into the nightstand at its foot.)
         let tight = vec![obj("double_bed", 0.0, 0.0, 0.8, 1.0, 0.07), obj("nightstand", 1.02, -0.85, 0.25, 0.15, 0.0)];
         let mut s = room(tight.clone(), square(3.0));
         assert_eq!(collisions(std::slice::from_ref(&s)).col_obj, 0.0);
-        let r = settle(&mut s, &[], &SettleOptions::default());
+        let r = settle(&mut s, &[], &square_up);
         assert!(r.snapped.is_empty() && s.objects == tight, "{r:?}");
     }
 

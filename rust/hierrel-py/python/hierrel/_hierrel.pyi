@@ -86,7 +86,7 @@ def extract_triplets(
     scene: Scene, o2o: Literal["2nn", "dt", "wdt", "point-links"] = "point-links", eps: float = 1.8, min_samples: int = 2, lambda_giou: float = 0.02
 ) -> Triplets: ...
 def classes(room: RoomName) -> list[str]: ...
-def settle(scene: Scene, fixed: Optional[list[bool]] = None, keep_on_floor: bool = True, max_iterations: int = 40, square_up: bool = True) -> tuple[Scene, dict]:
+def settle(scene: Scene, fixed: Optional[list[bool]] = None, keep_on_floor: bool = True, max_iterations: int = 40, square_up: bool = False) -> tuple[Scene, dict]:
     """The settle step of generation on one room: smallest moves that remove its
     collisions (Col_obj's rule), keep footprints on the floor and doors free; fixed
     objects never move. Returns the settled room and the report (moved_m, ...)."""
