@@ -66,7 +66,7 @@ fn main() {
             let mut loss = (&out - &eps).square().mean(Kind::Float);
             if w.iter().any(|v| *v > 0.0) {
                 let refs: Vec<&RoomTriplets> = idx.iter().map(|&i| &rts[i]).collect();
-                let tb = TripletBatch::new(&refs, &vec![false; refs.len()], lay.slots, Device::Cpu);
+                let tb = TripletBatch::new(&refs, &vec![0; refs.len()], lay.slots, Device::Cpu);
                 let x0h = sched.x0_from(&xt, &out, &t, Prediction::Epsilon);
                 let l = relation_losses(&tb, &b.x, &x0h, &bounds, &cfg, None);
                 for (k, wk) in w.iter().enumerate() {

@@ -82,9 +82,13 @@ pub struct TripletBatch {
 }
 
 impl TripletBatch {
-    /// Builds the batch for `rooms[i]` in slot `i`; `swap_pad[i]` when room `i` is
-    /// rotated by an odd number of quarter turns (the padded axes swap).
-    pub fn new(rooms: &[&RoomTriplets], swap_pad: &[bool], slots: usize, device: Device) -> Self {
+    /// Builds the batch for `rooms[i]` in slot `i`, whose layout is the extracted room
+    /// turned by `quarter_turns[i]` quarter turns ([`hierrel_data::dataset::rotate_quarter`],
+    /// the 90° augmentation; missing entries count as 0). A region's rectangle is
+    /// rebuilt axis-aligned in the turned frame, so its corner labels, given in the
+    /// frame of extraction, move round by the turns (`c → (c + 4 − k) % 4`) and an
+    /// odd turn swaps its padded axes; object corners turn with their objects.
+    pub fn new(rooms: &[&RoomTriplets], quarter_turns: &[u8], slots: usize, device: Device) -> Self {
         let s = slots as i64;
         let b = rooms.len() as i64;
 
@@ -105,7 +109,7 @@ impl TripletBatch {
                     }
                 }
                 region_mask.extend(m);
-                let p = if swap_pad.get(i).copied().unwrap_or(false) { [g.pad[1], g.pad[0]] } else { g.pad };
+                let p = if quarter_turns.get(i).copied().unwrap_or(0) % 2 == 1 { [g.pad[1], g.pad[0]] } else { g.pad };
                 region_pad.extend(p);
             }
         }
@@ -116,6 +120,7 @@ impl TripletBatch {
         let mut rooms_of: [Vec<i64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
         for (i, r) in rooms.iter().enumerate() {
             let i64i = i as i64;
+            let turns = quarter_turns.get(i).copied().unwrap_or(0) % 4;
             for t in &r.triplets {
                 let mut idx = [0i64; 3];
                 let mut ok = true;
@@ -126,7 +131,7 @@ impl TripletBatch {
                             corner_base + (i64i * s + o as i64) * 4 + (c % 4) as i64
                         }
                         Vertex::RegionCorner(g, c) if (g as usize) < r.regions.len() => {
-                            region_base + (region_offset[i] + g as i64) * 4 + (c % 4) as i64
+                            region_base + (region_offset[i] + g as i64) * 4 + ((c % 4 + 4 - turns) % 4) as i64
                         }
                         Vertex::Virtual { a, b: bb, left } if (a as i64) < s && (bb as i64) < s => {
                             virt.extend([i64i, a as i64, bb as i64, left as i64]);
@@ -466,6 +471,49 @@ mod tests {
     use hierrel_relations::{extract, TripletConfig};
     use hierrel_scene::{RoomType, Scene};
 
+    /// Under the 90° augmentation, the triangles rebuilt from a turned room's tensor
+    /// with the triplets extracted from the unturned room are the extracted triangles
+    /// turned: region corners included (their labels move round with the turns).
+    #[test]
+    fn rebuilt_triangles_follow_the_quarter_turns() {
+        let table = shipped_extent_table().expect("table");
+        let set =
+            synthesize(&SynthConfig { room: RoomType::LivingRoom, count: 4, seed: 3, test_fraction: 0.0 }, &table)
+                .expect("synth");
+        let scenes: Vec<&Scene> = set.scenes.iter().collect();
+        let bounds = Bounds::from_scenes(scenes.iter().copied(), true).expect("bounds");
+        let lay = SlotLayout::new(RoomType::LivingRoom);
+        let ds = TensorDataset::from_scenes(&scenes, lay, bounds.clone(), true).expect("encode");
+        let rts: Vec<RoomTriplets> = set.scenes.iter().map(|s| extract(s, &TripletConfig::default())).collect();
+        let entries: Vec<usize> = (0..ds.len()).collect();
+        let refs: Vec<&RoomTriplets> = entries.iter().map(|e| &rts[e / 4]).collect();
+        let turns: Vec<u8> = entries.iter().map(|e| (e % 4) as u8).collect();
+        let batch = TripletBatch::new(&refs, &turns, lay.slots, Device::Cpu);
+        let x = ds.batch(&entries, Device::Cpu).x.to_kind(Kind::Double);
+        let bank = batch.bank(&x, &bounds);
+        let mut regions_seen = 0;
+        for kind in [TKind::O2R, TKind::O2O, TKind::C2C] {
+            let got: Vec<f64> = Vec::<f64>::try_from(batch.triangles(&bank, kind).reshape([-1])).expect("values");
+            let mut expect = Vec::new();
+            for e in &entries {
+                let (rt, s, k) = (&rts[e / 4], &set.scenes[e / 4], (e % 4) as i32);
+                let l = Layout::from_scene(s);
+                let phi = k as f64 * std::f64::consts::FRAC_PI_2;
+                let (sn, c) = (phi.sin().round(), phi.cos().round());
+                for t in rt.of_kind(kind) {
+                    regions_seen += t.v.iter().filter(|v| matches!(v, Vertex::RegionCorner(..))).count();
+                    for p in l.triangle(t, &rt.regions) {
+                        expect.extend([c * p.x + sn * p.y, -sn * p.x + c * p.y]);
+                    }
+                }
+            }
+            assert_eq!(got.len(), expect.len(), "{kind:?}");
+            let err = got.iter().zip(&expect).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            assert!(err < 2e-4, "{kind:?}: max error {err} m");
+        }
+        assert!(regions_seen > 0, "the rooms must have O2R triplets on region corners");
+    }
+
     #[test]
     fn rebuilt_triangles_match_the_extraction() {
         let table = shipped_extent_table().expect("table");
@@ -478,7 +526,7 @@ mod tests {
         let ds = TensorDataset::from_scenes(&scenes, lay, bounds.clone(), false).expect("encode");
         let rts: Vec<RoomTriplets> = set.scenes.iter().map(|s| extract(s, &TripletConfig::default())).collect();
         let refs: Vec<&RoomTriplets> = rts.iter().collect();
-        let batch = TripletBatch::new(&refs, &[false; 6], lay.slots, Device::Cpu);
+        let batch = TripletBatch::new(&refs, &[0; 6], lay.slots, Device::Cpu);
         let x = ds.batch(&[0, 1, 2, 3, 4, 5], Device::Cpu).x.to_kind(Kind::Double);
         let bank = batch.bank(&x, &bounds);
         for (kind, list) in [(TKind::O2R, &batch.o2r), (TKind::O2O, &batch.o2o), (TKind::C2C, &batch.c2c)] {

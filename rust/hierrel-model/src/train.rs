@@ -553,8 +553,8 @@ impl Trainer {
             if lc.any() {
                 let turns = self.data.turns;
                 let rooms: Vec<&RoomTriplets> = idx.iter().map(|&i| &self.triplets[i / turns]).collect();
-                let swap: Vec<bool> = idx.iter().map(|&i| (i % turns) % 2 == 1).collect();
-                let tb = TripletBatch::new(&rooms, &swap, self.model.layout.slots, device);
+                let quarter: Vec<u8> = idx.iter().map(|&i| (i % turns) as u8).collect();
+                let tb = TripletBatch::new(&rooms, &quarter, self.model.layout.slots, device);
                 let weights = lc.alpha_bar_weight.then(|| alpha_bar.pow_tensor_scalar(lc.alpha_bar_power));
                 let l = relation_losses(&tb, &b.x, &x0h, &self.model.card.bounds, lc, weights.as_ref());
                 for (k, (lk, w)) in l.iter().zip(lc.weights()).enumerate() {
