@@ -100,6 +100,32 @@ pub struct TrainParams {
     /// checkpoints hold the training weights. The
     /// effective decay warms up as `min(ema_decay, (1 + n) / (10 + n))` after n steps.
     pub ema_decay: f64,
+    /// Linear warm-up of the learning rate over the first steps: step n (from 1) runs
+    /// at `lr · min(1, n / warmup_steps)` times the schedule. Default: 0 from scratch,
+    /// [`WARM_START_WARMUP`] with `init_from` — a warm start begins with fresh Adam
+    /// moments, whose first steps at the full rate undo what the source model learnt
+    /// (bedroom-uncond's loss went 0.025 → 0.32 on its first update without it).
+    pub warmup_steps: Option<u64>,
+}
+
+/// Warm-up steps of a warm start (`train.init_from`) unless `train.warmup_steps` says.
+pub const WARM_START_WARMUP: u64 = 500;
+
+impl TrainParams {
+    /// The warm-up in force.
+    pub fn warmup(&self) -> u64 {
+        self.warmup_steps.unwrap_or(if self.init_from.is_some() { WARM_START_WARMUP } else { 0 })
+    }
+
+    /// The learning rate of step `n` (0-based: the rate the `n+1`-th update uses).
+    pub fn lr_at(&self, n: u64) -> f64 {
+        let progress = n as f64 / self.steps.max(1) as f64;
+        let r = self.lr_final_ratio.clamp(0.0, 1.0);
+        let cosine = r + (1.0 - r) * 0.5 * (1.0 + (std::f64::consts::PI * progress.min(1.0)).cos());
+        let w = self.warmup();
+        let ramp = if w == 0 { 1.0 } else { ((n + 1) as f64 / w as f64).min(1.0) };
+        self.lr * cosine * ramp
+    }
 }
 
 impl Default for TrainParams {
@@ -115,6 +141,7 @@ impl Default for TrainParams {
             threads: 0,
             init_from: None,
             ema_decay: 0.0,
+            warmup_steps: None,
         }
     }
 }
@@ -584,9 +611,7 @@ impl Trainer {
                 loss += f * lc.floor;
             }
         }
-        let progress = self.step as f64 / p.steps.max(1) as f64;
-        let r = p.lr_final_ratio.clamp(0.0, 1.0);
-        self.adam.lr = p.lr * (r + (1.0 - r) * 0.5 * (1.0 + (std::f64::consts::PI * progress.min(1.0)).cos()));
+        self.adam.lr = p.lr_at(self.step);
         self.adam.zero_grad();
         loss.backward();
         self.adam.step(p.grad_clip);

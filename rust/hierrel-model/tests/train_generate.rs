@@ -351,3 +351,30 @@ fn guidance_and_settle_make_rooms_valid_and_none_is_raw() {
     assert!(bad(GuidanceConfig { collision_weight: -1.0, ..Default::default() }).contains("collision_weight"));
     assert!(bad(GuidanceConfig { mode: GuidanceMode::Floor, ..Default::default() }).contains("unconditional"));
 }
+
+#[test]
+fn warm_starts_warm_the_learning_rate_up() {
+    use hierrel_model::train::{read_log, LOG_FILE, WARM_START_WARMUP};
+    let d = tmp("warmup");
+    let base = write(&d, "base.toml", &tiny("base", 3, false, ""));
+    Trainer::open(&base, &d.join("base"), false, Device::Cpu).expect("open").run(|_| {}).expect("run");
+    let lr_of = |dir: &Path| -> Vec<f64> { read_log(&dir.join(LOG_FILE)).expect("log").iter().map(|r| r.lr).collect() };
+    // From scratch: the full rate from the first step (lr = 1e-3, constant schedule).
+    assert!(lr_of(&d.join("base")).iter().all(|lr| (lr - 1e-3).abs() < 1e-12));
+    // A warm start ramps up over WARM_START_WARMUP steps ...
+    let warm =
+        tiny("warm", 3, false, "").replace("threads = 1", &format!("threads = 1\ninit_from = {:?}", d.join("base")));
+    let warm = write(&d, "warm.toml", &warm);
+    Trainer::open(&warm, &d.join("warm"), false, Device::Cpu).expect("open").run(|_| {}).expect("run");
+    let lrs = lr_of(&d.join("warm"));
+    for (n, lr) in lrs.iter().enumerate() {
+        let want = 1e-3 * (n + 1) as f64 / WARM_START_WARMUP as f64;
+        assert!((lr - want).abs() < 1e-12, "step {}: {lr} vs {want}", n + 1);
+    }
+    // ... unless the configuration says otherwise.
+    let set = tiny("set", 3, false, "")
+        .replace("threads = 1", &format!("threads = 1\ninit_from = {:?}\nwarmup_steps = 2", d.join("base")));
+    let set = write(&d, "set.toml", &set);
+    Trainer::open(&set, &d.join("set"), false, Device::Cpu).expect("open").run(|_| {}).expect("run");
+    assert_eq!(lr_of(&d.join("set")), vec![0.5e-3, 1e-3, 1e-3]);
+}
