@@ -5,6 +5,9 @@ set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[1]}")/.."
 bin=${HIERREL_BIN_OVERRIDE:-target/release/hierrel}
 rooms=("$@")
+# The paper's tables compare the networks, so they sample raw (--guidance none); run
+# with GUIDANCE=all for the guided comparison (examples/paper_guidance.sh has both).
+guidance=${GUIDANCE:-none}
 [ ${#rooms[@]} -eq 0 ] && rooms=(bedroom livingroom diningroom)
 
 # paper_data ROOM: prints the data folder, synthesising it on first use.

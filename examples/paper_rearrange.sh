@@ -22,7 +22,7 @@ PY
     mkdir -p "$gen"
     for f in "$given"/*.json; do
       id=$(basename "$f" .json)
-      "$bin" generate --model "$model" --objects "$f" --count 1 --seed 1 --no-render --out "$gen/.tmp" > /dev/null
+      "$bin" generate --guidance "$guidance" --model "$model" --objects "$f" --count 1 --seed 1 --no-render --out "$gen/.tmp" > /dev/null
       mv "$gen/.tmp/"*.json "$gen/$id.json"
       rm -rf "$gen/.tmp"
     done
