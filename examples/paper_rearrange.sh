@@ -23,7 +23,7 @@ PY
     for f in "$given"/*.json; do
       id=$(basename "$f" .json)
       "$bin" generate --guidance "$guidance" --model "$model" --objects "$f" --count 1 --seed 1 --no-render --out "$gen/.tmp" > /dev/null
-      mv "$gen/.tmp/"*.json "$gen/$id.json"
+      find "$gen/.tmp" -name '*.json' ! -name settle.json -exec mv {} "$gen/$id.json" \;
       rm -rf "$gen/.tmp"
     done
     "$bin" eval --generated "$gen" --reference "$data" --out "out/paper/rearrange/$model"

@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Rearrangement and completion with and without physical guidance (docs/results.md,
+# "Physical guidance"): each held-out test room's objects re-placed (rearrangement),
+# and each test room completed from its first two objects (completion), by the
+# shipped <room>-uncond, raw (--guidance none) and with the default guidance + settle.
+#   examples/paper_tasks.sh [room ...]          (PAPER_COUNT: rooms per set, default 200)
+# Writes out/paper/tasks/<room>/<task>-<raw|guided>/{metrics.json,...}.
+source "$(dirname "${BASH_SOURCE[0]}")/paper_common.sh"
+n=${PAPER_COUNT:-200}
+for room in "${rooms[@]}"; do
+  data=$(paper_data "$room")
+  base=out/paper/tasks/$room
+  rm -rf "$base/given" "$base/keep"
+  .venv/bin/python - "$data/scenes.json" "$base" "$n" <<'PY'
+import json, os, sys
+s = json.load(open(sys.argv[1]))
+for d in ("given", "keep"):
+    os.makedirs(os.path.join(sys.argv[2], d))
+for r in [r for r in s["scenes"] if r.get("split") == "test"][: int(sys.argv[3])]:
+    doc = {**r, "format": "hierrel.scene", "version": 1}
+    json.dump(doc, open(os.path.join(sys.argv[2], "given", r["id"] + ".json"), "w"))
+    json.dump({**doc, "objects": r["objects"][:2]}, open(os.path.join(sys.argv[2], "keep", r["id"] + ".json"), "w"))
+PY
+  for task in rearrange complete; do
+    flag=--objects; src=$base/given
+    [ "$task" = complete ] && flag=--keep && src=$base/keep
+    for mode in raw guided; do
+      g=none; [ "$mode" = guided ] && g=all
+      out=$base/$task-$mode
+      [ -f "$out/metrics.json" ] && continue
+      rm -rf "$out/rooms"; mkdir -p "$out/rooms"
+      for f in "$src"/*.json; do
+        id=$(basename "$f" .json)
+        "$bin" generate --guidance "$g" --model "$room-uncond" "$flag" "$f" --count 1 --seed 1 --no-render --out "$out/.tmp" > /dev/null
+        find "$out/.tmp" -name '*.json' ! -name settle.json -exec mv {} "$out/rooms/$id.json" \;
+        rm -rf "$out/.tmp"
+      done
+      "$bin" eval --generated "$out/rooms" --reference "$data" --geometric-only --out "$out" > /dev/null
+    done
+  done
+done
