@@ -114,6 +114,17 @@ report["worker_terminated"] = proc.poll() is not None
 report["modal_other"] = sorted(operators._JobOperator.modal(
     types.SimpleNamespace(_job=None), fake_ctx, types.SimpleNamespace(type="MOUSEMOVE")))
 
+# The "Keep physical" checkbox and its weight reach the worker's command line.
+settings = bpy.context.scene.hierrel
+report["physical_default"] = settings.physical
+on = operators._common_args(settings, "m", 1, 0)
+settings.physical = False
+off = operators._common_args(settings, "m", 1, 0)
+settings.physical = True
+report["guidance_on"] = on[on.index("--guidance") + 1] if "--guidance" in on else None
+report["guidance_off"] = off[off.index("--guidance") + 1] if "--guidance" in off else None
+report["guidance_weight"] = on[on.index("--collision-weight") + 1] if "--collision-weight" in on else None
+
 # A missing worker is reported, never a crash.
 prefs = bpy.context.preferences.addons["bl_ext.user_default.hierrel"].preferences
 prefs.worker_path = "/nonexistent/hierrel"

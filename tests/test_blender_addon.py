@@ -72,6 +72,8 @@ def test_addon_generate_rearrange_complete_undo(hierrel, bedrooms, addon_zip, tm
     assert r["complete"] == ["FINISHED"] and r["complete_kept"] and r["complete_count"]
     assert r["modal_tick"] == ["RUNNING_MODAL"] and r["modal_esc"] == ["CANCELLED"] and r["worker_terminated"]
     assert r["modal_other"] == ["PASS_THROUGH"]
+    assert r["physical_default"] and r["guidance_on"] == "all" and r["guidance_off"] == "none"
+    assert r["guidance_weight"] == 1.0
     assert "not found" in str(r["missing_worker"]) or r["missing_worker"] == ["CANCELLED"]
 
 
