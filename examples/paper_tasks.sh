@@ -29,9 +29,13 @@ PY
       out=$base/$task-$mode
       [ -f "$out/metrics.json" ] && continue
       rm -rf "$out/rooms"; mkdir -p "$out/rooms"
+      k=0
       for f in "$src"/*.json; do
         id=$(basename "$f" .json)
-        "$bin" generate --guidance "$g" --model "$room-uncond" "$flag" "$f" --count 1 --seed 1 --no-render --out "$out/.tmp" > /dev/null
+        # Rearrangement re-places given objects (seed 1 for every room, as
+        # paper_rearrange.sh); completion draws new objects, so each room its own seed.
+        seed=1; [ "$task" = complete ] && seed=$((k += 1))
+        "$bin" generate --guidance "$g" --model "$room-uncond" "$flag" "$f" --count 1 --seed "$seed" --no-render --out "$out/.tmp" > /dev/null
         find "$out/.tmp" -name '*.json' ! -name settle.json -exec mv {} "$out/rooms/$id.json" \;
         rm -rf "$out/.tmp"
       done
