@@ -32,7 +32,7 @@ fn main() {
         let model = LayoutModel::load(&dir, tch::Device::Cpu).expect("load");
         let floor = model.floor_conditioned();
         for (count, batch, runs) in
-            [(1usize, 1usize, if quick { 3 } else { 15 }), (1000, 64, if quick { 1 } else { 3 })]
+            [(1usize, 1usize, if quick { 3 } else { 11 }), (1000, 64, if quick { 1 } else { 2 })]
         {
             let base = Request {
                 count,
