@@ -171,8 +171,8 @@ def _settle_note(job) -> str:
     if not r:
         return ""
     note = f"; settle moved furniture {r['mean_moved_m'] * 100:.0f} cm on average (at most {r['max_moved_m'] * 100:.0f} cm)"
-    if r["unresolved"]:
-        note += f", {r['unresolved']} room(s) still with a conflict"
+    if r["unresolved_rooms"]:
+        note += f", {r['unresolved_rooms']} room(s) still with a conflict"
     return note
 
 

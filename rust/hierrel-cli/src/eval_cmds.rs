@@ -73,7 +73,7 @@ impl BackboneChoice {
 }
 
 /// The settle step's displacement from `settle.json` beside the generated rooms.
-fn settle_summary(generated: &std::path::Path) -> Result<Option<report::SettleSummary>> {
+fn settle_summary(generated: &std::path::Path) -> Result<Option<hierrel_scene::settle::SettleSummary>> {
     let f = if generated.is_dir() {
         generated.join(sio::SETTLE_REPORT_FILE)
     } else {
@@ -83,17 +83,10 @@ fn settle_summary(generated: &std::path::Path) -> Result<Option<report::SettleSu
         return Ok(None);
     }
     let text = std::fs::read_to_string(&f).with_context(|| format!("reading {}", f.display()))?;
-    let v: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("{}: not JSON", f.display()))?;
-    let num = |k: &str| {
-        v.get(k)
-            .and_then(serde_json::Value::as_f64)
-            .with_context(|| format!("{}: field '{k}': expected a number", f.display()))
-    };
-    Ok(Some(report::SettleSummary {
-        mean_moved_m: num("mean_moved_m")?,
-        max_moved_m: num("max_moved_m")?,
-        unresolved_rooms: num("unresolved")? as usize,
-    }))
+    let summary = serde_json::from_str(&text).map_err(|e| {
+        anyhow::anyhow!("{}: expected a settle report (mean_moved_m, max_moved_m, unresolved_rooms): {e}", f.display())
+    })?;
+    Ok(Some(summary))
 }
 
 pub fn eval(a: EvalArgs) -> Result<()> {

@@ -8,6 +8,7 @@ use hierrel_model::model::{resolve_model, LayoutModel, CARD_FILE};
 use hierrel_model::train::{Trainer, CONFIG_FILE, CURVE_FILE, LOG_FILE};
 use hierrel_scene::io as sio;
 use hierrel_scene::render::{self, ViewOptions};
+use hierrel_scene::settle::SettleSummary;
 use hierrel_scene::{RoomType, Scene};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
@@ -299,11 +300,12 @@ pub fn generate_cmd(a: GenerateArgs) -> Result<()> {
         let report = SettleFile::new(&req.guidance, &scenes, &generation.settle);
         let text = serde_json::to_string_pretty(&report).context("writing settle.json")?;
         sio::atomic_write(&a.out.join(SETTLE_FILE), text.as_bytes())?;
+        let sum = &report.summary;
         println!(
             "settle: moved objects {:.3} m on average, at most {:.3} m; {} of {} rooms left with a conflict",
-            report.mean_moved_m,
-            report.max_moved_m,
-            report.unresolved,
+            sum.mean_moved_m,
+            sum.max_moved_m,
+            sum.unresolved_rooms,
             scenes.len()
         );
     }
@@ -354,23 +356,17 @@ struct SettleRoom<'a> {
 struct SettleFile<'a> {
     format: &'static str,
     guidance: &'a GuidanceConfig,
-    /// Over all objects of all rooms.
-    mean_moved_m: f64,
-    max_moved_m: f64,
-    /// Rooms with a conflict left.
-    unresolved: usize,
+    #[serde(flatten)]
+    summary: SettleSummary,
     rooms: Vec<SettleRoom<'a>>,
 }
 
 impl<'a> SettleFile<'a> {
     fn new(g: &'a GuidanceConfig, scenes: &'a [Scene], reports: &'a [hierrel_scene::settle::SettleReport]) -> Self {
-        let all: Vec<f64> = reports.iter().flat_map(|r| r.moved_m.iter().copied()).collect();
         Self {
             format: "hierrel.settle",
             guidance: g,
-            mean_moved_m: all.iter().sum::<f64>() / all.len().max(1) as f64,
-            max_moved_m: all.iter().copied().fold(0.0, f64::max),
-            unresolved: reports.iter().filter(|r| !r.resolved()).count(),
+            summary: SettleSummary::of(reports),
             rooms: scenes.iter().zip(reports).map(|(s, r)| SettleRoom { id: &s.id, report: r }).collect(),
         }
     }

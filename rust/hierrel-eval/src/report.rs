@@ -103,15 +103,7 @@ pub struct EvalReport {
     pub timings: Timings,
 }
 
-/// The settle step's displacement over a generated set.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SettleSummary {
-    /// Mean and largest ground-plane move over all objects (m).
-    pub mean_moved_m: f64,
-    pub max_moved_m: f64,
-    /// Rooms the settle step could not clear of every conflict.
-    pub unresolved_rooms: usize,
-}
+pub use hierrel_scene::settle::SettleSummary;
 
 /// What the report pictures need beyond the numbers.
 pub struct EvalDetails {

@@ -44,7 +44,7 @@
 
 use crate::exact_iou::clipped_area;
 use crate::floor::{outside_distance, FloorEdges};
-use crate::relation_loss::metric_boxes;
+use crate::relation_loss::{corners_from_parts, metric_boxes};
 use hierrel_data::dataset::{Bounds, SlotLayout};
 use hierrel_scene::metrics::COLLISION_TOL;
 use hierrel_scene::settle::{SettleOptions, DOOR_HEIGHT_M};
@@ -231,23 +231,7 @@ impl GuideGeometry {
     pub fn new(floors: &[&FloorPlan], doors: &[&[Door]], device: Device) -> Self {
         let b = floors.len();
         let floor = (b > 0).then(|| {
-            let polys: Vec<Vec<Vec<[f32; 2]>>> = floors
-                .iter()
-                .map(|f| {
-                    f.polygons
-                        .iter()
-                        .map(|p| {
-                            let mut p = p.clone();
-                            let v: Vec<glam::DVec2> =
-                                p.iter().map(|q| glam::DVec2::new(q[0] as f64, q[1] as f64)).collect();
-                            if hierrel_scene::geometry::signed_area(&v) < 0.0 {
-                                p.reverse();
-                            }
-                            p
-                        })
-                        .collect()
-                })
-                .collect();
+            let polys: Vec<Vec<Vec<[f32; 2]>>> = floors.iter().map(|f| f.ccw().polygons).collect();
             let np = polys.iter().map(|r| r.len()).max().unwrap_or(1).max(1);
             let nv = polys.iter().flatten().map(|p| p.len()).max().unwrap_or(3).max(3);
             let mut pts = vec![0f32; b * np * nv * 2];
@@ -305,20 +289,6 @@ impl GuideGeometry {
     pub fn has_floor(&self) -> bool {
         self.floor.is_some()
     }
-}
-
-/// Footprint corners `[B, S, 4, 2]` (counter-clockwise) from centres `[B, S, 2]`,
-/// half-extents `[B, S, 2]` and yaws `[B, S]`, as [`crate::relation_loss::footprint_corners`].
-fn corners(pxz: &Tensor, half: &Tensor, yaw: &Tensor) -> Tensor {
-    let (px, pz) = (pxz.select(-1, 0), pxz.select(-1, 1));
-    let (hx, hz) = (half.select(-1, 0), half.select(-1, 1));
-    let (c, s) = (yaw.cos(), yaw.sin());
-    let corner = |sx: f64, sz: f64| {
-        let wx = &px + &c * &hx * sx + &s * &hz * sz;
-        let wz = &pz - &s * &hx * sx + &c * &hz * sz;
-        Tensor::stack(&[wx, wz], -1)
-    };
-    Tensor::stack(&[corner(-1.0, -1.0), corner(1.0, -1.0), corner(1.0, 1.0), corner(-1.0, 1.0)], 2)
 }
 
 /// The separating-axis penetration depth `[N]` (m, 0 when apart) of box pairs given
@@ -456,6 +426,18 @@ pub struct PenaltyValues {
     pub door: f64,
 }
 
+/// The penalty totals as a detached `[3]` tensor (collision, floor, door): read only
+/// when asked, so a guided sampling step does not wait on the device for them.
+#[derive(Debug)]
+pub struct Penalties(Tensor);
+
+impl Penalties {
+    pub fn values(&self) -> PenaltyValues {
+        let v = |k: i64| self.0.double_value(&[k]);
+        PenaltyValues { collision: v(0), floor: v(1), door: v(2) }
+    }
+}
+
 /// The guidance move for a denoised layout `x0 [B, S, D]` (normalised units, the
 /// same shape; zero outside the x, z and angle channels): one clipped Polyak step
 /// per object on its share of the penalties. `movable [B, S]` (bool) marks slots that may move.
@@ -467,7 +449,7 @@ pub fn guidance_delta(
     geo: &GuideGeometry,
     bounds: &Bounds,
     lay: &SlotLayout,
-) -> (Tensor, PenaltyValues) {
+) -> (Tensor, Penalties) {
     let x0 = x0.detach().to_kind(Kind::Float);
     let real = real_slots(&x0, lay);
     let m = metric_boxes(&x0, bounds);
@@ -483,18 +465,14 @@ pub fn guidance_delta(
     let (bottom, top) = (&y - &hy, &y + &hy);
     let (b, n) = (x0.size()[0], x0.size()[1]);
     let (pen, share) = tch::with_grad(|| {
-        let corners = corners(&pxz, &half, &yaw);
+        let corners = corners_from_parts(&pxz, &half, &yaw.cos(), &yaw.sin());
         let p = penalties(cfg, &corners, &real, &half, (&bottom, &top), geo);
         let total = &p.collision + &p.floor + &p.door;
         if total.requires_grad() {
             total.backward();
         }
-        let values = PenaltyValues {
-            collision: p.collision.double_value(&[]),
-            floor: p.floor.double_value(&[]),
-            door: p.door.double_value(&[]),
-        };
-        (values, p.per_object.detach().view([b, n]))
+        let totals = Penalties(Tensor::stack(&[&p.collision, &p.floor, &p.door], 0).detach());
+        (totals, p.per_object.detach().view([b, n]))
     });
     let may = real.logical_and(movable).to_kind(Kind::Float);
     let delta = x0.zeros_like();
@@ -583,6 +561,7 @@ mod tests {
         ]);
         let movable = Tensor::ones([3, lay.slots as i64], (Kind::Bool, Device::Cpu));
         let (d, pen) = guidance_delta(&cfg, 0.2, &x, &movable, &GuideGeometry::none(), &bounds(), &lay);
+        let pen = pen.values();
         assert!(pen.collision > 0.0 && pen.floor == 0.0 && pen.door == 0.0);
         let (bed, stand, lamp) = (metres(&d, 0, 0), metres(&d, 0, 1), metres(&d, 0, 2));
         assert!(bed.0 < -1e-3 && stand.0 > 1e-3, "{bed:?} {stand:?}");
@@ -609,6 +588,7 @@ mod tests {
             y = &y + d;
         }
         let (_, pen) = guidance_delta(&cfg, 0.05, &y, &movable, &GuideGeometry::none(), &bounds(), &lay);
+        let pen = pen.values();
         assert!(pen.collision < 1e-6, "{pen:?}");
     }
 
@@ -629,6 +609,7 @@ mod tests {
         let geo = GuideGeometry::new(&floors, &[&no, &no, std::slice::from_ref(&door)], Device::Cpu);
         let movable = Tensor::ones([3, lay.slots as i64], (Kind::Bool, Device::Cpu));
         let (d, pen) = guidance_delta(&cfg, 0.2, &x, &movable, &geo, &bounds(), &lay);
+        let pen = pen.values();
         assert!(pen.floor > 0.0 && pen.door > 0.0);
         let notch = metres(&d, 0, 0);
         assert!(notch.0 < -1e-3 || notch.1 < -1e-3, "{notch:?}");

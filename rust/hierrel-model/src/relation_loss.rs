@@ -49,17 +49,26 @@ pub fn metric_boxes(x: &Tensor, bounds: &Bounds) -> MetricBoxes {
 /// tensor `x` whose boxes in metres are `m`: local x axis (c, −s), local z axis
 /// (s, c) for the stored (cos, sin); corners (−,−), (+,−), (+,+), (−,+).
 pub fn footprint_corners(x: &Tensor, m: &MetricBoxes) -> Tensor {
-    let (px, pz) = (m.position.select(-1, 0), m.position.select(-1, 2));
-    let (hx, hz) = (m.half.select(-1, 0), m.half.select(-1, 2));
+    let pxz = Tensor::stack(&[m.position.select(-1, 0), m.position.select(-1, 2)], -1);
+    let half = Tensor::stack(&[m.half.select(-1, 0), m.half.select(-1, 2)], -1);
     let (c, sn) = (x.select(-1, 6), x.select(-1, 7));
     let norm = (&c * &c + &sn * &sn).sqrt().clamp_min(1e-6);
-    let (c, sn) = (&c / &norm, &sn / &norm);
+    corners_from_parts(&pxz, &half, &(&c / &norm), &(&sn / &norm))
+}
+
+/// Footprint corners `[..., 4, 2]` from ground-plane centres `pxz [..., 2]`, half-extents
+/// `half [..., 2]` (local x, z) and the unit `(cos, sin)` of the yaw `[...]`: local x
+/// axis (c, −s), local z axis (s, c); corners (−,−), (+,−), (+,+), (−,+), so
+/// counter-clockwise.
+pub fn corners_from_parts(pxz: &Tensor, half: &Tensor, c: &Tensor, sn: &Tensor) -> Tensor {
+    let (px, pz) = (pxz.select(-1, 0), pxz.select(-1, 1));
+    let (hx, hz) = (half.select(-1, 0), half.select(-1, 1));
     let corner = |sx: f64, sz: f64| {
-        let wx = &px + &c * &hx * sx + &sn * &hz * sz;
-        let wz = &pz - &sn * &hx * sx + &c * &hz * sz;
+        let wx = &px + c * &hx * sx + sn * &hz * sz;
+        let wz = &pz - sn * &hx * sx + c * &hz * sz;
         Tensor::stack(&[wx, wz], -1)
     };
-    Tensor::stack(&[corner(-1.0, -1.0), corner(1.0, -1.0), corner(1.0, 1.0), corner(-1.0, 1.0)], 2)
+    Tensor::stack(&[corner(-1.0, -1.0), corner(1.0, -1.0), corner(1.0, 1.0), corner(-1.0, 1.0)], -2)
 }
 
 /// The triplets of one batch as bank indices.

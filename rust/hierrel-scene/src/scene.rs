@@ -229,24 +229,28 @@ impl FloorPlan {
         out
     }
 
+    /// The same floor with every polygon counter-clockwise (the floor on the left of
+    /// each edge).
+    pub fn ccw(&self) -> FloorPlan {
+        let polygons = self
+            .polygons
+            .iter()
+            .zip(self.polygons_f64())
+            .map(|(p, v)| {
+                let mut p = p.clone();
+                if geometry::signed_area(&v) < 0.0 {
+                    p.reverse();
+                }
+                p
+            })
+            .collect();
+        FloorPlan { polygons }
+    }
+
     /// [`FloorPlan::boundary_edges`] oriented with the floor on their left (each
     /// polygon taken counter-clockwise), so `(−d.y, d.x)` of an edge `d` points in.
     pub fn boundary_edges_ccw(&self) -> Vec<(DVec2, DVec2)> {
-        let ccw = FloorPlan {
-            polygons: self
-                .polygons
-                .iter()
-                .map(|p| {
-                    let mut p = p.clone();
-                    let v: Vec<DVec2> = p.iter().map(|q| DVec2::new(q[0] as f64, q[1] as f64)).collect();
-                    if geometry::signed_area(&v) < 0.0 {
-                        p.reverse();
-                    }
-                    p
-                })
-                .collect(),
-        };
-        ccw.boundary_edges()
+        self.ccw().boundary_edges()
     }
 
     /// Triangles covering the floor: vertices (x, z) and index triples.

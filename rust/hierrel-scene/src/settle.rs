@@ -94,6 +94,28 @@ impl SettleReport {
     }
 }
 
+/// The settle step's displacement over many rooms (the head of `settle.json`, and
+/// `settle` in `hierrel eval`'s metrics).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SettleSummary {
+    /// Mean and largest ground-plane move over all objects of all rooms (m).
+    pub mean_moved_m: f64,
+    pub max_moved_m: f64,
+    /// Rooms the settle step could not clear of every conflict.
+    pub unresolved_rooms: usize,
+}
+
+impl SettleSummary {
+    pub fn of(reports: &[SettleReport]) -> Self {
+        let moved = || reports.iter().flat_map(|r| r.moved_m.iter().copied());
+        Self {
+            mean_moved_m: moved().sum::<f64>() / moved().count().max(1) as f64,
+            max_moved_m: moved().fold(0.0, f64::max),
+            unresolved_rooms: reports.iter().filter(|r| !r.resolved()).count(),
+        }
+    }
+}
+
 struct Ctx<'a> {
     scene_floor: &'a crate::scene::FloorPlan,
     edges: Vec<(DVec2, DVec2)>,
