@@ -9,6 +9,7 @@ use hierrel_scene::RoomType;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 
+mod curves;
 mod eval_cmds;
 mod model_cmds;
 

@@ -164,6 +164,16 @@ pub enum ModelCmd {
         #[arg(long)]
         full: bool,
     },
+    /// Quality against compute for training runs: each run's scored snapshots
+    /// (`<run>/eval/step-NNNNNNN/s<seed>/metrics.json`, from examples/study.sh) against
+    /// training hours and samples seen, as PNG plots and a markdown table.
+    Curves {
+        /// Run folders.
+        #[arg(required = true)]
+        runs: Vec<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
+    },
 }
 
 pub fn train(a: TrainArgs) -> Result<()> {
@@ -390,6 +400,7 @@ pub fn model_cmd(c: ModelCmd) -> Result<()> {
             println!("  trained: {} steps", c.step);
             println!("  features: {:?}", c.feature_source);
         }
+        ModelCmd::Curves { runs, out } => crate::curves::curves(&runs, &out)?,
         ModelCmd::Pack { run, out, full } => {
             let m = LayoutModel::load(&run, tch::Device::Cpu)?;
             m.save(&out, !full)?;

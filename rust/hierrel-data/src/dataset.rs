@@ -4,9 +4,16 @@
 //! Vector layout per slot (DiffuScene order): `[translation 3 | size 3 | cos θ, sin θ
 //! | class one-hot C+1 | feature 32]`, so 62 numbers for bedrooms (C = 21) and 65
 //! for living and dining rooms (C = 24). Translations and sizes are mapped per axis
-//! to [-1, 1] by the bounds; cos/sin are raw; features are mapped to [-1, 1] by one
-//! global min/max; the one-hot is 0/1 with the last entry the "empty" class. An empty
-//! slot is the empty class with every other number 0.
+//! to [-1, 1] by the bounds (symmetric about the room centre along x and z, so a
+//! quarter turn of a room is a quarter turn of its numbers); cos/sin are raw;
+//! features are mapped to [-1, 1] by one global min/max; the one-hot is ±1 (DiffuScene's
+//! scaling; [`ClassCode::Binary`], 0/1, for models of card version < 3) with the last
+//! entry the "empty" class. An empty slot is the empty class with every other number
+//! 0 (its other class entries at the code's "off" value).
+//!
+//! [`canonical_order`] is the slot order: largest footprint first (the bed, the sofa,
+//! the dining table), so a slot's index means the same thing in every room whatever
+//! order a data source lists its objects in.
 
 use hierrel_scene::{FieldError, RoomType, Scene, SceneObject, Split, FEATURE_DIM};
 use serde::{Deserialize, Serialize};
@@ -25,8 +32,9 @@ pub struct Bounds {
 }
 
 impl Bounds {
-    /// Bounds of `scenes`. With `rotation_augmented`, the x and z ranges are made
-    /// equal (their union), since a 90° turn swaps the axes.
+    /// Bounds of `scenes`. Centroid bounds along x and z are symmetric about 0 (rooms
+    /// are centred); with `rotation_augmented`, the x and z ranges are made equal
+    /// (centroids: the largest; sizes: their union), since a 90° turn swaps the axes.
     pub fn from_scenes<'a>(scenes: impl IntoIterator<Item = &'a Scene>, rotation_augmented: bool) -> Option<Bounds> {
         let mut t =
             [f32::INFINITY, f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY];
@@ -52,14 +60,16 @@ impl Bounds {
         if !any {
             return None;
         }
+        // Symmetric about the centre along x and z: 0 is the room centre and the unit
+        // interval holds every quarter turn of every training centroid.
+        let m = t[0].abs().max(t[3].abs()).max(t[2].abs()).max(t[5].abs());
+        let (xm, zm) =
+            if rotation_augmented { (m, m) } else { (t[0].abs().max(t[3].abs()), t[2].abs().max(t[5].abs())) };
+        (t[0], t[3], t[2], t[5]) = (-xm, xm, -zm, zm);
         if rotation_augmented {
-            for b in [&mut t, &mut s] {
-                let (lo, hi) = (b[0].min(b[2]), b[3].max(b[5]));
-                b[0] = lo;
-                b[2] = lo;
-                b[3] = hi;
-                b[5] = hi;
-            }
+            // A quarter turn swaps the x and z extents.
+            let (lo, hi) = (s[0].min(s[2]), s[3].max(s[5]));
+            (s[0], s[2], s[3], s[5]) = (lo, lo, hi, hi);
         }
         Some(Bounds { translations: t, sizes: s, angles: a, features: f })
     }
@@ -77,16 +87,41 @@ fn from_unit(v: f32, lo: f32, hi: f32) -> f32 {
     (v + 1.0) * 0.5 * (hi - lo) + lo
 }
 
+/// How the class one-hot is written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ClassCode {
+    /// ±1 (DiffuScene): class and emptiness carry as much signal as the box.
+    Signed,
+    /// 0/1: models of card version < 3.
+    Binary,
+}
+
+impl ClassCode {
+    /// The value of a class entry that is not the slot's class.
+    pub fn off(self) -> f32 {
+        match self {
+            ClassCode::Signed => -1.0,
+            ClassCode::Binary => 0.0,
+        }
+    }
+}
+
 /// The slot layout of one room type.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SlotLayout {
     pub room: RoomType,
     pub slots: usize,
+    pub classes: ClassCode,
 }
 
 impl SlotLayout {
+    /// The layout of this build's models (±1 classes).
     pub fn new(room: RoomType) -> Self {
-        Self { room, slots: room.max_objects() }
+        Self { room, slots: room.max_objects(), classes: ClassCode::Signed }
+    }
+    /// The layout with another class code (older models).
+    pub fn with_classes(self, classes: ClassCode) -> Self {
+        Self { classes, ..self }
     }
     pub fn n_classes(&self) -> usize {
         self.room.classes().len()
@@ -130,6 +165,7 @@ impl SlotLayout {
         let mut out = vec![0.0f32; self.slots * dim];
         let mut mask = vec![false; self.slots];
         for (i, slot) in out.chunks_mut(dim).enumerate() {
+            slot[self.class_range()].fill(self.classes.off());
             let Some(o) = scene.objects.get(i) else {
                 slot[self.empty_index()] = 1.0;
                 continue;
@@ -189,6 +225,30 @@ impl SlotLayout {
             })
             .collect()
     }
+}
+
+/// The canonical slot order of `objects`: indices sorted by footprint area, largest
+/// first, ties by class name, then x, then z (stable, so equal objects keep their
+/// order). Training rooms and the given objects of completion and rearrangement are
+/// put in this order, so slot 0 holds the room's anchor (bed, sofa, dining table).
+pub fn canonical_order(objects: &[SceneObject]) -> Vec<usize> {
+    let mut idx: Vec<usize> = (0..objects.len()).collect();
+    let area = |o: &SceneObject| o.size[0] * o.size[2];
+    idx.sort_by(|&a, &b| {
+        let (oa, ob) = (&objects[a], &objects[b]);
+        area(ob)
+            .total_cmp(&area(oa))
+            .then_with(|| oa.class.cmp(&ob.class))
+            .then_with(|| oa.position[0].total_cmp(&ob.position[0]))
+            .then_with(|| oa.position[2].total_cmp(&ob.position[2]))
+    });
+    idx
+}
+
+/// `scene` with its objects in [`canonical_order`].
+pub fn canonicalize(scene: &mut Scene) {
+    let order = canonical_order(&scene.objects);
+    scene.objects = order.iter().map(|&i| scene.objects[i].clone()).collect();
 }
 
 /// Rotates a whole room by `quarter_turns` × 90° about the up axis (objects, floor
@@ -275,6 +335,67 @@ mod tests {
         let e = lay.encode(&many, &b).unwrap_err();
         assert_eq!(e.field, "objects");
         assert!(e.expected.contains("at most 21"));
+    }
+
+    #[test]
+    fn signed_classes_symmetric_bounds_and_quarter_turns_in_unit_space() {
+        let table = shipped_extent_table().expect("table");
+        let set = synthesize(&SynthConfig { room: RoomType::Bedroom, count: 12, seed: 2, test_fraction: 0.0 }, &table)
+            .expect("synth");
+        let b = Bounds::from_scenes(&set.scenes, true).expect("bounds");
+        let t = b.translations;
+        assert_eq!((t[0], t[2]), (-t[3], -t[3]));
+        assert_eq!(t[5], t[3]);
+        let lay = SlotLayout::new(RoomType::Bedroom);
+        let (dim, cr) = (lay.dim(), lay.class_range());
+        let s = &set.scenes[0];
+        let (v, mask) = lay.encode(s, &b).expect("encode");
+        for (i, slot) in v.chunks(dim).enumerate() {
+            let cls = &slot[cr.clone()];
+            assert_eq!(cls.iter().filter(|c| **c == 1.0).count(), 1, "slot {i}");
+            assert_eq!(cls.iter().filter(|c| **c == -1.0).count(), cls.len() - 1, "slot {i}");
+            assert_eq!(mask[i], slot[lay.empty_index()] == -1.0);
+            if !mask[i] {
+                assert!(slot[..8].iter().chain(&slot[lay.feature_range()]).all(|x| *x == 0.0));
+            }
+        }
+        // The binary code of older models: 0/1.
+        let (vb, _) = lay.with_classes(ClassCode::Binary).encode(s, &b).expect("encode");
+        assert!(vb.chunks(dim).all(|slot| slot[cr.clone()].iter().all(|c| *c == 0.0 || *c == 1.0)));
+        assert_eq!(lay.with_classes(ClassCode::Binary).decode(&vb, &b), lay.decode(&v, &b));
+        // With symmetric bounds a quarter turn of the room is a quarter turn of its
+        // unit x/z numbers, and stays inside [-1, 1].
+        for sc in &set.scenes {
+            let (v0, _) = lay.encode(sc, &b).expect("encode");
+            let (v1, _) = lay.encode(&rotate_quarter(sc, 1), &b).expect("encode");
+            for (a, r) in v0.chunks(dim).zip(v1.chunks(dim)).take(sc.objects.len()) {
+                assert!((r[0] - a[2]).abs() < 1e-5 && (r[2] + a[0]).abs() < 1e-5, "{:?} {:?}", &a[..3], &r[..3]);
+                assert!(r[..3].iter().all(|x| x.abs() <= 1.0 + 1e-6));
+            }
+        }
+    }
+
+    #[test]
+    fn canonical_order_puts_the_largest_first_and_is_a_permutation() {
+        let table = shipped_extent_table().expect("table");
+        let set = synthesize(&SynthConfig { room: RoomType::Bedroom, count: 20, seed: 4, test_fraction: 0.0 }, &table)
+            .expect("synth");
+        for s in &set.scenes {
+            let mut reversed = s.clone();
+            reversed.objects.reverse();
+            let mut a = s.clone();
+            canonicalize(&mut a);
+            canonicalize(&mut reversed);
+            assert_eq!(a.objects, reversed.objects, "{}: the order does not depend on the input order", s.id);
+            let area = |o: &SceneObject| o.size[0] * o.size[2];
+            assert!(a.objects.windows(2).all(|w| area(&w[0]) >= area(&w[1])));
+            let mut ids = canonical_order(&s.objects);
+            ids.sort();
+            assert_eq!(ids, (0..s.objects.len()).collect::<Vec<_>>());
+            if s.objects.iter().any(|o| o.class.ends_with("_bed")) {
+                assert!(a.objects[0].class.ends_with("_bed"), "{}: {:?}", s.id, a.objects[0].class);
+            }
+        }
     }
 
     #[test]

@@ -113,6 +113,7 @@ fn main() {
                 device: Device::Cpu,
                 seed: done as u64,
                 prediction: Prediction::Epsilon,
+                x0_clip: 1.0,
                 known: None,
             };
             let _ = if steps == 1000 {

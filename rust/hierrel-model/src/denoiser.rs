@@ -1,60 +1,136 @@
-//! The denoiser: DiffuScene's UNet-1D over the object axis (every "convolution" is
-//! 1×1, so it acts per slot and objects exchange information through attention).
+//! The denoisers, two networks over the object set behind one [`Denoiser`]:
 //!
-//! Separate MLP encoders embed the box part `[translation | size | cos, sin]`, the
-//! class part and the feature part of each slot; a learned per-slot embedding and a
-//! sinusoidal time embedding (through an MLP) condition every ResNet block by FiLM.
-//! Each level has ResNet blocks with GroupNorm(8) and linear attention; the middle
-//! has full multi-head attention; the up path mirrors the down path with skip
-//! connections. Separate MLP decoders map back to each part.
+//! * [`DenoiserKind::Unet`]: DiffuScene's UNet-1D over the object axis (every
+//!   "convolution" is 1×1, so it acts per slot and objects exchange information
+//!   through attention). A learned per-slot embedding and a sinusoidal time embedding
+//!   (through an MLP) condition every ResNet block by FiLM. Each level has ResNet
+//!   blocks with GroupNorm(8) and attention over the slots (linear, DiffuScene's, or
+//!   full softmax with `full_attention`); the middle has full multi-head attention;
+//!   the up path mirrors the down path with skip connections.
+//! * [`DenoiserKind::Transformer`]: a DiT-style transformer over the slots (as
+//!   MiDiffusion and InstructScene): every layer full self-attention across slots and
+//!   an MLP, both conditioned on time (and the floor's global vector) by adaLN-zero.
+//!
+//! Both embed the box part `[translation | size | cos, sin]`, the class part and the
+//! feature part of each slot by separate MLP encoders and map back with separate MLP
+//! decoders.
 
 use hierrel_data::dataset::SlotLayout;
 use serde::{Deserialize, Serialize};
 use tch::nn::{self, Module};
 use tch::{Kind, Tensor};
 
+/// Which network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum DenoiserKind {
+    #[default]
+    Unet,
+    Transformer,
+}
+
 /// Network sizes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DenoiserConfig {
+    /// The network (absent: the UNet).
+    #[serde(default)]
+    pub kind: DenoiserKind,
     /// Width of each part's embedding.
     pub part_dim: i64,
-    /// Channels of the first level.
+    /// UNet: channels of the first level. Transformer: the token width.
     pub base: i64,
-    /// Channel multiplier per level.
+    /// UNet: channel multiplier per level. Transformer: `[1]`.
     pub mults: Vec<i64>,
-    /// ResNet blocks per level.
+    /// UNet: ResNet blocks per level. Transformer: the number of layers.
     pub blocks: i64,
-    /// Attention heads (middle and per level).
+    /// Attention heads.
     pub heads: i64,
     /// Width of the time and slot embeddings.
     pub embed: i64,
+    /// GroupNorm groups (UNet).
     pub groups: i64,
+    /// UNet: full softmax attention on every level instead of linear attention
+    /// (absent: linear, DiffuScene's).
+    #[serde(default)]
+    pub full_attention: bool,
 }
 
 impl DenoiserConfig {
+    /// The preset names [`DenoiserConfig::preset`] knows.
+    pub const PRESETS: [&'static str; 4] = ["small", "wide", "transformer", "paper"];
+
     /// DiffuScene's published size (~78 M parameters), for GPUs: four levels of
     /// equal width and two ResNet blocks each. Our blocks are leaner than DiffuScene's
     /// (two 1×1 layers and a FiLM), so the parameter count is matched with 880
     /// channels per level instead of its 512.
     pub fn paper() -> Self {
-        Self { part_dim: 512, base: 880, mults: vec![1, 1, 1, 1], blocks: 2, heads: 8, embed: 128, groups: 8 }
+        Self {
+            kind: DenoiserKind::Unet,
+            part_dim: 512,
+            base: 880,
+            mults: vec![1, 1, 1, 1],
+            blocks: 2,
+            heads: 8,
+            embed: 128,
+            groups: 8,
+            full_attention: false,
+        }
     }
 
-    /// A CPU preset of the same shape (~1.7 M parameters).
+    /// A CPU preset of the same shape (~1.6 M parameters), with full attention on
+    /// every level: with at most 21 slots it costs little more than linear attention,
+    /// and only softmax attention can single out one slot (a nightstand its bed).
     pub fn small() -> Self {
-        Self { part_dim: 64, base: 104, mults: vec![1, 2], blocks: 1, heads: 4, embed: 64, groups: 8 }
+        Self { full_attention: true, ..Self::small_v2() }
+    }
+
+    /// `small` as version-2 models were trained: linear attention on the levels.
+    pub fn small_v2() -> Self {
+        Self {
+            kind: DenoiserKind::Unet,
+            part_dim: 64,
+            base: 104,
+            mults: vec![1, 2],
+            blocks: 1,
+            heads: 4,
+            embed: 64,
+            groups: 8,
+            full_attention: false,
+        }
+    }
+
+    /// A wider and deeper UNet for CPUs (~5 M parameters).
+    pub fn wide() -> Self {
+        Self { base: 160, blocks: 2, ..Self::small() }
+    }
+
+    /// The transformer for CPUs: 6 layers of width 128, 4 heads (~2 M parameters).
+    pub fn transformer() -> Self {
+        Self {
+            kind: DenoiserKind::Transformer,
+            part_dim: 64,
+            base: 128,
+            mults: vec![1],
+            blocks: 6,
+            heads: 4,
+            embed: 128,
+            groups: 8,
+            full_attention: true,
+        }
     }
 
     pub fn preset(name: &str) -> Option<Self> {
         match name {
             "paper" => Some(Self::paper()),
             "small" => Some(Self::small()),
+            "wide" => Some(Self::wide()),
+            "transformer" => Some(Self::transformer()),
             _ => None,
         }
     }
 }
 
-fn mlp(p: nn::Path, i: i64, h: i64, o: i64) -> nn::Sequential {
+pub(crate) fn mlp(p: nn::Path, i: i64, h: i64, o: i64) -> nn::Sequential {
     nn::seq().add(nn::linear(&p / "0", i, h, Default::default())).add_fn(|x| x.silu()).add(nn::linear(
         &p / "1",
         h,
@@ -128,21 +204,28 @@ impl Attention {
         }
     }
     fn forward(&self, x: &Tensor) -> Tensor {
-        let (b, s, c) = x.size3().unwrap_or((1, 1, 1));
-        let h = self.heads;
-        let qkv = self.qkv.forward(&self.norm.forward(x)).view([b, s, 3, h, c / h]).permute([2, 0, 3, 1, 4]);
-        let (q, k, v) = (qkv.get(0), qkv.get(1), qkv.get(2)); // [B, H, S, d]
-        let d = (c / h) as f64;
-        let o = if self.linear {
-            let q = q.softmax(-1, Kind::Float) / d.sqrt();
-            let k = k.softmax(-2, Kind::Float);
-            let ctx = k.transpose(-2, -1).matmul(&v); // [B, H, d, d]
-            q.matmul(&ctx)
-        } else {
-            (q.matmul(&k.transpose(-2, -1)) / d.sqrt()).softmax(-1, Kind::Float).matmul(&v)
-        };
-        x + self.out.forward(&o.permute([0, 2, 1, 3]).reshape([b, s, c]))
+        x + self.out.forward(&slot_attention(&self.qkv.forward(&self.norm.forward(x)), self.heads, self.linear))
     }
+}
+
+/// Multi-head self-attention over the slot axis from packed `[q | k | v]`
+/// `[B, S, 3C]` → `[B, S, C]`: full (softmax over slots) or linear (softmax over
+/// features for queries, over slots for keys).
+pub(crate) fn slot_attention(qkv: &Tensor, heads: i64, linear: bool) -> Tensor {
+    let (b, s, c3) = qkv.size3().unwrap_or((1, 1, 3));
+    let (c, h) = (c3 / 3, heads);
+    let qkv = qkv.view([b, s, 3, h, c / h]).permute([2, 0, 3, 1, 4]);
+    let (q, k, v) = (qkv.get(0), qkv.get(1), qkv.get(2)); // [B, H, S, d]
+    let d = (c / h) as f64;
+    let o = if linear {
+        let q = q.softmax(-1, Kind::Float) / d.sqrt();
+        let k = k.softmax(-2, Kind::Float);
+        let ctx = k.transpose(-2, -1).matmul(&v); // [B, H, d, d]
+        q.matmul(&ctx)
+    } else {
+        (q.matmul(&k.transpose(-2, -1)) / d.sqrt()).softmax(-1, Kind::Float).matmul(&v)
+    };
+    o.permute([0, 2, 1, 3]).reshape([b, s, c])
 }
 
 /// Conditioning of the denoiser (the floor plan's, [`crate::floor::FloorEncoder`]).
@@ -153,12 +236,90 @@ pub struct Context {
     pub slots: Tensor,
 }
 
-/// The denoising network `ε_φ(x_t, t)` over `[B, slots, dim]`.
-pub struct Denoiser {
+/// The denoising network `ε_φ(x_t, t)` over `[B, slots, dim]`: a UNet-1D or a
+/// transformer.
+pub enum Denoiser {
+    Unet(Unet1d),
+    Transformer(crate::transformer::SetTransformer),
+}
+
+impl Denoiser {
+    pub fn new(p: &nn::Path, layout: SlotLayout, cfg: &DenoiserConfig) -> Self {
+        match cfg.kind {
+            DenoiserKind::Unet => Denoiser::Unet(Unet1d::new(p, layout, cfg)),
+            DenoiserKind::Transformer => Denoiser::Transformer(crate::transformer::SetTransformer::new(p, layout, cfg)),
+        }
+    }
+
+    /// Widths of the [`Context`] parts [`Denoiser::forward`] accepts: (global, per slot).
+    pub fn context_dims(&self) -> (i64, i64) {
+        match self {
+            Denoiser::Unet(n) => n.context_dims(),
+            Denoiser::Transformer(n) => n.context_dims(),
+        }
+    }
+
+    /// `x_t` `[B, slots, dim]`, steps `[B]` (int64) and an optional [`Context`] (the
+    /// floor plan's) → network output of the same shape as `x_t`.
+    pub fn forward(&self, x: &Tensor, t: &Tensor, context: Option<&Context>) -> Tensor {
+        match self {
+            Denoiser::Unet(n) => n.forward(x, t, context),
+            Denoiser::Transformer(n) => n.forward(x, t, context),
+        }
+    }
+}
+
+/// The per-slot part encoders and decoders both networks share: box
+/// `[translation | size | cos, sin]`, class (with the empty class) and feature.
+pub(crate) struct PartCodec {
     layout: SlotLayout,
     box_enc: nn::Sequential,
     class_enc: nn::Sequential,
     feat_enc: nn::Sequential,
+    box_dec: nn::Sequential,
+    class_dec: nn::Sequential,
+    feat_dec: nn::Sequential,
+}
+
+impl PartCodec {
+    /// Encoders to `3·part_dim` (concatenated), decoders from `width`.
+    pub(crate) fn new(p: &nn::Path, layout: SlotLayout, part_dim: i64, width: i64) -> Self {
+        let pd = part_dim;
+        let nc = layout.n_classes() as i64 + 1;
+        Self {
+            layout,
+            box_enc: mlp(p / "box_enc", 8, pd, pd),
+            class_enc: mlp(p / "class_enc", nc, pd, pd),
+            feat_enc: mlp(p / "feat_enc", 32, pd, pd),
+            box_dec: mlp(p / "box_dec", width, pd, 8),
+            class_dec: mlp(p / "class_dec", width, pd, nc),
+            feat_dec: mlp(p / "feat_dec", width, pd, 32),
+        }
+    }
+
+    /// `[B, S, dim]` → `[B, S, 3·part_dim]`.
+    pub(crate) fn encode(&self, x: &Tensor) -> Tensor {
+        let cr = self.layout.class_range();
+        let fr = self.layout.feature_range();
+        Tensor::cat(
+            &[
+                self.box_enc.forward(&x.narrow(-1, 0, 8)),
+                self.class_enc.forward(&x.narrow(-1, cr.start as i64, cr.len() as i64)),
+                self.feat_enc.forward(&x.narrow(-1, fr.start as i64, fr.len() as i64)),
+            ],
+            -1,
+        )
+    }
+
+    /// `[B, S, width]` → `[B, S, dim]`.
+    pub(crate) fn decode(&self, h: &Tensor) -> Tensor {
+        Tensor::cat(&[self.box_dec.forward(h), self.class_dec.forward(h), self.feat_dec.forward(h)], -1)
+    }
+}
+
+/// DiffuScene's UNet-1D over the slots.
+pub struct Unet1d {
+    parts: PartCodec,
     slot_emb: Tensor,
     time_mlp: nn::Sequential,
     embed: i64,
@@ -168,9 +329,6 @@ pub struct Denoiser {
     mid: (ResBlock, Attention, ResBlock),
     up: Vec<(Vec<ResBlock>, Attention)>,
     out_norm: Norm,
-    box_dec: nn::Sequential,
-    class_dec: nn::Sequential,
-    feat_dec: nn::Sequential,
 }
 
 /// Sinusoidal embedding of integer steps `[B]` → `[B, dim]`.
@@ -181,11 +339,11 @@ pub fn timestep_embedding(t: &Tensor, dim: i64) -> Tensor {
     Tensor::cat(&[args.sin(), args.cos()], -1)
 }
 
-impl Denoiser {
+impl Unet1d {
     pub fn new(p: &nn::Path, layout: SlotLayout, cfg: &DenoiserConfig) -> Self {
         let (pd, e, g) = (cfg.part_dim, cfg.embed, cfg.groups);
-        let nc = layout.n_classes() as i64 + 1;
         let cond = 2 * e;
+        let linear = !cfg.full_attention;
         let chans: Vec<i64> = cfg.mults.iter().map(|m| m * cfg.base).collect();
         let mut down = Vec::new();
         let mut c_in = chans[0];
@@ -194,7 +352,7 @@ impl Denoiser {
             let blocks = (0..cfg.blocks)
                 .map(|k| ResBlock::new(p / format!("down{l}_{k}"), if k == 0 { c_in } else { c }, c, cond, g))
                 .collect();
-            down.push((blocks, Attention::new(p / format!("down{l}_attn"), c, cfg.heads, g, true)));
+            down.push((blocks, Attention::new(p / format!("down{l}_attn"), c, cfg.heads, g, linear)));
             skips.push(c);
             c_in = c;
         }
@@ -211,14 +369,11 @@ impl Denoiser {
             let blocks = (0..cfg.blocks)
                 .map(|k| ResBlock::new(p / format!("up{l}_{k}"), if k == 0 { c_cur + skip } else { c }, c, cond, g))
                 .collect();
-            up.push((blocks, Attention::new(p / format!("up{l}_attn"), c, cfg.heads, g, true)));
+            up.push((blocks, Attention::new(p / format!("up{l}_attn"), c, cfg.heads, g, linear)));
             c_cur = c;
         }
         Self {
-            layout,
-            box_enc: mlp(p / "box_enc", 8, pd, pd),
-            class_enc: mlp(p / "class_enc", nc, pd, pd),
-            feat_enc: mlp(p / "feat_enc", 32, pd, pd),
+            parts: PartCodec::new(p, layout, pd, chans[0]),
             slot_emb: p.randn("slot_emb", &[layout.slots as i64, e], 0.0, 0.02),
             time_mlp: mlp(p / "time_mlp", e, 4 * e, e),
             embed: e,
@@ -228,9 +383,6 @@ impl Denoiser {
             mid,
             up,
             out_norm: Norm::new(p / "out_norm", g, chans[0]),
-            box_dec: mlp(p / "box_dec", chans[0], pd, 8),
-            class_dec: mlp(p / "class_dec", chans[0], pd, nc),
-            feat_dec: mlp(p / "feat_dec", chans[0], pd, 32),
         }
     }
 
@@ -243,16 +395,7 @@ impl Denoiser {
     /// floor plan's) → network output of the same shape as `x_t`.
     pub fn forward(&self, x: &Tensor, t: &Tensor, context: Option<&Context>) -> Tensor {
         let (b, s, _) = x.size3().unwrap_or((1, 1, 1));
-        let cr = self.layout.class_range();
-        let fr = self.layout.feature_range();
-        let h = Tensor::cat(
-            &[
-                self.box_enc.forward(&x.narrow(-1, 0, 8)),
-                self.class_enc.forward(&x.narrow(-1, cr.start as i64, cr.len() as i64)),
-                self.feat_enc.forward(&x.narrow(-1, fr.start as i64, fr.len() as i64)),
-            ],
-            -1,
-        );
+        let h = self.parts.encode(x);
         let mut temb = self.time_mlp.forward(&timestep_embedding(t, self.embed));
         if let Some(c) = context {
             temb += &c.global;
@@ -284,7 +427,7 @@ impl Denoiser {
             h = attn.forward(&h);
         }
         let h = self.out_norm.forward(&h).silu();
-        Tensor::cat(&[self.box_dec.forward(&h), self.class_dec.forward(&h), self.feat_dec.forward(&h)], -1)
+        self.parts.decode(&h)
     }
 }
 
@@ -303,6 +446,8 @@ mod tests {
     fn shapes_and_parameter_counts() {
         for (room, preset, lo, hi) in [
             (RoomType::Bedroom, DenoiserConfig::small(), 1.2e6, 2.4e6),
+            (RoomType::Bedroom, DenoiserConfig::small_v2(), 1.2e6, 2.4e6),
+            (RoomType::Bedroom, DenoiserConfig::wide(), 3.0e6, 8.0e6),
             (RoomType::LivingRoom, DenoiserConfig::paper(), 60e6, 95e6),
         ] {
             let vs = nn::VarStore::new(Device::Cpu);
@@ -311,7 +456,7 @@ mod tests {
             let n = parameter_count(&vs) as f64;
             eprintln!("{room} {preset:?}: {n} parameters");
             assert!((lo..hi).contains(&n), "{room} {preset:?}: {n} parameters");
-            if preset == DenoiserConfig::small() {
+            if preset.base == DenoiserConfig::small().base {
                 let x = Tensor::randn([3, lay.slots as i64, lay.dim() as i64], (Kind::Float, Device::Cpu));
                 let t = Tensor::from_slice(&[0i64, 500, 999]);
                 let y = net.forward(&x, &t, None);

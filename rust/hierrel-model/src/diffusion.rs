@@ -254,12 +254,15 @@ pub struct Known<'a> {
 }
 
 /// What to sample: the tensor shape `[B, slots, dim]`, where, from which seed, what
-/// the network predicts, and optional known values.
+/// the network predicts, the clamp of `x̄0`, and optional known values.
 pub struct SampleSpec<'a> {
     pub shape: Vec<i64>,
     pub device: Device,
     pub seed: u64,
     pub prediction: Prediction,
+    /// `x̄0` is clamped to `±x0_clip` at every step (DiffuScene: 1, the data's range;
+    /// [`crate::model::LayoutModel::encoding`] says a model's).
+    pub x0_clip: f64,
     pub known: Option<Known<'a>>,
 }
 
@@ -272,10 +275,10 @@ pub fn sample(
     schedule: &NoiseSchedule,
     sampler: &dyn Sampler,
     spec: &SampleSpec<'_>,
-    denoise: impl FnMut(&Tensor, &Tensor) -> Tensor,
+    mut denoise: impl FnMut(&Tensor, &Tensor) -> Tensor,
     progress: impl FnMut(usize, usize),
 ) -> Tensor {
-    sample_guided(schedule, sampler, spec, denoise, |_| None, progress)
+    sample_guided(schedule, sampler, spec, |x, t, _| denoise(x, t), |_| None, progress)
 }
 
 /// What a guidance hook sees at one step of [`sample_guided`].
@@ -289,7 +292,9 @@ pub struct GuideStep<'a> {
     pub x0: &'a Tensor,
 }
 
-/// [`sample`] with a guidance hook: `guide` may return a move `Δ` of the layout (in
+/// [`sample`] with the previous step's `x̄0` and a guidance hook. `denoise(x_t, t,
+/// x0_prev)` also sees the clamped `x̄0` predicted at the previous step (`None` at the
+/// first), which a floor model reads the floor under. `guide` may return a move `Δ` of the layout (in
 /// `x0` units, the sample's shape); the step's result `x_{t−1}` is then moved by
 /// `√ᾱ_{t−1}·Δ`, i.e. its layout part by `Δ` (for DDIM exactly the sample it would
 /// have drawn from `x̄0 + Δ`). A hook that returns `None` leaves the step bit for bit
@@ -298,7 +303,7 @@ pub fn sample_guided(
     schedule: &NoiseSchedule,
     sampler: &dyn Sampler,
     spec: &SampleSpec<'_>,
-    mut denoise: impl FnMut(&Tensor, &Tensor) -> Tensor,
+    mut denoise: impl FnMut(&Tensor, &Tensor, Option<&Tensor>) -> Tensor,
     mut guide: impl FnMut(&GuideStep<'_>) -> Option<Tensor>,
     mut progress: impl FnMut(usize, usize),
 ) -> Tensor {
@@ -307,6 +312,7 @@ pub fn sample_guided(
     let mut x = rng.randn(device);
     let ts = sampler.timesteps(schedule);
     let b = shape[0];
+    let mut x0_prev: Option<Tensor> = None;
     for (k, &t) in ts.iter().enumerate() {
         let t_prev = ts.get(k + 1).map(|p| *p as i64).unwrap_or(-1);
         let tt = Tensor::full([b], t as i64, (Kind::Int64, device));
@@ -315,8 +321,8 @@ pub fn sample_guided(
             let noised = schedule.add_noise(kn.values, &n, &tt);
             x = &x * (1.0 - kn.mask) + noised * kn.mask;
         }
-        let out = tch::no_grad(|| denoise(&x, &tt));
-        let x0 = schedule.x0_from(&x, &out, &tt, spec.prediction).clamp(-3.0, 3.0);
+        let out = tch::no_grad(|| denoise(&x, &tt, x0_prev.as_ref()));
+        let x0 = schedule.x0_from(&x, &out, &tt, spec.prediction).clamp(-spec.x0_clip, spec.x0_clip);
         let eps = schedule.eps_from(&x, &out, &tt, spec.prediction);
         let noise = rng.randn(device);
         x = sampler.step(schedule, &Step { t, t_prev, x_t: &x, x0: &x0, eps: &eps, noise: &noise });
@@ -324,6 +330,7 @@ pub fn sample_guided(
             x = &x + delta.to_kind(x.kind()) * schedule.alpha_bar(t_prev).sqrt();
         }
         progress(k + 1, ts.len());
+        x0_prev = Some(x0);
     }
     if let Some(kn) = &spec.known {
         x = &x * (1.0 - kn.mask) + kn.values * kn.mask;
@@ -377,6 +384,7 @@ mod tests {
                 device: Device::Cpu,
                 seed: 7,
                 prediction: Prediction::Epsilon,
+                x0_clip: 1.0,
                 known: None,
             };
             let out = sample(
@@ -407,6 +415,7 @@ mod tests {
                 device: Device::Cpu,
                 seed,
                 prediction: Prediction::Epsilon,
+                x0_clip: 1.0,
                 known: Some(Known { values: &known, mask: &mask }),
             };
             sample(&s, &Ddpm, &spec, |xt, _| xt * 0.1, |_, _| {})

@@ -73,7 +73,7 @@ const SAMPLED: i64 = 32 + 64;
 /// * **global**: four strided 3×3 convolutions and a linear layer (PhyScene/ATISS
 ///   use a ResNet-18; a binary mask needs less), added to the time embedding;
 /// * **per slot**: the 16² and 8² feature maps bilinearly sampled under the slot's
-///   (noisy) centre, the mask value there, the floor's bounding box in the slots'
+///   centre (in the `x̄0` estimate; version-2 models: in the noisy `x_t`), the mask value there, the floor's bounding box in the slots'
 ///   own normalised coordinates and the slot's signed offsets to its four sides,
 ///   through an MLP into the slot's input embedding. A wall's position is then a
 ///   number in the same frame as the object's, which a global vector through FiLM
@@ -144,8 +144,9 @@ impl FloorEncoder {
         Tensor::cat(&out, -1)
     }
 
-    /// Masks `[B, 1, 64, 64]` (float 0/1) and the noisy slots `x_t` `[B, S, D]`
-    /// (translation first) → the two contexts.
+    /// Masks `[B, 1, 64, 64]` (float 0/1) and the slots whose centres the floor is
+    /// read under, `[B, S, D]` (translation first: the `x̄0` estimate, or `x_t`) →
+    /// the two contexts.
     pub fn forward(&self, masks: &Tensor, x: &Tensor) -> Context {
         let (b, s) = (x.size()[0], x.size()[1]);
         let h1 = self.c1.forward(&(masks * 2.0 - 1.0)).silu();

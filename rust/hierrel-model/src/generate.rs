@@ -21,7 +21,7 @@ use crate::diffusion::{sample_guided, Ddim, Ddpm, Known, SampleSpec, Sampler};
 use crate::floor::floor_mask;
 use crate::guidance::{guidance_delta, GuidanceConfig, GuideGeometry};
 use crate::model::{LayoutModel, ModelError};
-use hierrel_data::dataset::SlotLayout;
+use hierrel_data::dataset::{canonical_order, SlotLayout};
 use hierrel_scene::settle::{settle, SettleReport};
 use hierrel_scene::{Door, FeatureSource, FloorPlan, Scene, SceneObject};
 use tch::{Kind, Tensor};
@@ -145,6 +145,39 @@ fn known_rows(model: &LayoutModel, task: &Task) -> Result<Option<KnownRows>, Mod
     Ok(Some((values, mask)))
 }
 
+/// `task` with its given objects in [`canonical_order`], and that order (slot `j`
+/// holds given object `order[j]`).
+fn canonical_task(task: &Task) -> (Task, Vec<usize>) {
+    let sorted = |given: &[SceneObject]| {
+        let order = canonical_order(given);
+        (order.iter().map(|&i| given[i].clone()).collect::<Vec<_>>(), order)
+    };
+    match task {
+        Task::Unconditional => (Task::Unconditional, Vec::new()),
+        Task::Complete(g) => {
+            let (objs, order) = sorted(g);
+            (Task::Complete(objs), order)
+        }
+        Task::Rearrange(g) => {
+            let (objs, order) = sorted(g);
+            (Task::Rearrange(objs), order)
+        }
+    }
+}
+
+/// Puts the first `order.len()` objects (given objects in slot order) back in the
+/// order they were given; generated objects follow.
+fn restore_given_order(objects: &mut [SceneObject], order: &[usize]) {
+    let k = order.len().min(objects.len());
+    if k < order.len() {
+        return; // (given slots are kept by the known mask, so never decoded as empty)
+    }
+    let slots: Vec<SceneObject> = objects[..k].to_vec();
+    for (j, o) in slots.into_iter().enumerate() {
+        objects[order[j]] = o;
+    }
+}
+
 /// The bounding rectangle of the objects' footprints (the floor of a room generated
 /// without a floor plan).
 pub fn footprint_rectangle(objects: &[SceneObject]) -> FloorPlan {
@@ -205,7 +238,10 @@ pub fn generate_reported(
         }
         (true, false) => Vec::new(),
     };
-    let known = known_rows(model, &req.task)?;
+    // Given objects go into the first slots in the canonical order the model learnt
+    // (largest first); the rooms list them back in the order they were given.
+    let (task, given_order) = canonical_task(&req.task);
+    let known = known_rows(model, &task)?;
     let sampler: Box<dyn Sampler> = match req.sampler {
         SamplerChoice::Ddpm => Box::new(Ddpm),
         SamplerChoice::Ddim { steps, eta } => Box::new(Ddim { steps, eta }),
@@ -236,6 +272,7 @@ pub fn generate_reported(
             device,
             seed: req.seed.wrapping_add(start as u64),
             prediction: model.prediction(),
+            x0_clip: model.encoding().x0_clip,
             known: kn.as_ref().map(|(v, m)| Known { values: v, mask: m }),
         };
         let geo = if req.floors.is_empty() {
@@ -263,7 +300,7 @@ pub fn generate_reported(
             &model.schedule,
             sampler.as_ref(),
             &spec,
-            |xt, t| model.forward(xt, t, floor.as_ref()),
+            |xt, t, x0_prev| model.forward_at(xt, t, floor.as_ref(), x0_prev),
             |st| {
                 (guided > 0 && st.index + guided >= st.steps)
                     .then(|| guidance_delta(gcfg, clip, st.x0, &movable, &geo, &model.card.bounds, &lay).0)
@@ -275,7 +312,7 @@ pub fn generate_reported(
         for (i, row) in flat.chunks_exact((s * d) as usize).enumerate() {
             let mut objects = lay.decode(row, &model.card.bounds);
             // Given objects come back exactly as given (rearrangement: but where generated).
-            match &req.task {
+            match &task {
                 Task::Complete(given) => objects.iter_mut().zip(given).for_each(|(o, g)| *o = g.clone()),
                 Task::Rearrange(given) => objects
                     .iter_mut()
@@ -283,6 +320,7 @@ pub fn generate_reported(
                     .for_each(|(o, g)| *o = SceneObject { position: o.position, yaw: o.yaw, ..g.clone() }),
                 Task::Unconditional => {}
             }
+            restore_given_order(&mut objects, &given_order);
             let k = start + i;
             let has_floor = !req.floors.is_empty();
             let doors = if req.doors.is_empty() { Vec::new() } else { req.doors[k % req.doors.len()].clone() };
@@ -301,7 +339,7 @@ pub fn generate_reported(
                 split: None,
             };
             if gcfg.settles() {
-                let fixed: Vec<bool> = match &req.task {
+                let fixed: Vec<bool> = match &task {
                     Task::Complete(given) => (0..scene.objects.len()).map(|j| j < given.len()).collect(),
                     _ => Vec::new(),
                 };

@@ -16,5 +16,6 @@ pub mod raster;
 pub mod relation_loss;
 pub mod tensors;
 pub mod train;
+pub mod transformer;
 
 pub use tensors::{default_device, RoomBatch, TensorDataset};

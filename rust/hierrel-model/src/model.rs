@@ -6,7 +6,7 @@
 use crate::denoiser::{parameter_count, Denoiser, DenoiserConfig};
 use crate::diffusion::{NoiseSchedule, Prediction};
 use crate::floor::{FloorEncoder, FloorFrame, FLOOR_RES};
-use hierrel_data::dataset::{Bounds, SlotLayout};
+use hierrel_data::dataset::{Bounds, ClassCode, SlotLayout};
 use hierrel_scene::io::atomic_write;
 use hierrel_scene::RoomType;
 use serde::{Deserialize, Serialize};
@@ -17,7 +17,34 @@ pub const MODEL_FORMAT: &str = "hierrel.model";
 /// 2: floor-conditioned models have the per-slot floor context (version-1 floor
 /// models, with the global floor vector only, must be retrained; unconditional
 /// version-1 models load as they are).
-pub const MODEL_VERSION: u32 = 2;
+/// 3: classes are coded ±1, `x̄0` is clamped to ±1 when sampling, the `small` preset
+/// has full attention at every level, and floor models read the floor under the
+/// `x̄0` estimate (see [`Encoding`]). Version-2 models load and sample as they were
+/// trained.
+pub const MODEL_VERSION: u32 = 3;
+
+/// What a card's version says about the numbers a model works on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Encoding {
+    pub classes: ClassCode,
+    /// `x̄0` is clamped to `±x0_clip` at every sampling step.
+    pub x0_clip: f64,
+    /// The floor encoder samples its per-slot features under the `x̄0` estimate
+    /// (self-conditioning) instead of the noisy `x_t`.
+    pub floor_under_x0: bool,
+    /// `small` means the version-2 network (linear attention on its levels).
+    pub legacy_small: bool,
+}
+
+impl Encoding {
+    pub fn of_version(version: u32) -> Self {
+        if version >= 3 {
+            Self { classes: ClassCode::Signed, x0_clip: 1.0, floor_under_x0: true, legacy_small: false }
+        } else {
+            Self { classes: ClassCode::Binary, x0_clip: 3.0, floor_under_x0: false, legacy_small: true }
+        }
+    }
+}
 pub const WEIGHTS_FILE: &str = "model.safetensors";
 pub const CARD_FILE: &str = "model.json";
 
@@ -45,7 +72,8 @@ impl ModelError {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModelConfig {
-    /// Denoiser preset (`small` or `paper`); `denoiser` overrides it when given.
+    /// Denoiser preset (`small`, `wide`, `transformer` or `paper`); `denoiser`
+    /// overrides it when given.
     #[serde(default = "default_preset")]
     pub preset: String,
     #[serde(default)]
@@ -83,10 +111,21 @@ impl Default for ModelConfig {
 impl ModelConfig {
     /// The denoiser sizes: the explicit table, else the preset.
     pub fn denoiser_config(&self) -> Result<DenoiserConfig, ModelError> {
+        self.denoiser_config_for(&Encoding::of_version(MODEL_VERSION))
+    }
+
+    /// The denoiser sizes of a model with `enc` (version-2 cards' `small` is the
+    /// linear-attention network they were trained as).
+    pub fn denoiser_config_for(&self, enc: &Encoding) -> Result<DenoiserConfig, ModelError> {
         match &self.denoiser {
             Some(d) => Ok(d.clone()),
+            None if enc.legacy_small && self.preset == "small" => Ok(DenoiserConfig::small_v2()),
             None => DenoiserConfig::preset(&self.preset).ok_or_else(|| {
-                ModelError::Invalid(format!("model.preset: expected 'small' or 'paper', found '{}'", self.preset))
+                ModelError::Invalid(format!(
+                    "model.preset: expected one of {}, found '{}'",
+                    DenoiserConfig::PRESETS.join(", "),
+                    self.preset
+                ))
             }),
         }
     }
@@ -162,20 +201,32 @@ impl LayoutModel {
         cfg: &ModelConfig,
         device: Device,
     ) -> Result<Self, ModelError> {
+        Self::build(name, room, bounds, cfg, device, MODEL_VERSION)
+    }
+
+    fn build(
+        name: &str,
+        room: RoomType,
+        bounds: Bounds,
+        cfg: &ModelConfig,
+        device: Device,
+        version: u32,
+    ) -> Result<Self, ModelError> {
+        let enc = Encoding::of_version(version);
         if cfg.diffusion_steps < 2 {
             return Err(ModelError::Invalid(format!(
                 "model.diffusion_steps: expected at least 2, found {}",
                 cfg.diffusion_steps
             )));
         }
-        let dcfg = cfg.denoiser_config()?;
+        let dcfg = cfg.denoiser_config_for(&enc)?;
         if dcfg.base % dcfg.heads != 0 || dcfg.base % dcfg.groups.max(1) != 0 || dcfg.mults.is_empty() {
             return Err(ModelError::Invalid(format!(
                 "model.denoiser: base ({}) must be a multiple of heads ({}) and groups ({}), with at least one level",
                 dcfg.base, dcfg.heads, dcfg.groups
             )));
         }
-        let layout = SlotLayout::new(room);
+        let layout = SlotLayout::new(room).with_classes(enc.classes);
         let vs = nn::VarStore::new(device);
         let net = Denoiser::new(&(vs.root() / "denoiser"), layout, &dcfg);
         let (global, slot) = net.context_dims();
@@ -183,7 +234,7 @@ impl LayoutModel {
         let floor = cfg.floor_conditioned.then(|| FloorEncoder::new(vs.root() / "floor", global, slot, frame));
         let card = ModelCard {
             format: MODEL_FORMAT.into(),
-            version: MODEL_VERSION,
+            version,
             name: name.into(),
             room_type: room,
             classes: room.classes().iter().map(|c| c.to_string()).collect(),
@@ -208,15 +259,31 @@ impl LayoutModel {
         self.card.model.prediction
     }
 
+    /// What this model's card version says about its numbers.
+    pub fn encoding(&self) -> Encoding {
+        Encoding::of_version(self.card.version)
+    }
+
     pub fn device(&self) -> Device {
         self.vs.device()
     }
 
     /// Network output for `x_t` at steps `t`, with floor masks `[B, 1, 64, 64]` for a
-    /// floor-conditioned model.
+    /// floor-conditioned model (reading the floor under `x_t`).
     pub fn forward(&self, x: &Tensor, t: &Tensor, floor: Option<&Tensor>) -> Tensor {
+        self.forward_at(x, t, floor, None)
+    }
+
+    /// [`LayoutModel::forward`] with the layout estimate `x0_hat` (`[B, S, D]`, clamped)
+    /// the floor encoder reads the floor under, for version-3 floor models (the
+    /// sampler's previous `x̄0`; in training, the model's own first estimate half of
+    /// the time). `None`, or an older model: under `x_t`.
+    pub fn forward_at(&self, x: &Tensor, t: &Tensor, floor: Option<&Tensor>, x0_hat: Option<&Tensor>) -> Tensor {
         let ctx = match (&self.floor, floor) {
-            (Some(enc), Some(m)) => Some(enc.forward(m, x)),
+            (Some(enc), Some(m)) => {
+                let at = x0_hat.filter(|_| self.encoding().floor_under_x0).unwrap_or(x);
+                Some(enc.forward(m, at))
+            }
             _ => None,
         };
         self.net.forward(x, t, ctx.as_ref())
@@ -289,7 +356,7 @@ impl LayoutModel {
                 ),
             ));
         }
-        let mut m = Self::new(&card.name, room, card.bounds.clone(), &card.model, device)
+        let mut m = Self::build(&card.name, room, card.bounds.clone(), &card.model, device, card.version)
             .map_err(|e| ModelError::file(&card_path, e.to_string()))?;
         let weights = dir.join(WEIGHTS_FILE);
         let tensors = Tensor::read_safetensors(&weights).map_err(|e| ModelError::file(&weights, e.to_string()))?;

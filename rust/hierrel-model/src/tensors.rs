@@ -119,12 +119,15 @@ mod tests {
         let real = b.mask.to_kind(Kind::Int64).sum(Kind::Int64).int64_value(&[]);
         let expect: usize = [0usize, 1, 7].iter().map(|i| set.scenes[*i].objects.len()).sum();
         assert_eq!(real as usize, expect);
-        // Empty slots carry the empty class and zeros elsewhere.
+        // Empty slots carry the empty class (+1, the other classes −1) and zeros elsewhere.
         let empty = ds.layout.empty_index() as i64;
         let last = b.x.get(0).get(11);
         if set.scenes[0].objects.len() < 12 {
+            let cr = ds.layout.class_range();
             assert_eq!(last.get(empty).double_value(&[]), 1.0);
-            assert_eq!(last.abs().sum(Kind::Float).double_value(&[]), 1.0);
+            let classes = last.narrow(0, cr.start as i64, cr.len() as i64);
+            assert_eq!(classes.sum(Kind::Float).double_value(&[]), 2.0 - cr.len() as f64);
+            assert_eq!(last.abs().sum(Kind::Float).double_value(&[]), cr.len() as f64);
         }
     }
 }

@@ -6,10 +6,13 @@
 //! A run folder holds `config.toml` (the configuration as given), `log.jsonl` (one
 //! line per step), `loss.png` (the curves) and `checkpoint/` (`model.safetensors`,
 //! `model.json`, `optimizer.safetensors`, and `training_weights.safetensors` when an
-//! EMA is kept). With `train.ema_decay > 0` the model weights of a checkpoint are the
+//! EMA is kept), and `snapshots/step-NNNNNNN/` (float16 copies of the sampling
+//! model at the `train.snapshots` steps). With `train.ema_decay > 0` the model weights of a checkpoint are the
 //! exponential moving average of the training weights (what sampling uses, as in
 //! DDPM and DiffuScene); the raw training weights are saved beside them so a resumed
-//! run continues exactly. Checkpoints are written to
+//! run continues exactly (with `train.compact_checkpoints`, the EMA and Adam's
+//! moments are stored rounded, to float16 and bfloat16, and the training weights
+//! exactly). Checkpoints are written to
 //! `checkpoint.new/` and swapped in by renames, so a kill at any moment leaves a
 //! complete checkpoint; [`Trainer::open`] with `resume` continues from it, cutting the
 //! log back to the checkpoint's step so the curve continues the old one. Every step
@@ -39,6 +42,8 @@ pub const CURVE_FILE: &str = "loss.png";
 pub const OPTIMIZER_FILE: &str = "optimizer.safetensors";
 /// The raw (non-averaged) training weights of a checkpoint whose model weights are the EMA.
 pub const TRAINING_WEIGHTS_FILE: &str = "training_weights.safetensors";
+/// The run folder's copies of the sampling model at `train.snapshots` steps.
+pub const SNAPSHOT_DIR: &str = "snapshots";
 
 /// Where the training rooms come from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -106,6 +111,27 @@ pub struct TrainParams {
     /// moments, whose first steps at the full rate undo what the source model learnt
     /// (bedroom-uncond's loss went 0.025 → 0.32 on its first update without it).
     pub warmup_steps: Option<u64>,
+    /// How the diffusion loss averages a slot (default: per part, DiffuScene's).
+    pub diffusion_loss: DiffusionLoss,
+    /// Steps at which a copy of the sampling model (float16) is kept in
+    /// `snapshots/step-NNNNNNN/`, for quality-against-compute curves of one run.
+    pub snapshots: Vec<u64>,
+    /// Checkpoints small enough to commit: the sampling weights in float16 and Adam's
+    /// moments in bfloat16 (the training weights stay float32, so a resumed run
+    /// continues from the exact weights). Off: everything float32.
+    pub compact_checkpoints: bool,
+}
+
+/// How the diffusion loss averages a slot's numbers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum DiffusionLoss {
+    /// The mean over each part (box 8, class C+1, feature 32), summed: DiffuScene's
+    /// `loss_separate`, which gives the box a third of the loss.
+    #[default]
+    PerPart,
+    /// One mean over every number of the slot (the box gets 8 of 62 shares).
+    Flat,
 }
 
 /// Warm-up steps of a warm start (`train.init_from`) unless `train.warmup_steps` says.
@@ -142,6 +168,9 @@ impl Default for TrainParams {
             init_from: None,
             ema_decay: 0.0,
             warmup_steps: None,
+            diffusion_loss: DiffusionLoss::PerPart,
+            snapshots: Vec::new(),
+            compact_checkpoints: false,
         }
     }
 }
@@ -261,8 +290,10 @@ impl TrainConfig {
                     .scenes
             }
         };
-        let train: Vec<Scene> =
+        let mut train: Vec<Scene> =
             scenes.into_iter().filter(|s| s.split != Some(Split::Test) && s.room_type == d.room).collect();
+        // Slots in the canonical order (largest first), whatever order the source lists objects in.
+        train.iter_mut().for_each(hierrel_data::dataset::canonicalize);
         if train.is_empty() {
             return Err(ModelError::Invalid(format!("data: no {} training rooms (non-test) found", d.room)));
         }
@@ -343,11 +374,14 @@ impl Adam {
         });
     }
 
-    fn save(&self, path: &Path) -> Result<(), ModelError> {
+    /// Writes the moments (as bfloat16 with `compact`: its float32 exponent range
+    /// keeps the tiny second moments that float16 would flush to zero).
+    fn save(&self, path: &Path, compact: bool) -> Result<(), ModelError> {
         let mut named: Vec<(String, Tensor)> = Vec::with_capacity(2 * self.names.len() + 1);
+        let kind = if compact { Kind::BFloat16 } else { Kind::Float };
         for (n, (m, v)) in self.names.iter().zip(self.m.iter().zip(&self.v)) {
-            named.push((format!("m.{n}"), m.to_device(Device::Cpu)));
-            named.push((format!("v.{n}"), v.to_device(Device::Cpu)));
+            named.push((format!("m.{n}"), m.to_device(Device::Cpu).to_kind(kind)));
+            named.push((format!("v.{n}"), v.to_device(Device::Cpu).to_kind(kind)));
         }
         named.push(("t".into(), Tensor::from_slice(&[self.t])));
         Tensor::write_safetensors(&named, path)?;
@@ -394,7 +428,7 @@ fn named_like(
     if t.size() != like.size() {
         return Err(ModelError::file(path, format!("tensor '{key}': expected shape {:?}", like.size())));
     }
-    Ok(t.to_device(like.device()))
+    Ok(t.to_device(like.device()).to_kind(like.kind()))
 }
 
 /// Copies `src` into `dst`, tensor by tensor, outside autograd.
@@ -566,10 +600,29 @@ impl Trainer {
         let xt = self.model.schedule.add_noise(&b.x, &noise, &t);
         let floor = (!self.floors.is_empty())
             .then(|| self.model.floor_tensor(&idx.iter().map(|&i| self.floors[i].clone()).collect::<Vec<_>>()));
-        let out = self.model.forward(&xt, &t, floor.as_ref());
         let pred = self.model.prediction();
+        // Floor models read the floor under their own first estimate of x0 half of the
+        // time (self-conditioning, as sampling reads it under the previous step's x̄0),
+        // under x_t otherwise (the first sampling step).
+        let first_estimate =
+            (floor.is_some() && self.model.encoding().floor_under_x0 && rng.gen_bool(0.5)).then(|| {
+                tch::no_grad(|| {
+                    let o = self.model.forward(&xt, &t, floor.as_ref());
+                    let clip = self.model.encoding().x0_clip;
+                    self.model.schedule.x0_from(&xt, &o, &t, pred).clamp(-clip, clip)
+                })
+            });
+        let out = self.model.forward_at(&xt, &t, floor.as_ref(), first_estimate.as_ref());
         let target = self.model.schedule.target(&b.x, &noise, &t, pred);
-        let diffusion = (&out - &target).square().mean(Kind::Float);
+        let sq = (&out - &target).square();
+        let diffusion = match p.diffusion_loss {
+            DiffusionLoss::Flat => sq.mean(Kind::Float),
+            DiffusionLoss::PerPart => {
+                let lay = &self.model.layout;
+                let part = |r: std::ops::Range<usize>| sq.narrow(-1, r.start as i64, r.len() as i64).mean(Kind::Float);
+                part(0..8) + part(lay.class_range()) + part(lay.feature_range())
+            }
+        };
         // A fresh tensor: tch's `+=` is in place, and a shallow clone would alter `diffusion`.
         let mut loss = &diffusion * 1.0;
         let lc = &self.cfg.losses;
@@ -653,30 +706,50 @@ impl Trainer {
         self.adam.names.iter().cloned().zip(src.iter().map(|t| t.detach().copy())).collect()
     }
 
-    /// Writes the checkpoint (weights, card, optimizer state) and swaps it in.
-    pub fn checkpoint(&mut self) -> Result<(), ModelError> {
+    /// Saves the sampling model (the EMA when kept, else the training weights) as a
+    /// model folder `dir` (float16 with `half`).
+    fn save_sampling_model(&mut self, dir: &Path, half: bool) -> Result<(), ModelError> {
         self.model.card.step = self.step;
         self.model.card.training = self.config_text.clone();
+        if self.ema.is_empty() {
+            return self.model.save(dir, half);
+        }
+        // The model saves its own variables (and creates the folder), so the EMA is
+        // swapped in for the save.
+        let raw: Vec<Tensor> = self.adam.params.iter().map(|p| p.detach().copy()).collect();
+        copy_all(&mut self.adam.params, &self.ema);
+        let saved = self.model.save(dir, half);
+        copy_all(&mut self.adam.params, &raw);
+        saved
+    }
+
+    /// Keeps a float16 copy of the sampling model in `snapshots/step-NNNNNNN/`.
+    pub fn snapshot(&mut self) -> Result<PathBuf, ModelError> {
+        let dir = self.dir.join(SNAPSHOT_DIR).join(format!("step-{:07}", self.step));
+        self.save_sampling_model(&dir, true)?;
+        Ok(dir)
+    }
+
+    /// Writes the checkpoint (weights, card, optimizer state) and swaps it in.
+    pub fn checkpoint(&mut self) -> Result<(), ModelError> {
         let new = self.dir.join("checkpoint.new");
         if new.exists() {
             std::fs::remove_dir_all(&new).map_err(io(&new))?;
         }
-        if self.ema.is_empty() {
-            self.model.save(&new, false)?;
-        } else {
-            // The model file holds the EMA; the training weights go beside it. The
-            // model saves its own variables (and creates the folder), so the EMA is
-            // swapped in for the save.
-            let raw: Vec<Tensor> = self.adam.params.iter().map(|p| p.detach().copy()).collect();
-            copy_all(&mut self.adam.params, &self.ema);
-            let saved = self.model.save(&new, false);
-            copy_all(&mut self.adam.params, &raw);
-            saved?;
-            let named: Vec<(String, Tensor)> =
-                self.adam.names.iter().cloned().zip(raw.iter().map(|t| t.to_device(Device::Cpu))).collect();
+        let compact = self.cfg.train.compact_checkpoints;
+        self.save_sampling_model(&new, compact)?;
+        if !self.ema.is_empty() {
+            // The model file holds the EMA; the training weights go beside it (float32).
+            let named: Vec<(String, Tensor)> = self
+                .adam
+                .names
+                .iter()
+                .cloned()
+                .zip(self.adam.params.iter().map(|t| t.detach().to_device(Device::Cpu)))
+                .collect();
             Tensor::write_safetensors(&named, new.join(TRAINING_WEIGHTS_FILE))?;
         }
-        self.adam.save(&new.join(OPTIMIZER_FILE))?;
+        self.adam.save(&new.join(OPTIMIZER_FILE), compact)?;
         let cur = self.dir.join("checkpoint");
         let old = self.dir.join("checkpoint.old");
         if old.exists() {
@@ -713,6 +786,9 @@ impl Trainer {
                 log.flush().map_err(io(&log_path))?;
                 self.checkpoint()?;
                 write_curve(&self.dir)?;
+            }
+            if self.cfg.train.snapshots.contains(&self.step) {
+                self.snapshot()?;
             }
         }
         Ok(())

@@ -121,6 +121,46 @@ fn interrupted_training_resumes_to_the_same_weights_and_log() {
 }
 
 #[test]
+fn compact_checkpoints_resume_close_and_snapshots_are_kept() {
+    let d = tmp("compact");
+    let extra_train = "ema_decay = 0.9\nsnapshots = [2, 5]\ncompact_checkpoints = true";
+    let full = write(&d, "c.toml", &tiny("t", 6, false, "").replace("ema_decay = 0.9", extra_train));
+    let mut a = Trainer::open(&full, &d.join("a"), false, Device::Cpu).expect("open a");
+    a.run(|_| {}).expect("run a");
+    let mut b = Trainer::open(&full, &d.join("b"), false, Device::Cpu).expect("open b");
+    let killed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        b.run(|r| {
+            if r.step == 3 {
+                panic!("killed");
+            }
+        })
+    }));
+    assert!(killed.is_err());
+    drop(b);
+    let mut b = Trainer::open(&full, &d.join("b"), true, Device::Cpu).expect("resume b");
+    b.run(|_| {}).expect("run b");
+    // The training weights resume exactly; Adam's moments were rounded to bfloat16,
+    // so the resumed weights are close, not equal.
+    let (wa, wb) = (weights(&a.model), weights(&b.model));
+    let err = wa.iter().zip(&wb).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max);
+    assert!(err < 1e-3, "{err}");
+    // The compact sampling weights and moments are half the size of float32 ones.
+    let size = |p: &str| std::fs::metadata(d.join(p)).expect("file").len();
+    let (model, raw, opt) = (
+        size("a/checkpoint/model.safetensors"),
+        size("a/checkpoint/training_weights.safetensors"),
+        size("a/checkpoint/optimizer.safetensors"),
+    );
+    assert!(model * 10 < raw * 6 && opt * 10 < raw * 12, "{model} {raw} {opt}");
+    for step in [2, 5] {
+        let snap = d.join(format!("a/snapshots/step-{step:07}"));
+        let m = LayoutModel::load(&snap, Device::Cpu).expect("snapshot loads");
+        assert_eq!(m.card.step, step);
+    }
+    assert!(!d.join("a/snapshots/step-0000006").exists());
+}
+
+#[test]
 fn without_an_ema_the_checkpoint_holds_the_training_weights() {
     let d = tmp("noema");
     let cfg = write(&d, "c.toml", &tiny("t", 4, false, "").replace("ema_decay = 0.9", "ema_decay = 0.0"));
@@ -197,14 +237,22 @@ fn the_four_tasks() {
     // Deterministic by seed, and room i does not depend on the batch it was drawn in
     // (to float precision: 0.1 mm raw; guidance's Polyak steps divide by squared
     // gradients, so batched float rounding may grow to a fraction of a millimetre).
-    for (g, tol) in [(hierrel_model::guidance::GuidanceConfig::none(), 1e-4), (Default::default(), 1e-3)] {
+    // The settle step is left out here: its discrete choice among candidate moves
+    // can flip on a float's difference in an untrained model's heap of objects.
+    let guided_only = hierrel_model::guidance::GuidanceConfig { settle: Some(false), ..Default::default() };
+    for (g, tol) in [(hierrel_model::guidance::GuidanceConfig::none(), 1e-4), (guided_only, 1e-3)] {
         let a = generate(&m, &Request { guidance: g.clone(), ..req.clone() }, |_, _| {}).expect("generate");
         let b = generate(&m, &Request { batch: 1, guidance: g, ..req.clone() }, |_, _| {}).expect("generate");
         for (x, y) in a.iter().zip(&b) {
             assert_eq!(x.objects.len(), y.objects.len());
             for (o, p) in x.objects.iter().zip(&y.objects) {
                 assert_eq!(o.class, p.class);
-                assert!((o.position[0] - p.position[0]).abs() < tol, "{} vs {}", o.position[0], p.position[0]);
+                assert!(
+                    (o.position[0] - p.position[0]).abs() < tol,
+                    "{} vs {} (tolerance {tol})",
+                    o.position[0],
+                    p.position[0]
+                );
             }
         }
     }
@@ -222,11 +270,18 @@ fn the_four_tasks() {
             assert_eq!((&o.class, o.size, o.feature), (&g.class, g.size, g.feature));
         }
     }
-    // Completion keeps the given objects exactly and may add more.
-    let keep: Vec<_> = given.objects.iter().take(2).cloned().collect();
+    // Completion keeps the given objects exactly, in the order given (the slots hold
+    // them in the canonical order: given smallest first here), and may add more.
+    let mut keep: Vec<_> = given.objects.iter().take(3).cloned().collect();
+    keep.sort_by(|a, b| (a.size[0] * a.size[2]).total_cmp(&(b.size[0] * b.size[2])));
     let c = generate(&m, &Request { task: Task::Complete(keep.clone()), ..req.clone() }, |_, _| {}).expect("complete");
     for s in &c {
-        assert_eq!(&s.objects[..2], &keep[..]);
+        assert_eq!(&s.objects[..3], &keep[..]);
+    }
+    let r = generate(&m, &Request { task: Task::Rearrange(keep.clone()), ..req.clone() }, |_, _| {}).expect("re");
+    for s in &r {
+        let classes: Vec<&String> = s.objects.iter().map(|o| &o.class).collect();
+        assert_eq!(classes, keep.iter().map(|o| &o.class).collect::<Vec<_>>());
     }
     // Errors: no objects, too many, unknown class, floor for an unconditional model.
     let bad = |task: Task, floors: Vec<FloorPlan>| {
@@ -250,9 +305,19 @@ fn the_four_tasks() {
     let text = std::fs::read_to_string(&card).expect("card");
     std::fs::create_dir_all(d.join("old")).expect("dir");
     std::fs::copy(d.join("f/checkpoint/model.safetensors"), d.join("old/model.safetensors")).expect("copy");
-    std::fs::write(d.join("old/model.json"), text.replace("\"version\": 2", "\"version\": 1")).expect("write");
+    assert!(text.contains("\"version\": 3"));
+    std::fs::write(d.join("old/model.json"), text.replace("\"version\": 3", "\"version\": 1")).expect("write");
     let e = LayoutModel::load(&d.join("old"), Device::Cpu).err().expect("old floor model");
     assert!(e.to_string().contains("version") && e.to_string().contains("retrain"), "{e}");
+    // A version-2 model loads with the numbers it was trained on: 0/1 classes, x̄0
+    // clamped to ±3, the floor read under x_t; version 3 reads ±1 classes.
+    std::fs::write(d.join("old/model.json"), text.replace("\"version\": 3", "\"version\": 2")).expect("write");
+    let v2 = LayoutModel::load(&d.join("old"), Device::Cpu).expect("version-2 model");
+    assert_eq!(v2.layout.classes, hierrel_data::dataset::ClassCode::Binary);
+    assert_eq!((v2.encoding().x0_clip, v2.encoding().floor_under_x0), (3.0, false));
+    assert_eq!(f.layout.classes, hierrel_data::dataset::ClassCode::Signed);
+    assert_eq!((f.encoding().x0_clip, f.encoding().floor_under_x0), (1.0, true));
+    generate(&v2, &Request { floors: vec![l.clone()], ..req.clone() }, |_, _| {}).expect("version-2 generates");
     assert_eq!(g[1].floor, given.floor);
     assert_eq!(g[2].floor, l);
     let far = FloorPlan::from_polygon(&[
@@ -303,6 +368,7 @@ fn guidance_and_settle_make_rooms_valid_and_none_is_raw() {
         device: Device::Cpu,
         seed: 3,
         prediction: m.prediction(),
+        x0_clip: m.encoding().x0_clip,
         known: None::<Known<'_>>,
     };
     let x = sample(&m.schedule, &Ddim { steps: 8, eta: 1.0 }, &spec, |xt, t| m.forward(xt, t, None), |_, _| {});

@@ -1,0 +1,61 @@
+#!/usr/bin/env bash
+# Quality per CPU-hour (issue 15, docs/results.md "Quality per CPU-hour"): trains the
+# study runs of examples/study/*.toml and scores every kept snapshot with raw
+# sampling (DDIM-50, no guidance, 1000 rooms) against the training data.
+#   examples/study.sh train NAME...   train (resumes out/study/NAME, or the committed
+#                                     runs/NAME state on a fresh clone)
+#   examples/study.sh eval NAME...    score the snapshots not yet scored
+#   examples/study.sh save NAME...    copy the resumable state into runs/NAME (commit it)
+#   examples/study.sh curves NAME...  plots and table into docs/study/
+# Seeds from $SEEDS (default "1"), rooms from $STUDY_COUNT (default 1000).
+source "$(dirname "${BASH_SOURCE[0]}")/paper_common.sh"
+what=$1; shift
+names=("$@")
+seeds=(${SEEDS:-1})
+n=${STUDY_COUNT:-1000}
+for name in "${names[@]}"; do
+  cfg=examples/study/$name.toml
+  run=out/study/$name
+  [ -f "$cfg" ] || { echo "no study configuration $cfg" >&2; exit 2; }
+  case $what in
+    train)
+      if [ ! -f "$run/checkpoint/model.json" ] && [ -f "runs/$name/checkpoint/model.json" ]; then
+        mkdir -p "$run" && cp -r "runs/$name/." "$run/"
+      fi
+      resume=(); [ -f "$run/checkpoint/model.json" ] && resume=(--resume)
+      "$bin" train --config "$cfg" --out "$run" "${resume[@]}"
+      ;;
+    eval)
+      room=$(sed -n 's/^room = "\(.*\)"/\1/p' "$cfg" | head -1)
+      data=$(paper_data "$room")
+      for snap in "$run"/snapshots/step-*; do
+        [ -f "$snap/model.json" ] || continue
+        for seed in "${seeds[@]}"; do
+          dir=$run/eval/$(basename "$snap")/s$seed
+          [ -f "$dir/metrics.json" ] && continue
+          rm -rf "$dir/rooms"
+          "$bin" generate --model "$snap" --count "$n" --seed "$seed" --guidance none --no-render --out "$dir/rooms" | tail -1
+          "$bin" eval --generated "$dir/rooms" --reference "$data" --out "$dir" > /dev/null
+          rm -rf "$dir/rooms"
+          echo "$name $(basename "$snap") seed $seed: $(head -c 300 "$dir/metrics.md" | tr '\n' ' ')"
+        done
+      done
+      ;;
+    save)
+      dest=runs/$name
+      rm -rf "$dest.new" && mkdir -p "$dest.new/eval"
+      cp -r "$run/checkpoint" "$run/config.toml" "$run/log.jsonl" "$dest.new/"
+      [ -f "$run/loss.png" ] && cp "$run/loss.png" "$dest.new/"
+      (cd "$run" && find eval -name metrics.json 2>/dev/null) | while read -r m; do
+        mkdir -p "$dest.new/$(dirname "$m")" && cp "$run/$m" "$dest.new/$m"
+      done
+      rm -rf "$dest" && mv "$dest.new" "$dest"
+      du -sh "$dest"
+      ;;
+    curves) ;;
+    *) echo "usage: examples/study.sh train|eval|save|curves NAME..." >&2; exit 2 ;;
+  esac
+done
+if [ "$what" = curves ]; then
+  "$bin" model curves "${names[@]/#/out/study/}" --out docs/study
+fi
