@@ -67,6 +67,8 @@ pub enum Prediction {
     Epsilon,
     /// `v = √ᾱ·ε − √(1−ᾱ)·x0` (Salimans & Ho).
     V,
+    /// The clean layout `x0` itself (DiffuScene's `model_mean_type = 'x0'`).
+    X0,
 }
 
 /// A discrete noise schedule over `T` steps, indexed 0..T (step 0 is the least noisy).
@@ -139,6 +141,7 @@ impl NoiseSchedule {
     pub fn target(&self, x0: &Tensor, noise: &Tensor, t: &Tensor, prediction: Prediction) -> Tensor {
         match prediction {
             Prediction::Epsilon => noise.shallow_clone(),
+            Prediction::X0 => x0.shallow_clone(),
             Prediction::V => {
                 let ab = self.gather(t, x0.device());
                 noise * ab.sqrt() - x0 * ab.neg().g_add_scalar(1.0).sqrt()
@@ -153,6 +156,7 @@ impl NoiseSchedule {
         match prediction {
             Prediction::Epsilon => (x_t - out * ab.neg().g_add_scalar(1.0).sqrt()) / ab.sqrt(),
             Prediction::V => x_t * ab.sqrt() - out * ab.neg().g_add_scalar(1.0).sqrt(),
+            Prediction::X0 => out.shallow_clone(),
         }
     }
 
@@ -163,6 +167,10 @@ impl NoiseSchedule {
             Prediction::V => {
                 let ab = self.gather(t, x_t.device());
                 out * ab.sqrt() + x_t * ab.neg().g_add_scalar(1.0).sqrt()
+            }
+            Prediction::X0 => {
+                let ab = self.gather(t, x_t.device());
+                (x_t - out * ab.sqrt()) / ab.neg().g_add_scalar(1.0).sqrt()
             }
         }
     }
@@ -360,7 +368,7 @@ mod tests {
         let eps = Tensor::randn([4, 5, 7], (Kind::Float, Device::Cpu));
         let t = Tensor::from_slice(&[0i64, 10, 500, 999]);
         let xt = s.add_noise(&x0, &eps, &t);
-        for p in [Prediction::Epsilon, Prediction::V] {
+        for p in [Prediction::Epsilon, Prediction::V, Prediction::X0] {
             let target = s.target(&x0, &eps, &t, p);
             let back = s.x0_from(&xt, &target, &t, p);
             let err = (back - &x0).abs().max().double_value(&[]);

@@ -145,6 +145,50 @@ fn known_rows(model: &LayoutModel, task: &Task) -> Result<Option<KnownRows>, Mod
     Ok(Some((values, mask)))
 }
 
+/// For a model that leaves the feature out of the diffusion: the feature part of every
+/// slot known and zero (as in training), on top of the task's known values.
+fn with_fixed_features(model: &LayoutModel, known: Option<KnownRows>) -> Option<KnownRows> {
+    if model.card.model.diffuse_features {
+        return known;
+    }
+    let lay = model.layout;
+    let n = lay.slots * lay.dim();
+    let (mut values, mut mask) = known.unwrap_or_else(|| (vec![0.0; n], vec![0.0; n]));
+    let fr = lay.feature_range();
+    for (v, m) in values.chunks_mut(lay.dim()).zip(mask.chunks_mut(lay.dim())) {
+        v[fr.clone()].fill(0.0);
+        m[fr.clone()].fill(1.0);
+    }
+    Some((values, mask))
+}
+
+/// The shape variants features are retrieved from, for rooms whose features came
+/// from the procedural mesh library (the synthetic data draws each object's variant
+/// uniformly from its class's, so retrieval draws it so too). Other sources: `None`
+/// (features stay zero; export retrieves meshes by size).
+fn feature_variants(source: &FeatureSource) -> Option<hierrel_data::synth::ShapeVariants> {
+    match source {
+        FeatureSource::MeshLibrary { library } if library == hierrel_mesh::library::PROCEDURAL_NAME => {
+            Some(hierrel_mesh::shape_variants())
+        }
+        _ => None,
+    }
+}
+
+/// Gives each object a variant of its class (model id and feature), drawn from a
+/// stream seeded by `seed`.
+fn retrieve_features(objects: &mut [SceneObject], variants: &hierrel_data::synth::ShapeVariants, seed: u64) {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0xFEA7_0000_0000_0000);
+    for o in objects {
+        if let Some(models) = variants.by_class.get(&o.class).filter(|m| !m.is_empty()) {
+            let (id, f) = &models[rng.gen_range(0..models.len())];
+            o.model_id = Some(id.clone());
+            o.feature = *f;
+        }
+    }
+}
+
 /// `task` with its given objects in [`canonical_order`], and that order (slot `j`
 /// holds given object `order[j]`).
 fn canonical_task(task: &Task) -> (Task, Vec<usize>) {
@@ -241,7 +285,9 @@ pub fn generate_reported(
     // Given objects go into the first slots in the canonical order the model learnt
     // (largest first); the rooms list them back in the order they were given.
     let (task, given_order) = canonical_task(&req.task);
-    let known = known_rows(model, &task)?;
+    let known = with_fixed_features(model, known_rows(model, &task)?);
+    // Models that leave the feature out of the diffusion retrieve it by class.
+    let variants = (!model.card.model.diffuse_features).then(|| feature_variants(&model.card.feature_source)).flatten();
     let sampler: Box<dyn Sampler> = match req.sampler {
         SamplerChoice::Ddpm => Box::new(Ddpm),
         SamplerChoice::Ddim { steps, eta } => Box::new(Ddim { steps, eta }),
@@ -321,6 +367,9 @@ pub fn generate_reported(
                 Task::Unconditional => {}
             }
             restore_given_order(&mut objects, &given_order);
+            if let Some(v) = &variants {
+                retrieve_features(&mut objects[given_order.len()..], v, req.seed.wrapping_add((start + i) as u64));
+            }
             let k = start + i;
             let has_floor = !req.floors.is_empty();
             let doors = if req.doors.is_empty() { Vec::new() } else { req.doors[k % req.doors.len()].clone() };

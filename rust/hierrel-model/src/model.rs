@@ -86,6 +86,16 @@ pub struct ModelConfig {
     /// Diffusion steps of the linear schedule (1e-4 → 0.02).
     #[serde(default = "default_steps")]
     pub diffusion_steps: usize,
+    /// Diffuse the 32-d shape feature with the layout (DiffuScene). `false`: the
+    /// feature part is left out of the diffusion (held at zero, outside the loss) and
+    /// each generated object's feature is retrieved afterwards by class (ATISS's way;
+    /// see [`crate::generate`]).
+    #[serde(default = "default_true")]
+    pub diffuse_features: bool,
+}
+
+fn default_true() -> bool {
+    true
 }
 
 fn default_preset() -> String {
@@ -104,6 +114,7 @@ impl Default for ModelConfig {
             prediction: Prediction::Epsilon,
             floor_conditioned: false,
             diffusion_steps: 1000,
+            diffuse_features: true,
         }
     }
 }

@@ -596,6 +596,11 @@ impl Trainer {
         let t: Vec<i64> = (0..p.batch).map(|_| rng.gen_range(0..steps)).collect();
         let t = Tensor::from_slice(&t).to_device(device);
         let b = self.data.batch(&idx, device);
+        let fr = self.model.layout.feature_range();
+        if !self.model.card.model.diffuse_features {
+            // The feature part is no data: zeros, noised like the rest, outside the loss.
+            let _ = b.x.narrow(-1, fr.start as i64, fr.len() as i64).zero_();
+        }
         let noise = NoiseSource::new(rng.gen()).randn(&b.x.size(), device);
         let xt = self.model.schedule.add_noise(&b.x, &noise, &t);
         let floor = (!self.floors.is_empty())
@@ -615,13 +620,13 @@ impl Trainer {
         let out = self.model.forward_at(&xt, &t, floor.as_ref(), first_estimate.as_ref());
         let target = self.model.schedule.target(&b.x, &noise, &t, pred);
         let sq = (&out - &target).square();
-        let diffusion = match p.diffusion_loss {
-            DiffusionLoss::Flat => sq.mean(Kind::Float),
-            DiffusionLoss::PerPart => {
-                let lay = &self.model.layout;
-                let part = |r: std::ops::Range<usize>| sq.narrow(-1, r.start as i64, r.len() as i64).mean(Kind::Float);
-                part(0..8) + part(lay.class_range()) + part(lay.feature_range())
-            }
+        let part = |r: std::ops::Range<usize>| sq.narrow(-1, r.start as i64, r.len() as i64).mean(Kind::Float);
+        let diffuse_features = self.model.card.model.diffuse_features;
+        let diffusion = match (p.diffusion_loss, diffuse_features) {
+            (DiffusionLoss::Flat, true) => sq.mean(Kind::Float),
+            (DiffusionLoss::Flat, false) => part(0..fr.start),
+            (DiffusionLoss::PerPart, true) => part(0..8) + part(self.model.layout.class_range()) + part(fr),
+            (DiffusionLoss::PerPart, false) => part(0..8) + part(self.model.layout.class_range()),
         };
         // A fresh tensor: tch's `+=` is in place, and a shallow clone would alter `diffusion`.
         let mut loss = &diffusion * 1.0;

@@ -444,3 +444,33 @@ fn warm_starts_warm_the_learning_rate_up() {
     Trainer::open(&set, &d.join("set"), false, Device::Cpu).expect("open").run(|_| {}).expect("run");
     assert_eq!(lr_of(&d.join("set")), vec![0.5e-3, 1e-3, 1e-3]);
 }
+
+#[test]
+fn features_left_out_of_the_diffusion_are_retrieved_by_class_and_x0_prediction_trains() {
+    let d = tmp("nofeat");
+    let text = tiny("nf", 3, false, "")
+        .replace("diffusion_steps = 50", "diffusion_steps = 50\ndiffuse_features = false\nprediction = \"x0\"");
+    let cfg = write(&d, "nf.toml", &text);
+    let mut t = Trainer::open(&cfg, &d.join("nf"), false, Device::Cpu).expect("open");
+    t.run(|r| assert!(r.diffusion.is_finite() && r.diffusion > 0.0)).expect("run");
+    let m = LayoutModel::load(&d.join("nf"), Device::Cpu).expect("load");
+    assert!(!m.card.model.diffuse_features);
+    let req = Request { count: 4, seed: 5, sampler: SamplerChoice::Ddim { steps: 6, eta: 1.0 }, ..Default::default() };
+    let rooms = generate(&m, &req, |_, _| {}).expect("generate");
+    let variants = hierrel_mesh::shape_variants();
+    let mut n = 0;
+    for s in &rooms {
+        for o in &s.objects {
+            let of_class = &variants.by_class[&o.class];
+            let id = o.model_id.as_ref().expect("a retrieved variant");
+            assert!(of_class.iter().any(|(v, f)| v == id && *f == o.feature), "{}: {id}", o.class);
+            n += 1;
+        }
+    }
+    assert!(n > 0);
+    // Completion keeps the given objects' own features.
+    let given = given_room();
+    let c = generate(&m, &Request { task: Task::Complete(given.objects[..2].to_vec()), ..req }, |_, _| {})
+        .expect("complete");
+    assert_eq!(&c[0].objects[..2], &given.objects[..2]);
+}
