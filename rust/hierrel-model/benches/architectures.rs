@@ -5,11 +5,20 @@
 //! `transformer` and — a few steps only — `paper`.
 //!
 //! `cargo bench -p hierrel-model --bench architectures` (threads: `HIERREL_THREADS`,
-//! default all; `HIERREL_QUICK=1` for batches 32 and 64 only).
+//! default all; `HIERREL_QUICK=1` for batches 32 and 64 only; on the GPU when one is
+//! visible, `HIERREL_CPU=1` for the CPU).
 
 use hierrel_model::train::Trainer;
 use std::time::Instant;
 use tch::Device;
+
+fn device() -> Device {
+    if std::env::var("HIERREL_CPU").is_ok() {
+        Device::Cpu
+    } else {
+        hierrel_model::default_device()
+    }
+}
 
 fn config(preset: &str, batch: usize, threads: usize) -> String {
     let denoiser = match preset {
@@ -65,7 +74,7 @@ fn main() {
             std::fs::write(&cfg, config(preset, batch, threads)).expect("write config");
             let run = dir.join(format!("{preset}-{batch}"));
             let _ = std::fs::remove_dir_all(&run);
-            let mut tr = Trainer::open(&cfg, &run, false, Device::Cpu).expect("open");
+            let mut tr = Trainer::open(&cfg, &run, false, device()).expect("open");
             let params = tr.model.card.parameters;
             for _ in 0..2 {
                 tr.train_step();
@@ -87,6 +96,6 @@ fn main() {
             println!("| {preset} | {params} | {batch} | {:.0} | {sps:.0} | {ratio} |", med * 1e3);
         }
     }
-    println!("threads: {}", tch::get_num_threads());
+    println!("device: {:?}, threads: {}", device(), tch::get_num_threads());
     let _ = std::fs::remove_dir_all(&dir);
 }
