@@ -79,7 +79,7 @@ pub fn export(set: &SceneSet, out: &Path) -> Result<usize, DataError> {
     let train: Vec<&Scene> =
         set.scenes.iter().filter(|s| !matches!(s.split, Some(hierrel_scene::Split::Test))).collect();
     let basis = if train.is_empty() { set.scenes.iter().collect() } else { train };
-    let b = Bounds::from_scenes(basis.iter().copied(), false)
+    let b = Bounds::min_max(basis.iter().copied(), false)
         .ok_or_else(|| DataError::field(out, "scenes", "at least one room with objects"))?;
     let c = room.classes().len();
     for s in &set.scenes {

@@ -32,10 +32,25 @@ pub struct Bounds {
 }
 
 impl Bounds {
-    /// Bounds of `scenes`. Centroid bounds along x and z are symmetric about 0 (rooms
-    /// are centred); with `rotation_augmented`, the x and z ranges are made equal
-    /// (centroids: the largest; sizes: their union), since a 90° turn swaps the axes.
+    /// The model's bounds of `scenes`: [`Bounds::min_max`] with the centroid bounds
+    /// along x and z made symmetric about 0 (rooms are centred), so a quarter turn of
+    /// a room is a quarter turn of its unit numbers; with `rotation_augmented` the x
+    /// and z ranges are also equal (the largest).
     pub fn from_scenes<'a>(scenes: impl IntoIterator<Item = &'a Scene>, rotation_augmented: bool) -> Option<Bounds> {
+        let mut b = Self::min_max(scenes, rotation_augmented)?;
+        let t = &mut b.translations;
+        let m = t[0].abs().max(t[3].abs()).max(t[2].abs()).max(t[5].abs());
+        let (xm, zm) =
+            if rotation_augmented { (m, m) } else { (t[0].abs().max(t[3].abs()), t[2].abs().max(t[5].abs())) };
+        (t[0], t[3], t[2], t[5]) = (-xm, xm, -zm, zm);
+        Some(b)
+    }
+
+    /// Plain per-axis minima and maxima of `scenes` (ATISS's and DiffuScene's
+    /// `bounds_*`, used by the statistics and the ATISS export). With
+    /// `rotation_augmented`, the x and z ranges are their union, since a 90° turn
+    /// swaps the axes.
+    pub fn min_max<'a>(scenes: impl IntoIterator<Item = &'a Scene>, rotation_augmented: bool) -> Option<Bounds> {
         let mut t =
             [f32::INFINITY, f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY];
         let mut s = t;
@@ -60,16 +75,11 @@ impl Bounds {
         if !any {
             return None;
         }
-        // Symmetric about the centre along x and z: 0 is the room centre and the unit
-        // interval holds every quarter turn of every training centroid.
-        let m = t[0].abs().max(t[3].abs()).max(t[2].abs()).max(t[5].abs());
-        let (xm, zm) =
-            if rotation_augmented { (m, m) } else { (t[0].abs().max(t[3].abs()), t[2].abs().max(t[5].abs())) };
-        (t[0], t[3], t[2], t[5]) = (-xm, xm, -zm, zm);
         if rotation_augmented {
-            // A quarter turn swaps the x and z extents.
-            let (lo, hi) = (s[0].min(s[2]), s[3].max(s[5]));
-            (s[0], s[2], s[3], s[5]) = (lo, lo, hi, hi);
+            for b in [&mut t, &mut s] {
+                let (lo, hi) = (b[0].min(b[2]), b[3].max(b[5]));
+                (b[0], b[2], b[3], b[5]) = (lo, lo, hi, hi);
+            }
         }
         Some(Bounds { translations: t, sizes: s, angles: a, features: f })
     }

@@ -184,7 +184,7 @@ pub fn report(scenes: &[Scene], room: RoomType) -> String {
     for (k, v) in &per_room {
         let _ = writeln!(out, "| {k} | {v} |");
     }
-    if let Some(b) = Bounds::from_scenes(scenes, false) {
+    if let Some(b) = Bounds::min_max(scenes, false) {
         let _ = writeln!(
             out,
             "\n## Expected pairwise distances (Table 1 form)\n\nCentroids normalised per axis to [-1, 1] by this set's translation bounds \
@@ -252,7 +252,7 @@ mod tests {
             feature_source: FeatureSource::Zero,
             split: None,
         };
-        let b = Bounds::from_scenes([&s], false).expect("bounds");
+        let b = Bounds::min_max([&s], false).expect("bounds");
         // x spans [-1, 1] m → unit scale; z spans [-1, 1] m → unit scale; y constant.
         let (d, rooms) = pair_distances(std::slice::from_ref(&s), &b);
         let nn = &d[&("nightstand".to_string(), "nightstand".to_string())];

@@ -296,13 +296,14 @@ pub struct GuideStep<'a> {
     pub steps: usize,
     pub t: usize,
     pub t_prev: i64,
-    /// The denoised layout `x̄0` predicted at this step (clamped).
+    /// The denoised layout `x̄0` predicted at this step (clamped), with the known
+    /// values (inpainting) in place.
     pub x0: &'a Tensor,
 }
 
 /// [`sample`] with the previous step's `x̄0` and a guidance hook. `denoise(x_t, t,
-/// x0_prev)` also sees the clamped `x̄0` predicted at the previous step (`None` at the
-/// first), which a floor model reads the floor under. `guide` may return a move `Δ` of the layout (in
+/// x0_prev)` also sees the clamped `x̄0` predicted at the previous step, known values
+/// in place (`None` at the first), which a floor model reads the floor under. `guide` may return a move `Δ` of the layout (in
 /// `x0` units, the sample's shape); the step's result `x_{t−1}` is then moved by
 /// `√ᾱ_{t−1}·Δ`, i.e. its layout part by `Δ` (for DDIM exactly the sample it would
 /// have drawn from `x̄0 + Δ`). A hook that returns `None` leaves the step bit for bit
@@ -334,11 +335,17 @@ pub fn sample_guided(
         let eps = schedule.eps_from(&x, &out, &tt, spec.prediction);
         let noise = rng.randn(device);
         x = sampler.step(schedule, &Step { t, t_prev, x_t: &x, x0: &x0, eps: &eps, noise: &noise });
-        if let Some(delta) = guide(&GuideStep { index: k, steps: ts.len(), t, t_prev, x0: &x0 }) {
+        // What the hooks see: the estimate with the known values in place (a kept
+        // object is where it was given, not where the network guesses it).
+        let seen = match &spec.known {
+            Some(kn) => &x0 * (1.0 - kn.mask) + kn.values * kn.mask,
+            None => x0,
+        };
+        if let Some(delta) = guide(&GuideStep { index: k, steps: ts.len(), t, t_prev, x0: &seen }) {
             x = &x + delta.to_kind(x.kind()) * schedule.alpha_bar(t_prev).sqrt();
         }
         progress(k + 1, ts.len());
-        x0_prev = Some(x0);
+        x0_prev = Some(seen);
     }
     if let Some(kn) = &spec.known {
         x = &x * (1.0 - kn.mask) + kn.values * kn.mask;

@@ -165,7 +165,7 @@ fn with_fixed_features(model: &LayoutModel, known: Option<KnownRows>) -> Option<
 /// The shape variants features are retrieved from, for rooms whose features came
 /// from the procedural mesh library (the synthetic data draws each object's variant
 /// uniformly from its class's, so retrieval draws it so too). Other sources: `None`
-/// (features stay zero; export retrieves meshes by size).
+/// (the generated objects' features are set to zero; export retrieves meshes by size).
 fn feature_variants(source: &FeatureSource) -> Option<hierrel_data::synth::ShapeVariants> {
     match source {
         FeatureSource::MeshLibrary { library } if library == hierrel_mesh::library::PROCEDURAL_NAME => {
@@ -367,8 +367,12 @@ pub fn generate_reported(
                 Task::Unconditional => {}
             }
             restore_given_order(&mut objects, &given_order);
-            if let Some(v) = &variants {
-                retrieve_features(&mut objects[given_order.len()..], v, req.seed.wrapping_add((start + i) as u64));
+            if !model.card.model.diffuse_features {
+                let generated = &mut objects[given_order.len()..];
+                match &variants {
+                    Some(v) => retrieve_features(generated, v, req.seed.wrapping_add((start + i) as u64)),
+                    None => generated.iter_mut().for_each(|o| o.feature = [0.0; hierrel_scene::FEATURE_DIM]),
+                }
             }
             let k = start + i;
             let has_floor = !req.floors.is_empty();

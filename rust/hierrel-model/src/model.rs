@@ -408,10 +408,22 @@ impl LayoutModel {
     /// Copies every tensor of `src` whose name and shape match into this model
     /// (warm start); returns how many were copied. The bounds must be equal.
     pub fn copy_matching(&mut self, src: &LayoutModel) -> Result<usize, String> {
-        if src.card.room_type != self.card.room_type || src.card.bounds != self.card.bounds {
+        if src.encoding() != self.encoding() {
             return Err(format!(
-                "train.init_from: model '{}' was trained on other data (room type or normalisation bounds differ)",
-                src.card.name
+                "train.init_from: model '{}' is model version {} and this run builds version {}: their numbers differ (class code, clamp, attention), so its weights do not carry over; train the source again with this build or start from scratch",
+                src.card.name, src.card.version, self.card.version
+            ));
+        }
+        if src.card.room_type != self.card.room_type {
+            return Err(format!(
+                "train.init_from: model '{}' is a {} model, this run trains {}",
+                src.card.name, src.card.room_type, self.card.room_type
+            ));
+        }
+        if src.card.bounds != self.card.bounds {
+            return Err(format!(
+                "train.init_from: model '{}' was trained on other data: its normalisation bounds differ from this run's ({:?} vs {:?})",
+                src.card.name, src.card.bounds.translations, self.card.bounds.translations
             ));
         }
         let theirs = src.vs.variables();

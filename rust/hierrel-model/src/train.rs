@@ -492,6 +492,16 @@ impl Trainer {
         let triplets: Vec<RoomTriplets> = scenes.iter().map(|s| extract(s, &cfg.triplets)).collect();
         let (mut model, step) = if has_ckpt {
             let m = LayoutModel::load(&ckpt, device)?;
+            if m.card.version < crate::model::MODEL_VERSION {
+                return Err(ModelError::file(
+                    &ckpt.join(CARD_FILE),
+                    format!(
+                        "field 'version': this checkpoint was written by an older build (model version {}); this build's training differs (version {}: ±1 classes, symmetric bounds, canonical slot order, per-part loss), so it cannot continue it: start a new run folder",
+                        m.card.version,
+                        crate::model::MODEL_VERSION
+                    ),
+                ));
+            }
             let stored: TrainConfig = toml::from_str(&m.card.training)
                 .map_err(|e| ModelError::file(&ckpt.join(CARD_FILE), format!("field 'training': {e}")))?;
             let comparable =
@@ -551,8 +561,9 @@ impl Trainer {
         if has_ckpt {
             adam.load(&ckpt.join(OPTIMIZER_FILE))?;
             let raw = ckpt.join(TRAINING_WEIGHTS_FILE);
-            // A checkpoint written without an EMA holds the training weights only.
-            if !ema.is_empty() && raw.is_file() {
+            // The exact training weights, where the model file holds the EMA or a
+            // compact (float16) copy; a plain checkpoint without an EMA has only them.
+            if raw.is_file() {
                 adam.load_params(&raw)?;
             }
         }
@@ -743,8 +754,9 @@ impl Trainer {
         }
         let compact = self.cfg.train.compact_checkpoints;
         self.save_sampling_model(&new, compact)?;
-        if !self.ema.is_empty() {
-            // The model file holds the EMA; the training weights go beside it (float32).
+        if !self.ema.is_empty() || compact {
+            // The model file holds the EMA or float16 weights; the training weights go
+            // beside it (float32).
             let named: Vec<(String, Tensor)> = self
                 .adam
                 .names

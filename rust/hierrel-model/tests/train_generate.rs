@@ -474,3 +474,26 @@ fn features_left_out_of_the_diffusion_are_retrieved_by_class_and_x0_prediction_t
         .expect("complete");
     assert_eq!(&c[0].objects[..2], &given.objects[..2]);
 }
+
+#[test]
+fn older_models_are_refused_for_warm_starts_and_resumes_and_compact_keeps_exact_weights() {
+    let d = tmp("older");
+    // Compact checkpoints keep the float32 training weights even without an EMA.
+    let compact = tiny("c", 2, false, "").replace("ema_decay = 0.9", "ema_decay = 0.0\ncompact_checkpoints = true");
+    let cfg = write(&d, "c.toml", &compact);
+    let mut t = Trainer::open(&cfg, &d.join("c"), false, Device::Cpu).expect("open");
+    t.run(|_| {}).expect("run");
+    assert!(d.join("c/checkpoint/training_weights.safetensors").is_file());
+    let resumed = Trainer::open(&cfg, &d.join("c"), true, Device::Cpu).expect("resume");
+    assert_eq!(weights(&resumed.model), weights(&t.model));
+    // The same checkpoint as if written by a version-2 build: no resume, no warm start.
+    let card = d.join("c/checkpoint/model.json");
+    let text = std::fs::read_to_string(&card).expect("card");
+    std::fs::write(&card, text.replace("\"version\": 3", "\"version\": 2")).expect("write");
+    let e = Trainer::open(&cfg, &d.join("c"), true, Device::Cpu).err().expect("refused");
+    assert!(e.to_string().contains("older build") && e.to_string().contains("model.json"), "{e}");
+    let warm = tiny("w", 2, false, "").replace("threads = 1", "threads = 1\ninit_from = \"c\"");
+    let wcfg = write(&d, "w.toml", &warm);
+    let e = Trainer::open(&wcfg, &d.join("w"), false, Device::Cpu).err().expect("refused");
+    assert!(e.to_string().contains("version 2") && e.to_string().contains("init_from"), "{e}");
+}
