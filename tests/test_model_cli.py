@@ -227,3 +227,31 @@ def test_ablation_configs_are_valid():
     for cfg in sorted((ROOT / "examples" / "configs").glob("*.toml")):
         r = subprocess.run([str(BIN), "train", "--config", str(cfg), "--check"], capture_output=True, text=True)
         assert r.returncode == 0 and ": ok (" in r.stdout, r.stderr
+
+
+def test_study_snapshots_and_curves(hierrel, bedrooms, tmp_path):
+    # Every study configuration is one the trainer accepts.
+    for cfg in sorted((ROOT / "examples" / "study").glob("*.toml")):
+        r = subprocess.run([str(BIN), "train", "--config", str(cfg), "--check"], capture_output=True, text=True)
+        assert r.returncode == 0 and ": ok (" in r.stdout, (cfg, r.stderr)
+    # A tiny run keeps snapshots; each is scored; `model curves` plots and tabulates them.
+    cfg = config(tmp_path, bedrooms, name="st", steps=6, every=3)
+    cfg.write_text(cfg.read_text().replace("ema_decay = 0.99", "ema_decay = 0.99\nsnapshots = [2, 6]"))
+    run = tmp_path / "st"
+    hierrel("train", "--config", cfg, "--out", run)
+    for step in (2, 6):
+        snap = run / "snapshots" / f"step-{step:07d}"
+        assert json.loads((snap / "model.json").read_text())["step"] == step
+        rooms = tmp_path / f"rooms{step}"
+        hierrel("generate", "--model", snap, "--count", "3", "--steps", "5", "--guidance", "none", "--no-render",
+                "--out", rooms)
+        hierrel("eval", "--generated", rooms, "--reference", bedrooms, "--reference-split", "all",
+                "--geometric-only", "--out", run / "eval" / f"step-{step:07d}" / "s1")
+    out = tmp_path / "curves"
+    r = hierrel("model", "curves", run, "--out", out)
+    table = (out / "curves.md").read_text()
+    assert "| st | 1 | 2 |" in table and "| st | 1 | 6 |" in table, table
+    assert (out / "Col_obj_vs_hours.png").exists() and (out / "D_obj_vs_samples.png").exists()
+    assert not (out / "FID_vs_hours.png").exists()  # geometric-only: no image metrics to plot
+    bad = hierrel("model", "curves", tmp_path / "nowhere", "--out", out, check=False)
+    assert bad.returncode == 1 and "nowhere" in bad.stderr and "config.toml" in bad.stderr, bad.stderr

@@ -138,7 +138,7 @@ pub fn curves(runs: &[PathBuf], out: &Path) -> Result<()> {
     ];
     for (metric, get, _) in METRICS {
         for (axis, label, x) in axes {
-            let series = all
+            let series: Vec<Series> = all
                 .iter()
                 .enumerate()
                 .map(|(k, (run, _, pts))| Series {
@@ -153,6 +153,9 @@ pub fn curves(runs: &[PathBuf], out: &Path) -> Result<()> {
                         .collect(),
                 })
                 .collect();
+            if series.iter().all(|s: &Series| s.points.is_empty()) {
+                continue; // e.g. image metrics of geometric-only evaluations
+            }
             let plot = LinePlot {
                 title: format!("{metric} (raw sampling, mean over seeds)"),
                 x_label: label.into(),
