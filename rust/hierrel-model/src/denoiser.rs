@@ -239,15 +239,17 @@ pub struct Context {
 /// The denoising network `ε_φ(x_t, t)` over `[B, slots, dim]`: a UNet-1D or a
 /// transformer.
 pub enum Denoiser {
-    Unet(Unet1d),
-    Transformer(crate::transformer::SetTransformer),
+    Unet(Box<Unet1d>),
+    Transformer(Box<crate::transformer::SetTransformer>),
 }
 
 impl Denoiser {
     pub fn new(p: &nn::Path, layout: SlotLayout, cfg: &DenoiserConfig) -> Self {
         match cfg.kind {
-            DenoiserKind::Unet => Denoiser::Unet(Unet1d::new(p, layout, cfg)),
-            DenoiserKind::Transformer => Denoiser::Transformer(crate::transformer::SetTransformer::new(p, layout, cfg)),
+            DenoiserKind::Unet => Denoiser::Unet(Box::new(Unet1d::new(p, layout, cfg))),
+            DenoiserKind::Transformer => {
+                Denoiser::Transformer(Box::new(crate::transformer::SetTransformer::new(p, layout, cfg)))
+            }
         }
     }
 
