@@ -428,6 +428,17 @@ pub fn settle(scene: &mut Scene, fixed: &[bool], opts: &SettleOptions) -> Settle
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// settle.json is read back by `hierrel eval`: its numbers must come back to
+    /// the last bit (serde_json's `float_roundtrip`; without it this value came back
+    /// one unit in the last place off).
+    #[test]
+    fn the_summary_round_trips_exactly() {
+        let s = SettleSummary { mean_moved_m: 0.1 + 0.2, max_moved_m: 2.1512762026663554, unresolved_rooms: 1 };
+        let back: SettleSummary =
+            serde_json::from_str(&serde_json::to_string_pretty(&s).expect("json")).expect("parse");
+        assert_eq!(back, s);
+    }
     use crate::classes::RoomType;
     use crate::metrics::{collisions, out_of_floor};
     use crate::scene::{Door, FeatureSource, FloorPlan};
