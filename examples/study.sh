@@ -5,7 +5,8 @@
 #   examples/study.sh train NAME...   train (resumes out/study/NAME, or the committed
 #                                     runs/NAME state on a fresh clone)
 #   examples/study.sh eval NAME...    score the snapshots not yet scored
-#   examples/study.sh save NAME...    copy the resumable state into runs/NAME (commit it)
+#   examples/study.sh save NAME...    copy the resumable state into runs/NAME (commit it:
+#                                     the compact checkpoint, ~15-20 MB, replaces the last)
 #   examples/study.sh curves NAME...  plots and table into docs/study/
 # Seeds from $SEEDS (default "1"), rooms from $STUDY_COUNT (default 1000).
 source "$(dirname "${BASH_SOURCE[0]}")/paper_common.sh"
@@ -21,6 +22,7 @@ for name in "${names[@]}"; do
     train)
       if [ ! -f "$run/checkpoint/model.json" ] && [ -f "runs/$name/checkpoint/model.json" ]; then
         mkdir -p "$run" && cp -r "runs/$name/." "$run/"
+        gunzip -f "$run/log.jsonl.gz"
       fi
       resume=(); [ -f "$run/checkpoint/model.json" ] && resume=(--resume)
       "$bin" train --config "$cfg" --out "$run" "${resume[@]}"
@@ -44,7 +46,8 @@ for name in "${names[@]}"; do
     save)
       dest=runs/$name
       rm -rf "$dest.new" && mkdir -p "$dest.new/eval"
-      cp -r "$run/checkpoint" "$run/config.toml" "$run/log.jsonl" "$dest.new/"
+      cp -r "$run/checkpoint" "$run/config.toml" "$dest.new/"
+      gzip -c "$run/log.jsonl" > "$dest.new/log.jsonl.gz"
       [ -f "$run/loss.png" ] && cp "$run/loss.png" "$dest.new/"
       (cd "$run" && find eval -name metrics.json 2>/dev/null) | while read -r m; do
         mkdir -p "$dest.new/$(dirname "$m")" && cp "$run/$m" "$dest.new/$m"
