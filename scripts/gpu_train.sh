@@ -37,8 +37,10 @@ print(f"first {len(a)} steps, CPU vs GPU loss: largest relative difference {wors
 sys.exit(0 if worst < 1e-3 else 1)
 PY
 # 2. Step times.
-if [ -x target/release/deps/architectures ] || cargo --version > /dev/null 2>&1; then
-  HIERREL_QUICK=1 cargo bench -p hierrel-model --bench architectures 2>/dev/null || echo "(bench not built here)"
+if command -v cargo > /dev/null; then
+  HIERREL_QUICK=1 cargo bench -p hierrel-model --bench architectures
+else
+  echo "(no cargo here: step times skipped)"
 fi
 # 3. Train and pack.
 resume=(); [ -f "$run/checkpoint/model.json" ] && resume=(--resume)

@@ -258,7 +258,8 @@ pub fn canonical_order(objects: &[SceneObject]) -> Vec<usize> {
 /// `scene` with its objects in [`canonical_order`].
 pub fn canonicalize(scene: &mut Scene) {
     let order = canonical_order(&scene.objects);
-    scene.objects = order.iter().map(|&i| scene.objects[i].clone()).collect();
+    let mut objects: Vec<Option<SceneObject>> = std::mem::take(&mut scene.objects).into_iter().map(Some).collect();
+    scene.objects = order.iter().filter_map(|&i| objects[i].take()).collect();
 }
 
 /// Rotates a whole room by `quarter_turns` × 90° about the up axis (objects, floor

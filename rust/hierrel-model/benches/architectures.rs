@@ -21,20 +21,19 @@ fn device() -> Device {
 }
 
 fn config(preset: &str, batch: usize, threads: usize) -> String {
-    let denoiser = match preset {
-        // The version-2 network, by hand (the preset name means version 3's).
-        "small_v2" => "[model.denoiser]\npart_dim = 64\nbase = 104\nmults = [1, 2]\nblocks = 1\nheads = 4\nembed = 64\ngroups = 8\nfull_attention = false\n".to_string(),
-        p => format!("preset = \"{p}\"\n"),
+    // The `[model]` lines: a preset, or the version-2 network by hand (the preset
+    // name `small` means version 3's).
+    let model = match preset {
+        "small_v2" => "[model.denoiser]\npart_dim = 64\nbase = 104\nmults = [1, 2]\nblocks = 1\nheads = 4\nembed = 64\ngroups = 8\nfull_attention = false".to_string(),
+        p => format!("preset = \"{p}\""),
     };
-    let (model_preset, table) =
-        if denoiser.starts_with('[') { (String::new(), denoiser) } else { (denoiser, String::new()) };
     format!(
         r#"name = "bench-{preset}"
 [data]
 room = "bedroom"
 synth_count = 400
 [model]
-{model_preset}{table}
+{model}
 [train]
 steps = 1000000
 batch = {batch}

@@ -480,20 +480,31 @@ mod tests {
     use hierrel_relations::{extract, TripletConfig};
     use hierrel_scene::{RoomType, Scene};
 
+    /// Synthetic living rooms encoded (with their quarter turns when `rotations`) and
+    /// their extracted triplets.
+    fn living_rooms(
+        count: usize,
+        seed: u64,
+        rotations: bool,
+    ) -> (Vec<Scene>, Bounds, TensorDataset, Vec<RoomTriplets>) {
+        let table = shipped_extent_table().expect("table");
+        let set = synthesize(&SynthConfig { room: RoomType::LivingRoom, count, seed, test_fraction: 0.0 }, &table)
+            .expect("synth");
+        let scenes: Vec<&Scene> = set.scenes.iter().collect();
+        let bounds = Bounds::from_scenes(scenes.iter().copied(), rotations).expect("bounds");
+        let lay = SlotLayout::new(RoomType::LivingRoom);
+        let ds = TensorDataset::from_scenes(&scenes, lay, bounds.clone(), rotations).expect("encode");
+        let rts: Vec<RoomTriplets> = set.scenes.iter().map(|s| extract(s, &TripletConfig::default())).collect();
+        (set.scenes, bounds, ds, rts)
+    }
+
     /// Under the 90° augmentation, the triangles rebuilt from a turned room's tensor
     /// with the triplets extracted from the unturned room are the extracted triangles
     /// turned: region corners included (their labels move round with the turns).
     #[test]
     fn rebuilt_triangles_follow_the_quarter_turns() {
-        let table = shipped_extent_table().expect("table");
-        let set =
-            synthesize(&SynthConfig { room: RoomType::LivingRoom, count: 4, seed: 3, test_fraction: 0.0 }, &table)
-                .expect("synth");
-        let scenes: Vec<&Scene> = set.scenes.iter().collect();
-        let bounds = Bounds::from_scenes(scenes.iter().copied(), true).expect("bounds");
-        let lay = SlotLayout::new(RoomType::LivingRoom);
-        let ds = TensorDataset::from_scenes(&scenes, lay, bounds.clone(), true).expect("encode");
-        let rts: Vec<RoomTriplets> = set.scenes.iter().map(|s| extract(s, &TripletConfig::default())).collect();
+        let (scenes, bounds, ds, rts) = living_rooms(4, 3, true);
+        let lay = ds.layout;
         let entries: Vec<usize> = (0..ds.len()).collect();
         let refs: Vec<&RoomTriplets> = entries.iter().map(|e| &rts[e / 4]).collect();
         let turns: Vec<u8> = entries.iter().map(|e| (e % 4) as u8).collect();
@@ -505,7 +516,7 @@ mod tests {
             let got: Vec<f64> = Vec::<f64>::try_from(batch.triangles(&bank, kind).reshape([-1])).expect("values");
             let mut expect = Vec::new();
             for e in &entries {
-                let (rt, s, k) = (&rts[e / 4], &set.scenes[e / 4], (e % 4) as i32);
+                let (rt, s, k) = (&rts[e / 4], &scenes[e / 4], (e % 4) as i32);
                 let l = Layout::from_scene(s);
                 let phi = k as f64 * std::f64::consts::FRAC_PI_2;
                 let (sn, c) = (phi.sin().round(), phi.cos().round());
@@ -525,15 +536,8 @@ mod tests {
 
     #[test]
     fn rebuilt_triangles_match_the_extraction() {
-        let table = shipped_extent_table().expect("table");
-        let set =
-            synthesize(&SynthConfig { room: RoomType::LivingRoom, count: 6, seed: 2, test_fraction: 0.0 }, &table)
-                .expect("synth");
-        let scenes: Vec<&Scene> = set.scenes.iter().collect();
-        let bounds = Bounds::from_scenes(scenes.iter().copied(), false).expect("bounds");
-        let lay = SlotLayout::new(RoomType::LivingRoom);
-        let ds = TensorDataset::from_scenes(&scenes, lay, bounds.clone(), false).expect("encode");
-        let rts: Vec<RoomTriplets> = set.scenes.iter().map(|s| extract(s, &TripletConfig::default())).collect();
+        let (scenes, bounds, ds, rts) = living_rooms(6, 2, false);
+        let lay = ds.layout;
         let refs: Vec<&RoomTriplets> = rts.iter().collect();
         let batch = TripletBatch::new(&refs, &[0; 6], lay.slots, Device::Cpu);
         let x = ds.batch(&[0, 1, 2, 3, 4, 5], Device::Cpu).x.to_kind(Kind::Double);
@@ -542,7 +546,7 @@ mod tests {
             let tri = batch.triangles(&bank, kind);
             let expect: Vec<f64> = rts
                 .iter()
-                .zip(&set.scenes)
+                .zip(&scenes)
                 .flat_map(|(rt, s)| {
                     let l = Layout::from_scene(s);
                     rt.of_kind(kind)
