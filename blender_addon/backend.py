@@ -18,6 +18,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional
 
+from .names import file_stem
+
 # The settle step's report beside the generated rooms (hierrel_scene::io::SETTLE_REPORT_FILE).
 SETTLE_REPORT = "settle.json"
 
@@ -213,7 +215,7 @@ class Job:
             if f.name == SETTLE_REPORT:
                 continue
             doc = json.loads(f.read_text())
-            out.append((doc, self.glb / f"{doc['id']}.glb"))
+            out.append((doc, self.glb / f"{file_stem(doc['id'])}.glb"))
         return out
 
     def settle_report(self) -> Optional[dict]:

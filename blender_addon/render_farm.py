@@ -21,6 +21,7 @@ summary at the end; the exit code is 1 when any scene failed.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import math
 import sys
@@ -31,6 +32,11 @@ import bpy
 
 HERE = Path(__file__).resolve().parent
 PALETTE = json.loads((HERE / "class_colors.json").read_text())["colors"]
+# names.py beside this script: room ids to file names, the engine's rule.
+_spec = importlib.util.spec_from_file_location("hierrel_names", HERE / "names.py")
+_names = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(_names)
+file_stem = _names.file_stem
 
 
 def srgb_to_linear(c: float) -> float:
@@ -220,7 +226,8 @@ def main(argv) -> int:
     done = skipped = failed = 0
     t0 = time.time()
     for k, room in enumerate(mine, 1):
-        outs = {v: a.out / v / f"{room['id']}.png" for v in a.views}
+        stem = file_stem(room["id"])
+        outs = {v: a.out / v / f"{stem}.png" for v in a.views}
         if all(p.exists() for p in outs.values()):
             skipped += 1
             print(f"[{k}/{len(mine)}] {room['id']}: done before, skipped", flush=True)
@@ -230,7 +237,7 @@ def main(argv) -> int:
             if "fid" in outs:
                 render_fid(room, outs["fid"])
             if "view" in outs:
-                glb = a.glb / f"{room['id']}.glb" if a.glb else None
+                glb = a.glb / f"{stem}.glb" if a.glb else None
                 render_view(room, outs["view"], a.engine, a.samples, glb)
             done += 1
             print(f"[{k}/{len(mine)}] {room['id']}: {time.time() - ts:.2f} s", flush=True)

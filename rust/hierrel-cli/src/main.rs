@@ -1,6 +1,6 @@
 //! The `hierrel` command line.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use clap::{Parser, Subcommand};
 use hierrel_data::{future, synth};
 use hierrel_scene::io as sio;
@@ -543,13 +543,15 @@ fn run(cli: Cli) -> Result<()> {
                     None => bail!("{}: --index {index}: expected a room index below {}", scene.display(), scenes.len()),
                 }
             };
+            let stems = sio::file_stems(chosen.iter().map(|s| s.id.as_str()))
+                .map_err(|e| anyhow!("{}: {e}", scene.display()))?;
             let pb = progress(chosen.len(), "export");
-            for s in &chosen {
+            for (s, stem) in chosen.iter().zip(&stems) {
                 let (bytes, report) = hierrel_mesh::export::export_glb(s, &lib, retrieval);
                 for w in &report.warnings {
                     pb.suspend(|| eprintln!("warning: {}: {w}", s.id));
                 }
-                let path = if all { out.join(format!("{}.glb", s.id)) } else { out.clone() };
+                let path = if all { out.join(format!("{stem}.glb")) } else { out.clone() };
                 sio::atomic_write(&path, &bytes)?;
                 pb.inc(1);
                 if !all {
@@ -583,11 +585,13 @@ fn run(cli: Cli) -> Result<()> {
                 save_png(&draw(&scenes[0])?, &out)?;
                 println!("1 render -> {}", out.display());
             } else {
+                let stems = sio::file_stems(scenes.iter().map(|s| s.id.as_str()))
+                    .map_err(|e| anyhow!("{}: {e}", input.display()))?;
                 let pb = progress(scenes.len(), "render");
                 let mut kept = Vec::new();
-                for s in &scenes {
+                for (s, stem) in scenes.iter().zip(&stems) {
                     let img = draw(s)?;
-                    save_png(&img, &out.join(format!("{}.png", s.id)))?;
+                    save_png(&img, &out.join(format!("{stem}.png")))?;
                     if sheet.is_some() {
                         kept.push(img);
                     }

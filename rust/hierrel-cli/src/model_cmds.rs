@@ -1,6 +1,6 @@
 //! `hierrel train`, `hierrel generate` and `hierrel model`.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use clap::{Args, Subcommand};
 use hierrel_model::generate::{generate_reported, Request, SamplerChoice, Task};
 use hierrel_model::guidance::{GuidanceConfig, GuidanceMode};
@@ -320,12 +320,13 @@ pub fn generate_cmd(a: GenerateArgs) -> Result<()> {
         );
     }
     let mut views = Vec::new();
-    for s in &scenes {
-        sio::save_scene(&a.out.join(format!("{}.json", s.id)), s)?;
+    let stems = sio::file_stems(scenes.iter().map(|s| s.id.as_str())).map_err(|e| anyhow!("generate: {e}"))?;
+    for (s, stem) in scenes.iter().zip(&stems) {
+        sio::save_scene(&a.out.join(format!("{stem}.json")), s)?;
         if !a.no_render {
             let img =
                 render::render_view(s, &ViewOptions { size: 420, title: Some(s.id.clone()), ..Default::default() });
-            crate::save_png(&img, &a.out.join(format!("{}.png", s.id)))?;
+            crate::save_png(&img, &a.out.join(format!("{stem}.png")))?;
             views.push(img);
         }
     }

@@ -35,10 +35,6 @@ pub fn room_layout_mask(scene: &Scene, size: u32) -> Vec<u8> {
     img.pixels().map(|p| p.0[0]).collect()
 }
 
-fn folder_name(id: &str) -> String {
-    id.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect()
-}
-
 /// Writes `dataset_stats.txt` for `scenes` with the given bounds.
 pub fn stats_json(room: RoomType, scenes: &[&Scene], b: &Bounds) -> serde_json::Value {
     let classes = room.classes();
@@ -82,7 +78,11 @@ pub fn export(set: &SceneSet, out: &Path) -> Result<usize, DataError> {
     let b = Bounds::min_max(basis.iter().copied(), false)
         .ok_or_else(|| DataError::field(out, "scenes", "at least one room with objects"))?;
     let c = room.classes().len();
-    for s in &set.scenes {
+    // One folder per room, named by the id's safe file stem (the id itself is in
+    // scene_id); two rooms that would share a folder are refused before any is written.
+    let folders = hierrel_scene::io::file_stems(set.scenes.iter().map(|s| s.id.as_str()))
+        .map_err(|e| DataError::field(out, "scenes", &format!("rooms with their own ids ({e})")))?;
+    for (s, folder) in set.scenes.iter().zip(&folders) {
         let n = s.objects.len();
         let mut a: BTreeMap<String, NpyArray> = BTreeMap::new();
         a.insert("uids".into(), NpyArray::strings((0..n).map(|i| format!("{}-{i}", s.id)).collect()));
@@ -122,7 +122,7 @@ pub fn export(set: &SceneSet, out: &Path) -> Result<usize, DataError> {
         a.insert("sizes".into(), NpyArray::f32(vec![n, 3], s.objects.iter().flat_map(|o| o.size).collect()));
         a.insert("angles".into(), NpyArray::f32(vec![n, 1], s.objects.iter().map(|o| o.yaw).collect()));
         a.insert("objfeats_32".into(), NpyArray::f32(vec![n, 32], s.objects.iter().flat_map(|o| o.feature).collect()));
-        write_npz(&out.join(folder_name(&s.id)).join(BOXES_FILE), &a)?;
+        write_npz(&out.join(folder).join(BOXES_FILE), &a)?;
     }
     let stats = stats_json(room, &basis, &b);
     hierrel_scene::io::atomic_write(
@@ -302,7 +302,7 @@ mod tests {
         assert_eq!(stats["class_labels"].as_array().expect("labels").len(), 26);
         assert_eq!(stats["bounds_translations"].as_array().expect("b").len(), 6);
         // Corrupt one room: it is reported, the others load.
-        let bad = dir.join(folder_name(&set.scenes[2].id)).join(BOXES_FILE);
+        let bad = dir.join(hierrel_scene::io::file_stem(&set.scenes[2].id)).join(BOXES_FILE);
         let bytes = std::fs::read(&bad).expect("read");
         std::fs::write(&bad, &bytes[..bytes.len() / 2]).expect("write");
         let (back, errors) = import(&dir, RoomType::DiningRoom).expect("import");

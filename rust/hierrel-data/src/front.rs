@@ -393,7 +393,9 @@ pub fn write_fixture(
         info.push(json!({"model_id": jid, "super-category": null, "category": category, "style": null, "theme": null, "material": null}));
     }
     write(&future_dir.join("model_info.json"), serde_json::to_string(&info).unwrap_or_default().as_bytes())?;
-    for s in scenes {
+    let stems = hierrel_scene::io::file_stems(scenes.iter().map(|s| s.id.as_str()))
+        .map_err(|e| DataError::field(scenes_dir, "scenes", &format!("rooms with their own ids ({e})")))?;
+    for (s, stem) in scenes.iter().zip(&stems) {
         let (verts, faces) = s.floor.triangulate();
         let xyz: Vec<f64> = verts.iter().flat_map(|v| [v.x + offset[0], 0.0, v.y + offset[1]]).collect();
         let flat: Vec<usize> = faces.iter().flatten().copied().collect();
@@ -424,7 +426,7 @@ pub fn write_fixture(
             "scene": {"ref": "-1", "pos": [0, 0, 0], "rot": [0, 0, 0, 1], "scale": [1, 1, 1],
                       "room": [{"type": kind, "instanceid": "room-0", "children": children}]},
         });
-        write(&scenes_dir.join(format!("{}.json", s.id)), serde_json::to_string(&doc).unwrap_or_default().as_bytes())?;
+        write(&scenes_dir.join(format!("{stem}.json")), serde_json::to_string(&doc).unwrap_or_default().as_bytes())?;
     }
     Ok(())
 }

@@ -53,11 +53,17 @@ pub struct DenoiserConfig {
     /// (absent: linear, DiffuScene's).
     #[serde(default)]
     pub full_attention: bool,
+    /// Transformer: every attention layer also reads the pair geometry of the slots
+    /// (each other slot's offset in this slot's own frame, relative yaw, distance,
+    /// from the input boxes) as a per-head bias on its logits and a term in its values
+    /// ([`crate::transformer`]; absent: off). The UNet has no such layer.
+    #[serde(default)]
+    pub relative_geometry: bool,
 }
 
 impl DenoiserConfig {
     /// The preset names [`DenoiserConfig::preset`] knows.
-    pub const PRESETS: [&'static str; 4] = ["small", "wide", "transformer", "paper"];
+    pub const PRESETS: [&'static str; 5] = ["small", "wide", "transformer", "relational", "paper"];
 
     /// DiffuScene's published size (~78 M parameters), for GPUs: four levels of
     /// equal width and two ResNet blocks each. Our blocks are leaner than DiffuScene's
@@ -74,6 +80,7 @@ impl DenoiserConfig {
             embed: 128,
             groups: 8,
             full_attention: false,
+            relative_geometry: false,
         }
     }
 
@@ -96,6 +103,7 @@ impl DenoiserConfig {
             embed: 64,
             groups: 8,
             full_attention: false,
+            relative_geometry: false,
         }
     }
 
@@ -116,7 +124,16 @@ impl DenoiserConfig {
             embed: 128,
             groups: 8,
             full_attention: true,
+            relative_geometry: false,
         }
+    }
+
+    /// `transformer` whose attention reads the pair geometry of the slots
+    /// (`relative_geometry`): where a nightstand sits in its bed's frame is an input
+    /// of every layer instead of something the network must compute from absolute
+    /// positions.
+    pub fn relational() -> Self {
+        Self { relative_geometry: true, ..Self::transformer() }
     }
 
     pub fn preset(name: &str) -> Option<Self> {
@@ -125,6 +142,7 @@ impl DenoiserConfig {
             "small" => Some(Self::small()),
             "wide" => Some(Self::wide()),
             "transformer" => Some(Self::transformer()),
+            "relational" => Some(Self::relational()),
             _ => None,
         }
     }
@@ -212,11 +230,8 @@ impl Attention {
 /// `[B, S, 3C]` → `[B, S, C]`: full (softmax over slots) or linear (softmax over
 /// features for queries, over slots for keys).
 pub(crate) fn slot_attention(qkv: &Tensor, heads: i64, linear: bool) -> Tensor {
-    let (b, s, c3) = qkv.size3().unwrap_or((1, 1, 3));
-    let (c, h) = (c3 / 3, heads);
-    let qkv = qkv.view([b, s, 3, h, c / h]).permute([2, 0, 3, 1, 4]);
-    let (q, k, v) = (qkv.get(0), qkv.get(1), qkv.get(2)); // [B, H, S, d]
-    let d = (c / h) as f64;
+    let (q, k, v) = split_heads(qkv, heads);
+    let d = q.size().last().copied().unwrap_or(1) as f64;
     let o = if linear {
         let q = q.softmax(-1, Kind::Float) / d.sqrt();
         let k = k.softmax(-2, Kind::Float);
@@ -225,7 +240,33 @@ pub(crate) fn slot_attention(qkv: &Tensor, heads: i64, linear: bool) -> Tensor {
     } else {
         (q.matmul(&k.transpose(-2, -1)) / d.sqrt()).softmax(-1, Kind::Float).matmul(&v)
     };
-    o.permute([0, 2, 1, 3]).reshape([b, s, c])
+    merge_heads(&o)
+}
+
+/// Full attention over the slots with pair terms: `bias` `[B, H, S, S]` is added to
+/// the logits, and each query `i` also gathers `Σ_j a_ij · values[i, j]` from
+/// `values` `[B, S, S, C]` (relative terms in the values, Shaw et al.).
+pub(crate) fn pair_attention(qkv: &Tensor, heads: i64, bias: &Tensor, values: &Tensor) -> Tensor {
+    let (q, k, v) = split_heads(qkv, heads);
+    let (b, h, s, d) = q.size4().unwrap_or((1, 1, 1, 1));
+    let a = (q.matmul(&k.transpose(-2, -1)) / (d as f64).sqrt() + bias).softmax(-1, Kind::Float);
+    let pv = values.view([b, s, s, h, d]).permute([0, 3, 1, 2, 4]); // [B, H, S, S, d]
+    let o = a.matmul(&v) + a.unsqueeze(-2).matmul(&pv).squeeze_dim(-2);
+    merge_heads(&o)
+}
+
+/// `[B, S, 3C]` → queries, keys and values `[B, H, S, C/H]`.
+fn split_heads(qkv: &Tensor, heads: i64) -> (Tensor, Tensor, Tensor) {
+    let (b, s, c3) = qkv.size3().unwrap_or((1, 1, 3));
+    let c = c3 / 3;
+    let qkv = qkv.view([b, s, 3, heads, c / heads]).permute([2, 0, 3, 1, 4]);
+    (qkv.get(0), qkv.get(1), qkv.get(2))
+}
+
+/// `[B, H, S, d]` → `[B, S, H·d]`.
+fn merge_heads(o: &Tensor) -> Tensor {
+    let (b, h, s, d) = o.size4().unwrap_or((1, 1, 1, 1));
+    o.permute([0, 2, 1, 3]).reshape([b, s, h * d])
 }
 
 /// Conditioning of the denoiser (the floor plan's, [`crate::floor::FloorEncoder`]).

@@ -3,7 +3,7 @@
 //! normalisation bounds, noise schedule and prediction type — saved as a model
 //! folder: `model.safetensors` (weights) beside `model.json` (the card).
 
-use crate::denoiser::{parameter_count, Denoiser, DenoiserConfig};
+use crate::denoiser::{parameter_count, Denoiser, DenoiserConfig, DenoiserKind};
 use crate::diffusion::{NoiseSchedule, Prediction};
 use crate::floor::{FloorEncoder, FloorFrame, FLOOR_RES};
 use hierrel_data::dataset::{Bounds, ClassCode, SlotLayout};
@@ -72,7 +72,7 @@ impl ModelError {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModelConfig {
-    /// Denoiser preset (`small`, `wide`, `transformer` or `paper`); `denoiser`
+    /// Denoiser preset (`small`, `wide`, `transformer`, `relational` or `paper`); `denoiser`
     /// overrides it when given.
     #[serde(default = "default_preset")]
     pub preset: String,
@@ -128,17 +128,23 @@ impl ModelConfig {
     /// The denoiser sizes of a model with `enc` (version-2 cards' `small` is the
     /// linear-attention network they were trained as).
     pub fn denoiser_config_for(&self, enc: &Encoding) -> Result<DenoiserConfig, ModelError> {
-        match &self.denoiser {
-            Some(d) => Ok(d.clone()),
-            None if enc.legacy_small && self.preset == "small" => Ok(DenoiserConfig::small_v2()),
+        let d = match &self.denoiser {
+            Some(d) => d.clone(),
+            None if enc.legacy_small && self.preset == "small" => DenoiserConfig::small_v2(),
             None => DenoiserConfig::preset(&self.preset).ok_or_else(|| {
                 ModelError::Invalid(format!(
                     "model.preset: expected one of {}, found '{}'",
                     DenoiserConfig::PRESETS.join(", "),
                     self.preset
                 ))
-            }),
+            })?,
+        };
+        if d.relative_geometry && d.kind != DenoiserKind::Transformer {
+            return Err(ModelError::Invalid(
+                "model.denoiser.relative_geometry: only the transformer reads pair geometry (set kind = \"transformer\" or relative_geometry = false)".into(),
+            ));
         }
+        Ok(d)
     }
 
     pub fn schedule(&self) -> NoiseSchedule {

@@ -223,17 +223,30 @@ fn settle<'py>(
     Ok((Scene { inner: s }, d))
 }
 
-/// Writes rooms as a data-set folder (`scenes.json`).
+/// Writes rooms as one scene-set file: `path` itself when it ends in `.json`, else
+/// the data-set folder `path` (its `scenes.json`). The rooms must be of one type and
+/// have ids of their own.
 #[pyfunction]
 fn save_scenes(path: PathBuf, scenes: Vec<PyRef<'_, Scene>>) -> PyResult<()> {
     let Some(first) = scenes.first() else { return Err(PyValueError::new_err("scenes: expected at least one room")) };
+    if let Some((i, s)) = scenes.iter().enumerate().find(|(_, s)| s.inner.room_type != first.inner.room_type) {
+        return Err(PyValueError::new_err(format!(
+            "scenes[{i}]: room '{}' is a {}, expected {} like scenes[0] (one set holds one room type)",
+            s.inner.id, s.inner.room_type, first.inner.room_type
+        )));
+    }
+    let file = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
+        path
+    } else {
+        path.join(sio::SCENE_SET_FILE)
+    };
     let set = hierrel_scene::SceneSet {
         room_type: first.inner.room_type,
         feature_source: first.inner.feature_source.clone(),
         provenance: "python".into(),
         scenes: scenes.iter().map(|s| s.inner.clone()).collect(),
     };
-    sio::save_scene_set(&path.join(sio::SCENE_SET_FILE), &set).map_err(err)
+    sio::save_scene_set(&file, &set).map_err(err)
 }
 
 /// Generates procedural rooms (the stand-in for 3D-FRONT), deterministic by seed.
@@ -510,6 +523,14 @@ fn classes(room: &str) -> PyResult<Vec<&'static str>> {
     Ok(room_type(room)?.classes().to_vec())
 }
 
+/// The file name stem of a room id: the one rule every writer of per-room files uses
+/// (`hierrel generate`, `render`, `export`, the ATISS export), safe on every system
+/// and different for different ids.
+#[pyfunction]
+fn file_stem(room_id: &str) -> String {
+    hierrel_scene::io::file_stem(room_id)
+}
+
 #[pymodule]
 fn _hierrel(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("HierrelError", m.py().get_type::<HierrelError>())?;
@@ -525,6 +546,7 @@ fn _hierrel(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(export_atiss, m)?)?;
     m.add_function(wrap_pyfunction!(extract_triplets, m)?)?;
     m.add_function(wrap_pyfunction!(classes, m)?)?;
+    m.add_function(wrap_pyfunction!(file_stem, m)?)?;
     m.add_function(wrap_pyfunction!(geometric_metrics, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -50,6 +50,71 @@ pub fn fnv1a64(bytes: &[u8]) -> u64 {
     h
 }
 
+/// Longest file stem [`file_stem`] returns before it shortens (file systems allow 255
+/// bytes a name; this leaves room for an extension and a temporary-file prefix).
+pub const MAX_STEM: usize = 160;
+
+/// A room id as a file name stem that stays inside its folder on every system:
+/// ASCII letters, digits, `-` and `_` are kept; every other byte of the id (`/`, `.`,
+/// `\`, `:`, `%`, spaces, non-ASCII) is written `%XX` (its UTF-8 bytes in hex), so two
+/// different ids never share a stem; an empty id is `%`; a stem that is a Windows
+/// device name (`CON`, `nul`, `COM1`, ...) has its first letter encoded; a stem longer
+/// than [`MAX_STEM`] keeps its start and ends in `~` and the id's 64-bit hash
+/// ([`fnv1a64`]). The Blender add-on's `file_stem` (blender_addon/names.py) is the
+/// same rule; a test holds them equal.
+pub fn file_stem(id: &str) -> String {
+    if id.is_empty() {
+        return "%".into();
+    }
+    let mut out = String::with_capacity(id.len());
+    for b in id.bytes() {
+        if b.is_ascii_alphanumeric() || b == b'-' || b == b'_' {
+            out.push(b as char);
+        } else {
+            out.push_str(&format!("%{b:02X}"));
+        }
+    }
+    let upper = out.to_ascii_uppercase();
+    let device = matches!(upper.as_str(), "CON" | "PRN" | "AUX" | "NUL")
+        || ((upper.starts_with("COM") || upper.starts_with("LPT"))
+            && upper.len() == 4
+            && upper.as_bytes()[3].is_ascii_digit());
+    if device {
+        out = format!("%{:02X}{}", out.as_bytes()[0], &out[1..]);
+    }
+    if out.len() > MAX_STEM {
+        let keep = MAX_STEM - 17;
+        let mut cut = keep;
+        while out.as_bytes()[cut - 1] == b'%' || (cut >= 2 && out.as_bytes()[cut - 2] == b'%') {
+            cut -= 1;
+        }
+        out = format!("{}~{:016x}", &out[..cut], fnv1a64(id.as_bytes()));
+    }
+    out
+}
+
+/// The [`file_stem`]s of `ids`, or an error naming the two positions and ids whose
+/// files would be one file: the same id twice, or stems that differ only in letter
+/// case (one file on Windows and macOS).
+pub fn file_stems<'a>(ids: impl IntoIterator<Item = &'a str>) -> Result<Vec<String>, String> {
+    let mut seen: std::collections::HashMap<String, (usize, &'a str)> = std::collections::HashMap::new();
+    let mut out = Vec::new();
+    for (i, id) in ids.into_iter().enumerate() {
+        let stem = file_stem(id);
+        if let Some((j, other)) = seen.insert(stem.to_ascii_lowercase(), (i, id)) {
+            return Err(if other == id {
+                format!("rooms {j} and {i} have the same id '{id}': each room needs an id of its own")
+            } else {
+                format!(
+                    "rooms {j} ('{other}') and {i} ('{id}') would be written to one file (ids that differ only in letter case): rename one"
+                )
+            });
+        }
+        out.push(stem);
+    }
+    Ok(out)
+}
+
 /// Writes `bytes` to `path` atomically: a temporary file in the same folder, synced,
 /// then renamed over the target, so readers never see a partial file.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
@@ -91,6 +156,7 @@ pub fn save_scene(path: &Path, scene: &Scene) -> Result<(), IoError> {
 }
 
 pub fn save_scene_set(path: &Path, set: &SceneSet) -> Result<(), IoError> {
+    unique_ids(path, &set.scenes)?;
     let text = serde_json::to_string(&with_envelope(set, SCENE_SET_FORMAT)).unwrap_or_default();
     atomic_write(path, text.as_bytes())
 }
@@ -156,7 +222,24 @@ fn scene_set_from_value(path: &Path, mut v: Value) -> Result<SceneSet, IoError> 
             });
         }
     }
+    unique_ids(path, &set.scenes)?;
     Ok(set)
+}
+
+/// A set's rooms each have an id of their own (ids name the rooms' files): the
+/// first repeated one is an error naming both positions.
+fn unique_ids(path: &Path, scenes: &[Scene]) -> Result<(), IoError> {
+    let mut seen = std::collections::HashMap::new();
+    for (i, s) in scenes.iter().enumerate() {
+        if let Some(j) = seen.insert(s.id.as_str(), i) {
+            return Err(IoError::Field {
+                path: path.into(),
+                field: format!("scenes[{i}].id"),
+                msg: format!("'{}' is also the id of scenes[{j}]: each room needs an id of its own", s.id),
+            });
+        }
+    }
+    Ok(())
 }
 
 fn read(path: &Path) -> Result<String, IoError> {
@@ -273,6 +356,51 @@ mod tests {
         assert_eq!(fs::read(&f).expect("read"), b"two");
         let left: Vec<_> = fs::read_dir(f.parent().expect("dir")).expect("ls").collect();
         assert_eq!(left.len(), 1);
+        let _ = fs::remove_dir_all(dir);
+    }
+
+    #[test]
+    fn file_stems_stay_in_their_folder_and_differ_when_ids_differ() {
+        assert_eq!(file_stem("MasterBedroom-33296_a"), "MasterBedroom-33296_a");
+        for id in ["../../x", "/etc/passwd", "a/b", "..", ".", "C:\\x", "a b", "é", "x%2F", "", "CON", "lpt1", "a.json"]
+        {
+            let s = file_stem(id);
+            assert!(s.bytes().all(|b| b.is_ascii_alphanumeric() || b"-_%~".contains(&b)), "{id} -> {s}");
+            assert!(!matches!(s.to_ascii_uppercase().as_str(), "CON" | "LPT1"), "{s}");
+            assert_ne!(s, "", "{id}");
+        }
+        assert_eq!(file_stem("../x"), "%2E%2E%2Fx");
+        assert_eq!(file_stem("con"), "%63on");
+        // Injective: ids that are encodings of each other still differ.
+        let ids = ["a/b", "a%2Fb", "a_b", "a.b", "", "%", "con", "%63on", "COM1", "COM10"];
+        let stems: Vec<String> = ids.iter().map(|i| file_stem(i)).collect();
+        let set: std::collections::HashSet<&String> = stems.iter().collect();
+        assert_eq!(set.len(), ids.len(), "{stems:?}");
+        // Long ids: bounded, and two long ids with one start still differ.
+        let (a, b) = ("é".repeat(200) + "a", "é".repeat(200) + "b");
+        let (sa, sb) = (file_stem(&a), file_stem(&b));
+        assert!(sa.len() <= MAX_STEM && sb.len() <= MAX_STEM && sa != sb, "{sa} {sb}");
+        assert!(!sa[..sa.len() - 17].ends_with('%'));
+        // Sets: the same id twice, or a clash on case-insensitive disks, names both.
+        assert_eq!(file_stems(["a", "b/c"]).unwrap(), vec!["a", "b%2Fc"]);
+        let e = file_stems(["r1", "r2", "r1"]).unwrap_err();
+        assert!(e.contains("rooms 0 and 2") && e.contains("'r1'"), "{e}");
+        let e = file_stems(["Bed", "bed"]).unwrap_err();
+        assert!(e.contains("'Bed'") && e.contains("'bed'") && e.contains("letter case"), "{e}");
+        // A scene set with one id twice is refused on reading and on writing.
+        let set = SceneSet {
+            room_type: RoomType::Bedroom,
+            feature_source: FeatureSource::Zero,
+            provenance: String::new(),
+            scenes: vec![sample(), Scene { id: "r2".into(), ..sample() }, sample()],
+        };
+        let dir = std::env::temp_dir().join(format!("hierrel-dup-{}", std::process::id()));
+        let f = dir.join("scenes.json");
+        let e = save_scene_set(&f, &set).unwrap_err().to_string();
+        assert!(e.contains("scenes[2].id") && e.contains("scenes[0]") && !f.exists(), "{e}");
+        let text = serde_json::to_string(&with_envelope(&set, SCENE_SET_FORMAT)).unwrap();
+        let e = scene_set_from_json(&f, &text).unwrap_err().to_string();
+        assert!(e.contains("scenes[2].id") && e.contains("'r1'"), "{e}");
         let _ = fs::remove_dir_all(dir);
     }
 }
