@@ -11,10 +11,10 @@ out=${DEMO_OUT:-out/demo}
 n=${DEMO_COUNT:-10}
 rm -rf "$out"
 for room in bedroom livingroom diningroom; do
-  "$bin" generate --room "$room" --count "$n" --seed 2026 --out "$out/$room"
+  "$bin" generate --overwrite --room "$room" --count "$n" --seed 2026 --out "$out/$room"
   # Floor plans the model never saw: test rooms of a fresh synthetic set.
   "$bin" data synth --room "$room" --count 20 --seed 777 --out "$out/floors/$room" > /dev/null
-  "$bin" generate --room "$room" --floor "$out/floors/$room" --count "$n" --seed 2026 --out "$out/$room-floor"
+  "$bin" generate --overwrite --room "$room" --floor "$out/floors/$room" --count "$n" --seed 2026 --out "$out/$room-floor"
   for kind in "$room" "$room-floor"; do
     "$bin" export "$out/$kind" --all --library assets/library --out "$out/glb/$kind" > /dev/null
     cp "$out/$kind/sheet.png" "$out/$kind-sheet.png"

@@ -56,6 +56,6 @@ res = 64' ;;
   # The data path of the base config is the generator: same rooms for every variant.
   "$bin" train --config "$cfg" --out "$dir/run" --resume
   rm -rf "$dir/rooms"
-  "$bin" generate --guidance "$guidance" --model "$dir/run" --count "$n" --seed 1 --eta 1 --no-render --out "$dir/rooms"
+  "$bin" generate --overwrite --guidance "$guidance" --model "$dir/run" --count "$n" --seed 1 --eta 1 --no-render --out "$dir/rooms"
   "$bin" eval --generated "$dir/rooms" --reference "$data" --out "$dir"
 done

@@ -21,7 +21,7 @@ PY
   for model in "$room-floor-baseline" "$room-floor"; do
     gen=out/paper/floor/$model/rooms
     rm -rf "$gen"
-    "$bin" generate --guidance "$guidance" --model "$model" --floor "$floors" --count "$n" --seed 1 --no-render --out "$gen"
+    "$bin" generate --overwrite --guidance "$guidance" --model "$model" --floor "$floors" --count "$n" --seed 1 --no-render --out "$gen"
     "$bin" eval --generated "$gen" --reference "$data" --floor-conditioned --out "out/paper/floor/$model"
   done
 done

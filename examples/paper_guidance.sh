@@ -17,7 +17,7 @@ row() { # row MODEL NAME FULL(0/1) FLOORARGS... -- GENERATE ARGS...
   local dir=out/paper/guidance/$model/s$seed/$name
   [ -f "$dir/metrics.json" ] && return 0
   rm -rf "$dir/rooms"
-  "$bin" generate --model "$model" "${floor[@]}" --count "$n" --seed "$seed" --no-render "$@" --out "$dir/rooms" | tail -1
+  "$bin" generate --overwrite --model "$model" "${floor[@]}" --count "$n" --seed "$seed" --no-render "$@" --out "$dir/rooms" | tail -1
   [ "$full" = 1 ] || ev+=(--geometric-only)
   [ ${#floor[@]} -gt 0 ] && ev+=(--floor-conditioned)
   "$bin" eval --generated "$dir/rooms" --reference "$data" "${ev[@]}" --out "$dir" > /dev/null

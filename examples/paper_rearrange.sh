@@ -22,7 +22,7 @@ PY
     mkdir -p "$gen"
     for f in "$given"/*.json; do
       id=$(basename "$f" .json)
-      "$bin" generate --guidance "$guidance" --model "$model" --objects "$f" --count 1 --seed 1 --no-render --out "$gen/.tmp" > /dev/null
+      "$bin" generate --overwrite --guidance "$guidance" --model "$model" --objects "$f" --count 1 --seed 1 --no-render --out "$gen/.tmp" > /dev/null
       find "$gen/.tmp" -name '*.json' ! -name settle.json -exec mv {} "$gen/$id.json" \;
       rm -rf "$gen/.tmp"
     done

@@ -35,7 +35,7 @@ PY
         # Rearrangement re-places given objects (seed 1 for every room, as
         # paper_rearrange.sh); completion draws new objects, so each room its own seed.
         seed=1; [ "$task" = complete ] && seed=$((k += 1))
-        "$bin" generate --guidance "$g" --model "$room-uncond" "$flag" "$f" --count 1 --seed "$seed" --no-render --out "$out/.tmp" > /dev/null
+        "$bin" generate --overwrite --guidance "$g" --model "$room-uncond" "$flag" "$f" --count 1 --seed "$seed" --no-render --out "$out/.tmp" > /dev/null
         find "$out/.tmp" -name '*.json' ! -name settle.json -exec mv {} "$out/rooms/$id.json" \;
         rm -rf "$out/.tmp"
       done

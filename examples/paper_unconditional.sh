@@ -12,7 +12,7 @@ for room in "${rooms[@]}"; do
   for model in "$room-uncond-baseline" "$room-uncond"; do
     gen=out/paper/uncond/$model/rooms
     rm -rf "$gen"
-    "$bin" generate --guidance "$guidance" --model "$model" --count "$n" --seed 1 --eta 1 --no-render --out "$gen"
+    "$bin" generate --overwrite --guidance "$guidance" --model "$model" --count "$n" --seed 1 --eta 1 --no-render --out "$gen"
     "$bin" eval --generated "$gen" --reference "$data" --out "out/paper/uncond/$model"
   done
 done

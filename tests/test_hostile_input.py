@@ -2,6 +2,7 @@
 the Python API: room ids that are paths, sets that would lose rooms."""
 
 import json
+import os
 from pathlib import Path
 
 import pytest
@@ -104,3 +105,53 @@ def test_python_file_stem_is_the_addon_rule_and_save_scenes_checks_its_rooms(tmp
     with pytest.raises(hierrel_py.HierrelError, match=r"scenes\[3\]\.id"):
         hierrel_py.save_scenes(tmp_path / "dup.json", rooms + rooms[:1])
     assert not (tmp_path / "mixed.json").exists() and not (tmp_path / "dup.json").exists()
+
+
+def test_nothing_replaces_a_data_set_or_earlier_rooms_unasked(hierrel, bedrooms, tmp_path):
+    data = tmp_path / "data"
+    hierrel("data", "synth", "--room", "bedroom", "--count", "5", "--seed", "3", "--out", data)
+    before = (data / "scenes.json").read_bytes()
+    empty = tmp_path / "no-rooms"
+    (empty / "broken-room").mkdir(parents=True)
+    (empty / "broken-room" / "boxes.npz").write_bytes(b"not a zip")
+    p = hierrel("data", "import-atiss", empty, "--room", "bedroom", "--out", data, check=False)
+    assert p.returncode == 1 and "kept no bedroom room" in p.stderr and "left as it was" in p.stderr, p.stderr
+    p = hierrel("data", "synth", "--room", "bedroom", "--count", "0", "--out", data, check=False)
+    assert p.returncode == 1 and "--count" in p.stderr
+    assert (data / "scenes.json").read_bytes() == before
+    # generate: a folder with an earlier run's rooms needs --overwrite, which replaces them all.
+    cfg = config(tmp_path, bedrooms, steps=2, every=2)
+    hierrel("train", "--config", cfg, "--out", tmp_path / "m")
+    gen = ["generate", "--model", tmp_path / "m", "--guidance", "none", "--out", tmp_path / "g"]
+    hierrel(*gen, "--count", "3")
+    p = hierrel(*gen, "--count", "2", check=False)
+    assert p.returncode == 1 and "holds 3 rooms" in p.stderr and "--overwrite" in p.stderr
+    hierrel(*gen, "--count", "2", "--seed", "5", "--overwrite")
+    assert sorted(f.name for f in (tmp_path / "g").glob("*.json")) == ["tiny_s5_0000.json", "tiny_s5_0001.json"]
+    assert len(list((tmp_path / "g").glob("*.png"))) == 3  # two rooms and the sheet
+    # A second command on a folder another one is writing fails at once.
+    lock = tmp_path / "g" / ".hierrel.lock"
+    lock.write_text(f"{os.getpid()} generate")
+    p = hierrel(*gen, "--count", "1", "--overwrite", check=False)
+    assert p.returncode == 1 and "another hierrel command" in p.stderr
+    lock.unlink()
+    # train: never into a folder of someone else's files.
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "docs" / "thesis.tex").write_text("precious")
+    p = hierrel("train", "--config", cfg, "--out", tmp_path / "docs", check=False)
+    assert p.returncode == 1 and "is not a run folder" in p.stderr and "thesis.tex" in p.stderr
+    assert sorted(f.name for f in (tmp_path / "docs").iterdir()) == ["thesis.tex"]
+
+
+def test_python_generate_checks_its_numbers_and_overwrites_only_when_asked(hierrel, bedrooms, tmp_path):
+    hierrel_py = pytest.importorskip("hierrel")
+    for bad in (-1, 0, 2.5, True):
+        with pytest.raises(ValueError, match="count"):
+            hierrel_py.generate(room="bedroom", count=bad)
+    cfg = config(tmp_path, bedrooms, steps=2, every=2)
+    hierrel("train", "--config", cfg, "--out", tmp_path / "m")
+    first = hierrel_py.generate(model=str(tmp_path / "m"), count=2, guidance="none", out=tmp_path / "g")
+    with pytest.raises(hierrel_py.HierrelError, match="--overwrite"):
+        hierrel_py.generate(model=str(tmp_path / "m"), count=1, guidance="none", out=tmp_path / "g")
+    again = hierrel_py.generate(model=str(tmp_path / "m"), count=1, guidance="none", out=tmp_path / "g", overwrite=True)
+    assert len(first) == 2 and len(again) == 1

@@ -266,10 +266,19 @@ struct ImportTarget {
 }
 
 impl ImportTarget {
-    /// Splits and writes an imported set; returns the file written.
+    /// Splits and writes an imported set; returns the file written. An import that
+    /// kept no room writes nothing (a data set already in --out stays as it was).
     fn save(&self, set: &mut hierrel_scene::SceneSet) -> Result<PathBuf> {
-        hierrel_data::dataset::assign_splits(&mut set.scenes, self.test_fraction, self.seed);
         let path = self.out.join(sio::SCENE_SET_FILE);
+        if set.scenes.is_empty() {
+            bail!(
+                "{}: the import kept no {} room, so nothing is written{}",
+                self.out.display(),
+                self.room,
+                if path.exists() { " (the data set already there is left as it was)" } else { "" }
+            );
+        }
+        hierrel_data::dataset::assign_splits(&mut set.scenes, self.test_fraction, self.seed);
         sio::save_scene_set(&path, set)?;
         Ok(path)
     }
@@ -407,6 +416,9 @@ fn run(cli: Cli) -> Result<()> {
         Cmd::Data(DataCmd::Synth { room, count, seed, test_fraction, features, out }) => {
             check_fraction(test_fraction)?;
             let count = count.unwrap_or_else(|| synth::default_count(room));
+            if count == 0 {
+                bail!("--count: expected at least 1 room (an empty set would replace {})", out.display());
+            }
             let table = future::shipped_extent_table()?;
             let t0 = std::time::Instant::now();
             let variants = match features.as_str() {

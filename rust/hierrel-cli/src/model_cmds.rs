@@ -76,6 +76,10 @@ pub struct GenerateArgs {
     /// Skip the PNG renders.
     #[arg(long)]
     no_render: bool,
+    /// Replace the rooms an earlier run left in --out (without it, such a folder is
+    /// refused: old rooms would stay beside the new ones and be counted with them).
+    #[arg(long)]
+    overwrite: bool,
     /// Sample on CPU even when a GPU is visible.
     #[arg(long)]
     cpu: bool,
@@ -198,6 +202,7 @@ pub fn train(a: TrainArgs) -> Result<()> {
     }
     let dir = a.out.unwrap_or_else(|| PathBuf::from("out/train").join(&cfg.name));
     let dev = crate::device(a.cpu);
+    let _lock = sio::FolderLock::acquire(&dir, "train")?;
     let mut tr = Trainer::open(&a.config, &dir, a.resume, dev)?;
     let total = tr.cfg.train.steps;
     let turns = if tr.cfg.data.rotations { 4 } else { 1 };
@@ -254,7 +259,36 @@ fn given_objects(path: &Path, room: RoomType) -> Result<Vec<hierrel_scene::Scene
     Ok(s.objects)
 }
 
+/// Scene files (and their renders) a generate run left in `dir`.
+fn generated_files(dir: &Path) -> Vec<PathBuf> {
+    let Ok(entries) = std::fs::read_dir(dir) else { return Vec::new() };
+    let mut out = Vec::new();
+    for p in entries.filter_map(|e| e.ok().map(|e| e.path())) {
+        let name = p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        if name == SETTLE_FILE || name == "sheet.png" {
+            out.push(p);
+        } else if p.extension().is_some_and(|e| e == "json") && sio::load_scene(&p).is_ok() {
+            let png = p.with_extension("png");
+            if png.is_file() {
+                out.push(png);
+            }
+            out.push(p);
+        }
+    }
+    out
+}
+
 pub fn generate_cmd(a: GenerateArgs) -> Result<()> {
+    let _lock = sio::FolderLock::acquire(&a.out, "generate")?;
+    let old = generated_files(&a.out);
+    let old_rooms = old.iter().filter(|p| p.extension().is_some_and(|e| e == "json")).count();
+    if old_rooms > 0 && !a.overwrite {
+        bail!(
+            "{}: holds {} rooms of an earlier run: pass --overwrite to replace them, or choose another --out",
+            a.out.display(),
+            old_rooms
+        );
+    }
     let name = match (&a.model, a.room) {
         (Some(m), _) => m.clone(),
         (None, Some(r)) => format!("{}-{}", r, if a.floor.is_some() { "floor" } else { "uncond" }),
@@ -306,6 +340,10 @@ pub fn generate_cmd(a: GenerateArgs) -> Result<()> {
     let dt = t0.elapsed().as_secs_f64();
     let scenes = generation.scenes;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    // --overwrite: the earlier run's rooms go only now that the new ones exist.
+    for p in &old {
+        std::fs::remove_file(p).with_context(|| format!("removing the earlier run's {}", p.display()))?;
+    }
     if !generation.settle.is_empty() {
         let report = SettleFile::new(&req.guidance, &scenes, &generation.settle);
         let text = serde_json::to_string_pretty(&report).context("writing settle.json")?;

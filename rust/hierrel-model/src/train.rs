@@ -462,6 +462,32 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> ModelError + '_ {
     move |e| ModelError::file(path, e.to_string())
 }
 
+/// What a run folder holds besides hidden files (locks, temporary files): a new run
+/// may start in a folder with nothing else, so it never writes among someone's files.
+const RUN_ENTRIES: [&str; 7] =
+    [CONFIG_FILE, LOG_FILE, CURVE_FILE, "checkpoint", "checkpoint.old", SNAPSHOT_DIR, "eval"];
+
+/// A new run's folder is missing, empty, or a run folder without a checkpoint.
+fn check_run_folder(dir: &Path) -> Result<(), ModelError> {
+    let Ok(entries) = std::fs::read_dir(dir) else { return Ok(()) };
+    let mut foreign: Vec<String> = entries
+        .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+        .filter(|n| !n.starts_with('.') && !RUN_ENTRIES.contains(&n.as_str()))
+        .collect();
+    foreign.sort();
+    if let Some(first) = foreign.first() {
+        return Err(ModelError::file(
+            dir,
+            format!(
+                "is not a run folder: it holds {} entries a run does not write ('{first}'{}); a new run needs a new or empty folder (--out)",
+                foreign.len(),
+                if foreign.len() > 1 { ", ..." } else { "" }
+            ),
+        ));
+    }
+    Ok(())
+}
+
 impl Trainer {
     /// Opens the run folder `dir` for the configuration in `config_path`: a new run,
     /// or, with `resume`, the continuation of the checkpoint there (the configuration
@@ -485,6 +511,9 @@ impl Trainer {
                 dir,
                 "this run folder already holds a checkpoint: pass --resume to continue it, or choose another --out",
             ));
+        }
+        if !has_ckpt {
+            check_run_folder(dir)?;
         }
         let config_dir = config_path.parent().unwrap_or(Path::new("."));
         let scenes = cfg.training_scenes(config_dir)?;

@@ -34,6 +34,67 @@ pub enum IoError {
     Version { path: PathBuf, found: String },
     #[error("{}: {source}", path.display())]
     Invalid { path: PathBuf, source: FieldError },
+    #[error("{}: {msg}", path.display())]
+    Busy { path: PathBuf, msg: String },
+}
+
+/// The lock file [`FolderLock`] keeps in an output folder while a command writes it.
+pub const LOCK_FILE: &str = ".hierrel.lock";
+
+/// A command's hold on its output folder: the lock file [`LOCK_FILE`], created
+/// exclusively and removed when the lock is dropped, so a second command writing the
+/// same folder fails at once instead of replacing the first one's files. A lock left
+/// by a process that no longer runs (killed) is taken over where the system shows
+/// processes (`/proc`); elsewhere the message says to remove it.
+#[derive(Debug)]
+pub struct FolderLock {
+    path: PathBuf,
+}
+
+impl FolderLock {
+    /// Locks `dir` (created if missing) for `what` (the command, for the message).
+    pub fn acquire(dir: &Path, what: &str) -> Result<Self, IoError> {
+        fs::create_dir_all(dir).map_err(io_err(dir))?;
+        let path = dir.join(LOCK_FILE);
+        for _ in 0..2 {
+            match fs::OpenOptions::new().write(true).create_new(true).open(&path) {
+                Ok(mut f) => {
+                    let _ = write!(f, "{} {what}", std::process::id());
+                    return Ok(Self { path });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let text = fs::read_to_string(&path).unwrap_or_default();
+                    let pid = text.split_whitespace().next().and_then(|p| p.parse::<u32>().ok());
+                    let procfs = Path::new("/proc/self").exists();
+                    let gone = procfs && pid.is_some_and(|p| !Path::new(&format!("/proc/{p}")).exists());
+                    if gone {
+                        let _ = fs::remove_file(&path);
+                        continue;
+                    }
+                    return Err(IoError::Busy {
+                        path: dir.to_path_buf(),
+                        msg: format!(
+                            "another hierrel command is writing this folder ({} holds '{}'): wait for it or choose another output folder; if no such command runs, delete {}",
+                            LOCK_FILE,
+                            text.trim(),
+                            path.display()
+                        ),
+                    });
+                }
+                Err(e) => return Err(IoError::Io { path, source: e }),
+            }
+        }
+        Err(IoError::Busy {
+            path: dir.to_path_buf(),
+            msg: format!("could not take over the stale lock {}", path.display()),
+        })
+    }
+}
+
+impl Drop for FolderLock {
+    fn drop(&mut self) {
+        let _ = fs::remove_file(&self.path);
+    }
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> IoError + '_ {
@@ -401,6 +462,24 @@ mod tests {
         let text = serde_json::to_string(&with_envelope(&set, SCENE_SET_FORMAT)).unwrap();
         let e = scene_set_from_json(&f, &text).unwrap_err().to_string();
         assert!(e.contains("scenes[2].id") && e.contains("'r1'"), "{e}");
+        let _ = fs::remove_dir_all(dir);
+    }
+
+    #[test]
+    fn a_folder_lock_excludes_a_second_writer_and_a_dead_ones_lock_is_taken_over() {
+        let dir = std::env::temp_dir().join(format!("hierrel-lock-{}", std::process::id()));
+        let a = FolderLock::acquire(&dir, "generate").expect("first");
+        let e = FolderLock::acquire(&dir, "generate").unwrap_err().to_string();
+        assert!(e.contains("another hierrel command") && e.contains("generate"), "{e}");
+        drop(a);
+        assert!(!dir.join(LOCK_FILE).exists());
+        let b = FolderLock::acquire(&dir, "train").expect("after release");
+        drop(b);
+        if Path::new("/proc/self").exists() {
+            // pid 4294967 does not run (above Linux's pid limit).
+            fs::write(dir.join(LOCK_FILE), "4294967 train").expect("stale");
+            drop(FolderLock::acquire(&dir, "train").expect("stale lock taken over"));
+        }
         let _ = fs::remove_dir_all(dir);
     }
 }

@@ -59,6 +59,7 @@ def generate(
     guidance: Optional[str] = None,
     guidance_weight: Optional[float] = None,
     settle: Optional[bool] = None,
+    overwrite: bool = False,
 ) -> list[Scene]:
     """Generates rooms with a trained model (a folder or a shipped model's name;
     default ``<room>-uncond`` or ``<room>-floor`` with ``floor``).
@@ -73,7 +74,13 @@ def generate(
     samples), ``"collision"``, ``"floor"`` or ``"all"``; ``guidance_weight`` sets the
     collision, floor and door weights together (relative weights of penalties in m²;
     0 switches guidance off while keeping the settle step);
-    ``settle`` switches the settle step (default: on unless ``guidance="none"``)."""
+    ``settle`` switches the settle step (default: on unless ``guidance="none"``).
+    An ``out`` that holds rooms of an earlier run raises :class:`HierrelError` unless
+    ``overwrite`` (then they are replaced). ``count`` must be a whole number >= 1 and
+    ``steps`` >= 1, else ValueError."""
+    for name, v in (("count", count), ("steps", steps)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise ValueError(f"{name}: expected a whole number >= 1, found {v!r}")
     with tempfile.TemporaryDirectory(prefix="hierrel-gen-") as tmp:
         args = ["generate", "--count", count, "--seed", seed, "--sampler", sampler, "--steps", steps, "--eta", eta]
         args += guidance_args(guidance, guidance_weight, settle)
@@ -89,6 +96,8 @@ def generate(
         dest = Path(out) if out is not None else Path(tmp) / "out"
         if out is None:
             args.append("--no-render")
+        if overwrite:
+            args.append("--overwrite")
         _run(args + ["--out", dest])
         return load_scenes(dest)
 
