@@ -155,3 +155,58 @@ def test_python_generate_checks_its_numbers_and_overwrites_only_when_asked(hierr
         hierrel_py.generate(model=str(tmp_path / "m"), count=1, guidance="none", out=tmp_path / "g")
     again = hierrel_py.generate(model=str(tmp_path / "m"), count=1, guidance="none", out=tmp_path / "g", overwrite=True)
     assert len(first) == 2 and len(again) == 1
+
+
+def test_numbers_are_checked_before_they_are_used(hierrel, bedrooms, tmp_path):
+    cfg = config(tmp_path, bedrooms, steps=2, every=2)
+    hierrel("train", "--config", cfg, "--out", tmp_path / "m")
+    gen = ["generate", "--model", tmp_path / "m", "--out", tmp_path / "g"]
+    for flags, message in [
+        (["--eta", "inf"], "--eta: expected 0 ≤ η ≤ 1"),
+        (["--eta", "nan"], "--eta"),
+        (["--count", "1000000000"], "--count: expected 1 to 1000000"),
+        (["--count", "0"], "--count"),
+        (["--batch", "100000000"], "--batch"),
+        (["--steps", "0"], "--steps"),
+        (["--collision-weight", "inf"], "collision_weight"),
+        (["--guidance-clip=-1"], "clip"),
+    ]:
+        p = hierrel(*gen, *flags, check=False)
+        assert p.returncode == 1 and message in p.stderr, (flags, p.stderr)
+    assert not (tmp_path / "g").exists()
+    p = hierrel("render", "topdown", bedrooms, "--size", "1000000", "--out", tmp_path / "r", check=False)
+    assert p.returncode == 1 and "--size: expected 16 to 8192" in p.stderr
+    # Configurations: a zero or huge size is named by train --check, before any tensor.
+    base = cfg.read_text()
+    bad = tmp_path / "bad.toml"
+    for old, new, message in [
+        ("heads = 2", "heads = 0", "model.denoiser.heads"),
+        ("base = 16", "base = 1000000", "model.denoiser.base"),
+        ("base = 16", "base = 15", "2 heads must divide"),
+        ("batch = 8", "batch = 100000000", "train.batch"),
+        ("diffusion_steps = 100", "diffusion_steps = 0", "model.diffusion_steps"),
+    ]:
+        assert old in base
+        bad.write_text(base.replace(old, new))
+        p = hierrel("train", "--config", bad, "--check", check=False)
+        assert p.returncode == 1 and message in p.stderr, p.stderr
+    # Positions and sizes out of any room: refused where they are read, once each.
+    s = json.loads((Path(bedrooms) / "scenes.json").read_text())
+    room = s["scenes"][0]
+    for field, value, message in [("position", 1e20, "within ±100 m"), ("size", 1e19, "half-extents from 0.0005 to 10 m")]:
+        r = json.loads(json.dumps(room))
+        r["objects"][0][field][0] = value
+        f = tmp_path / f"{field}.json"
+        f.write_text(json.dumps({"format": "hierrel.scene", "version": 1, **r}))
+        for cmd in (["render", "topdown", f, "--out", tmp_path / "x.png"], [*gen, "--objects", f]):
+            p = hierrel(*cmd, check=False)
+            assert p.returncode == 1 and p.stderr.count(message) == 1, p.stderr
+            assert p.stderr.count(f"objects[0].{field}") == 1, p.stderr
+
+
+def test_python_render_refuses_sizes_it_cannot_allocate():
+    hierrel_py = pytest.importorskip("hierrel")
+    s = hierrel_py.synthesize("bedroom", 1)[0]
+    with pytest.raises(ValueError, match="size: expected 16 to 8192"):
+        s.render(size=10**6)
+    assert s.render(size=64).shape == (64, 64, 3)

@@ -406,9 +406,25 @@ fn check_fraction(f: f64) -> Result<()> {
 
 fn main() {
     if let Err(e) = run(Cli::parse()) {
-        eprintln!("error: {e:#}");
+        eprintln!("error: {}", error_report(&e));
         std::process::exit(1);
     }
+}
+
+/// An error and its causes on one line, each said once: our error types already
+/// write their cause into their message, so a cause the line holds is left out.
+fn error_report(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let s = cause.to_string();
+        if !out.contains(&s) {
+            if !out.is_empty() {
+                out.push_str(": ");
+            }
+            out.push_str(&s);
+        }
+    }
+    out
 }
 
 fn run(cli: Cli) -> Result<()> {
@@ -416,8 +432,8 @@ fn run(cli: Cli) -> Result<()> {
         Cmd::Data(DataCmd::Synth { room, count, seed, test_fraction, features, out }) => {
             check_fraction(test_fraction)?;
             let count = count.unwrap_or_else(|| synth::default_count(room));
-            if count == 0 {
-                bail!("--count: expected at least 1 room (an empty set would replace {})", out.display());
+            if !(1..=synth::MAX_COUNT).contains(&count) {
+                bail!("--count: expected 1 to {} rooms, found {count}", synth::MAX_COUNT);
             }
             let table = future::shipped_extent_table()?;
             let t0 = std::time::Instant::now();
@@ -578,6 +594,9 @@ fn run(cli: Cli) -> Result<()> {
             }
         }
         Cmd::Render(RenderCmd::Topdown { input, out, style, size, limit, sheet }) => {
+            if let Some(s) = size {
+                render::check_image_size(s).map_err(|e| anyhow!("--{e}"))?;
+            }
             let mut scenes = sio::load_scenes(&input)?;
             if let Some(l) = limit {
                 scenes.truncate(l);

@@ -279,16 +279,15 @@ fn generated_files(dir: &Path) -> Vec<PathBuf> {
 }
 
 pub fn generate_cmd(a: GenerateArgs) -> Result<()> {
-    let _lock = sio::FolderLock::acquire(&a.out, "generate")?;
-    let old = generated_files(&a.out);
-    let old_rooms = old.iter().filter(|p| p.extension().is_some_and(|e| e == "json")).count();
-    if old_rooms > 0 && !a.overwrite {
-        bail!(
-            "{}: holds {} rooms of an earlier run: pass --overwrite to replace them, or choose another --out",
-            a.out.display(),
-            old_rooms
-        );
+    // The numbers first: nothing is loaded or locked for a request that cannot run.
+    hierrel_model::generate::Request {
+        count: a.count,
+        batch: a.batch,
+        sampler: SamplerChoice::Ddim { steps: a.steps, eta: a.eta },
+        ..Default::default()
     }
+    .validate()
+    .map_err(|e| anyhow!("--{e}"))?;
     let name = match (&a.model, a.room) {
         (Some(m), _) => m.clone(),
         (None, Some(r)) => format!("{}-{}", r, if a.floor.is_some() { "floor" } else { "uncond" }),
@@ -333,6 +332,18 @@ pub fn generate_cmd(a: GenerateArgs) -> Result<()> {
         batch: a.batch,
         id_prefix: format!("{}_s{}", model.card.name, a.seed),
     };
+    hierrel_model::generate::check_request(&model, &req)?;
+    // The folder is locked and checked only for a request that can run.
+    let _lock = sio::FolderLock::acquire(&a.out, "generate")?;
+    let old = generated_files(&a.out);
+    let old_rooms = old.iter().filter(|p| p.extension().is_some_and(|e| e == "json")).count();
+    if old_rooms > 0 && !a.overwrite {
+        bail!(
+            "{}: holds {} rooms of an earlier run: pass --overwrite to replace them, or choose another --out",
+            a.out.display(),
+            old_rooms
+        );
+    }
     let pb = crate::progress(a.count, "generate");
     let t0 = std::time::Instant::now();
     let generation = generate_reported(&model, &req, |done, _| pb.set_position(done as u64))?;

@@ -35,6 +35,9 @@ pub struct SynthConfig {
     pub test_fraction: f64,
 }
 
+/// Most rooms one call generates (~250× the paper's largest set; a few GB of JSON).
+pub const MAX_COUNT: usize = 1_000_000;
+
 /// The paper's data-set size for a room type (3D-FRONT after the ATISS filters).
 pub fn default_count(room: RoomType) -> usize {
     match room {
@@ -75,6 +78,9 @@ pub fn synthesize_with(
     table: &ExtentTable,
     variants: Option<&ShapeVariants>,
 ) -> Result<SceneSet, String> {
+    if !(1..=MAX_COUNT).contains(&cfg.count) {
+        return Err(format!("count: expected 1 to {MAX_COUNT} rooms, found {}", cfg.count));
+    }
     let sizes = SizeSampler::new(table, cfg.room)?;
     if let Some(v) = variants {
         for c in cfg.room.classes() {

@@ -136,6 +136,59 @@ impl DenoiserConfig {
         Self { relative_geometry: true, ..Self::transformer() }
     }
 
+    /// The sizes a network can be built with, checked before any tensor is made (a
+    /// zero or a huge size would panic or abort in libtorch): the field and what was
+    /// expected, else `Ok`.
+    pub fn validate(&self) -> Result<(), String> {
+        let f = |name: &str, v: i64, lo: i64, hi: i64| {
+            if (lo..=hi).contains(&v) {
+                Ok(())
+            } else {
+                Err(format!("field 'model.denoiser.{name}': expected {lo} to {hi}, found {v}"))
+            }
+        };
+        f("part_dim", self.part_dim, 1, 4096)?;
+        f("base", self.base, 1, 4096)?;
+        f("blocks", self.blocks, 1, 64)?;
+        f("heads", self.heads, 1, 64)?;
+        f("embed", self.embed, 2, 4096)?;
+        if self.embed % 2 != 0 {
+            return Err(format!(
+                "field 'model.denoiser.embed': expected an even width (sin and cos halves), found {}",
+                self.embed
+            ));
+        }
+        if self.kind == DenoiserKind::Transformer && self.mults != [1] {
+            return Err(format!(
+                "field 'model.denoiser.mults': the transformer has one width: expected [1], found {:?}",
+                self.mults
+            ));
+        }
+        if self.mults.is_empty() || self.mults.len() > 8 {
+            return Err(format!("field 'model.denoiser.mults': expected 1 to 8 levels, found {}", self.mults.len()));
+        }
+        if self.kind == DenoiserKind::Unet {
+            f("groups", self.groups, 1, 4096)?;
+        }
+        for &m in &self.mults {
+            f("mults", m, 1, 16)?;
+            let c = m * self.base;
+            if c % self.heads != 0 {
+                return Err(format!(
+                    "field 'model.denoiser.heads': {} heads must divide every level's width, and {c} (base {} × {m}) is not a multiple",
+                    self.heads, self.base
+                ));
+            }
+            if self.kind == DenoiserKind::Unet && c % self.groups.min(c) != 0 {
+                return Err(format!(
+                    "field 'model.denoiser.groups': {} GroupNorm groups must divide every level's width, and {c} (base {} × {m}) is not a multiple",
+                    self.groups, self.base
+                ));
+            }
+        }
+        Ok(())
+    }
+
     pub fn preset(name: &str) -> Option<Self> {
         match name {
             "paper" => Some(Self::paper()),

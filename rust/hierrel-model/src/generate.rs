@@ -69,6 +69,40 @@ pub struct Request {
     pub id_prefix: String,
 }
 
+/// Most rooms one request generates.
+pub const MAX_COUNT: usize = 1_000_000;
+/// Largest batch of rooms sampled together.
+pub const MAX_BATCH: usize = 16_384;
+
+impl Request {
+    /// Its numbers, checked before any work: the field and what was expected.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(1..=MAX_COUNT).contains(&self.count) {
+            return Err(format!("count: expected 1 to {MAX_COUNT} rooms, found {}", self.count));
+        }
+        if !(1..=MAX_BATCH).contains(&self.batch) {
+            return Err(format!("batch: expected 1 to {MAX_BATCH} rooms sampled together, found {}", self.batch));
+        }
+        if let SamplerChoice::Ddim { steps, eta } = self.sampler {
+            if steps == 0 {
+                return Err("steps: expected at least 1 DDIM step".into());
+            }
+            if !(0.0..=1.0).contains(&eta) {
+                return Err(format!("eta: expected 0 ≤ η ≤ 1 (0 deterministic, 1 ancestral), found {eta}"));
+            }
+        }
+        let given = match &self.task {
+            Task::Rearrange(o) | Task::Complete(o) => o.as_slice(),
+            Task::Unconditional => &[],
+        };
+        for (i, o) in given.iter().enumerate() {
+            hierrel_scene::scene::check_object(o)
+                .map_err(|(field, expected)| format!("objects[{i}].{field}: expected {expected}"))?;
+        }
+        Ok(())
+    }
+}
+
 impl Default for Request {
     fn default() -> Self {
         Self {
@@ -252,11 +286,27 @@ pub fn generate(
 }
 
 /// [`generate`] with the settle reports.
+fn sampler_of(req: &Request) -> Box<dyn Sampler> {
+    match req.sampler {
+        SamplerChoice::Ddpm => Box::new(Ddpm),
+        SamplerChoice::Ddim { steps, eta } => Box::new(Ddim { steps, eta }),
+    }
+}
+
+/// Everything [`generate_reported`] checks before it samples: the request's numbers
+/// ([`Request::validate`]) and its guidance settings against this model and sampler.
+pub fn check_request(model: &LayoutModel, req: &Request) -> Result<(), ModelError> {
+    req.validate().map_err(ModelError::Invalid)?;
+    let n_steps = sampler_of(req).timesteps(&model.schedule).len();
+    req.guidance.validate(n_steps, model.floor_conditioned()).map_err(ModelError::Invalid)
+}
+
 pub fn generate_reported(
     model: &LayoutModel,
     req: &Request,
     mut progress: impl FnMut(usize, usize),
 ) -> Result<Generation, ModelError> {
+    check_request(model, req)?;
     let lay = model.layout;
     let name = &model.card.name;
     let masks: Vec<Vec<u8>> = match (req.floors.is_empty(), model.floor_conditioned()) {
@@ -288,13 +338,9 @@ pub fn generate_reported(
     let known = with_fixed_features(model, known_rows(model, &task)?);
     // Models that leave the feature out of the diffusion retrieve it by class.
     let variants = (!model.card.model.diffuse_features).then(|| feature_variants(&model.card.feature_source)).flatten();
-    let sampler: Box<dyn Sampler> = match req.sampler {
-        SamplerChoice::Ddpm => Box::new(Ddpm),
-        SamplerChoice::Ddim { steps, eta } => Box::new(Ddim { steps, eta }),
-    };
+    let sampler = sampler_of(req);
     let n_steps = sampler.timesteps(&model.schedule).len();
     let gcfg = &req.guidance;
-    gcfg.validate(n_steps, model.floor_conditioned()).map_err(ModelError::Invalid)?;
     let guided = gcfg.guided_steps(n_steps);
     let clip = gcfg.clip(n_steps);
     let mut reports = Vec::new();

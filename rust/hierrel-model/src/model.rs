@@ -139,6 +139,7 @@ impl ModelConfig {
                 ))
             })?,
         };
+        d.validate().map_err(ModelError::Invalid)?;
         if d.relative_geometry && d.kind != DenoiserKind::Transformer {
             return Err(ModelError::Invalid(
                 "model.denoiser.relative_geometry: only the transformer reads pair geometry (set kind = \"transformer\" or relative_geometry = false)".into(),

@@ -37,6 +37,11 @@ use std::path::{Path, PathBuf};
 use tch::{Device, Kind, Tensor};
 
 pub const CONFIG_FILE: &str = "config.toml";
+/// Largest `train.batch` (rooms per step): beyond it one step's tensors outgrow any
+/// machine this runs on.
+pub const MAX_BATCH: usize = 65_536;
+/// Largest `model.diffusion_steps`.
+pub const MAX_DIFFUSION_STEPS: usize = 100_000;
 pub const LOG_FILE: &str = "log.jsonl";
 pub const CURVE_FILE: &str = "loss.png";
 pub const OPTIMIZER_FILE: &str = "optimizer.safetensors";
@@ -213,9 +218,28 @@ impl TrainConfig {
 
     fn check(&self) -> Result<(), String> {
         let t = &self.train;
-        if t.batch == 0 {
-            return Err("field 'train.batch': expected at least 1".into());
+        if !(1..=MAX_BATCH).contains(&t.batch) {
+            return Err(format!("field 'train.batch': expected 1 to {MAX_BATCH}, found {}", t.batch));
         }
+        if !(2..=MAX_DIFFUSION_STEPS).contains(&self.model.diffusion_steps) {
+            return Err(format!(
+                "field 'model.diffusion_steps': expected 2 to {MAX_DIFFUSION_STEPS}, found {}",
+                self.model.diffusion_steps
+            ));
+        }
+        if t.threads > 1024 {
+            return Err(format!("field 'train.threads': expected 0 (all) to 1024, found {}", t.threads));
+        }
+        if let Some(n) = self.data.synth_count {
+            if !(1..=hierrel_data::synth::MAX_COUNT).contains(&n) {
+                return Err(format!(
+                    "field 'data.synth_count': expected 1 to {}, found {n}",
+                    hierrel_data::synth::MAX_COUNT
+                ));
+            }
+        }
+        // The network's sizes (a zero or huge size would fail inside libtorch).
+        self.model.denoiser_config().map_err(|e| e.to_string())?;
         if !(t.lr.is_finite() && t.lr > 0.0) {
             return Err(format!("field 'train.lr': expected a positive number, found {}", t.lr));
         }

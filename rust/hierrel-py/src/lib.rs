@@ -138,6 +138,9 @@ impl Scene {
     #[pyo3(signature = (style="fid", size=None))]
     fn render<'py>(&self, py: Python<'py>, style: &str, size: Option<u32>) -> PyResult<Bound<'py, PyArray3<u8>>> {
         use hierrel_scene::render;
+        if let Some(s) = size {
+            render::check_image_size(s).map_err(PyValueError::new_err)?;
+        }
         let img = match style {
             "fid" => render::render_fid(&self.inner, size.unwrap_or(256)),
             "view" => render::render_view(

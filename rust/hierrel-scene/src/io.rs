@@ -213,11 +213,16 @@ pub fn scene_to_json(scene: &Scene) -> String {
 }
 
 pub fn save_scene(path: &Path, scene: &Scene) -> Result<(), IoError> {
+    // Only rooms that read back: no number out of range leaves the engine.
+    scene.validate().map_err(|source| IoError::Invalid { path: path.into(), source })?;
     atomic_write(path, scene_to_json(scene).as_bytes())
 }
 
 pub fn save_scene_set(path: &Path, set: &SceneSet) -> Result<(), IoError> {
     unique_ids(path, &set.scenes)?;
+    for s in &set.scenes {
+        s.validate().map_err(|source| IoError::Invalid { path: path.into(), source })?;
+    }
     let text = serde_json::to_string(&with_envelope(set, SCENE_SET_FORMAT)).unwrap_or_default();
     atomic_write(path, text.as_bytes())
 }

@@ -115,6 +115,18 @@ fn box_px(vp: &Viewport, b: &OrientedBox) -> Vec<DVec2> {
     b.corners().iter().map(|c| vp.to_px(*c)).collect()
 }
 
+/// Image sizes a render takes, pixels a side (a 8192² image is 200 MB).
+pub const IMAGE_SIZES: std::ops::RangeInclusive<u32> = 16..=8192;
+
+/// `size` if a render can be made at it, else what was expected.
+pub fn check_image_size(size: u32) -> Result<u32, String> {
+    if IMAGE_SIZES.contains(&size) {
+        Ok(size)
+    } else {
+        Err(format!("size: expected {} to {} pixels, found {size}", IMAGE_SIZES.start(), IMAGE_SIZES.end()))
+    }
+}
+
 /// The FID-protocol render (see the module docs). `size` is 256 in the protocol.
 pub fn render_fid(scene: &Scene, size: u32) -> RgbImage {
     let half = scene.room_type.render_half_extent();

@@ -306,6 +306,34 @@ impl fmt::Display for FieldError {
 
 impl std::error::Error for FieldError {}
 
+/// Largest coordinate of a position or floor vertex, metres from the room centre.
+pub const MAX_COORD: f32 = 100.0;
+/// Largest full extent of an object, a door or the ceiling height, metres.
+pub const MAX_EXTENT: f32 = 20.0;
+/// Smallest full extent of an object, metres (sizes are half-extents: half of it).
+pub const MIN_EXTENT: f32 = 0.001;
+
+/// One object's numbers within physical ranges: positions within ±[`MAX_COORD`] m,
+/// full extents from [`MIN_EXTENT`] to [`MAX_EXTENT`] m (the file holds
+/// half-extents), a finite yaw and finite features. Else the field (`size`,
+/// `position`, `yaw`, `feature`) and what was expected.
+pub fn check_object(o: &SceneObject) -> Result<(), (&'static str, String)> {
+    let (lo, hi) = (MIN_EXTENT / 2.0, MAX_EXTENT / 2.0);
+    if o.size.iter().any(|s| !(*s >= lo && *s <= hi)) {
+        return Err(("size", format!("three half-extents from {lo} to {hi} m, found {:?}", o.size)));
+    }
+    if o.position.iter().any(|s| !(s.is_finite() && s.abs() <= MAX_COORD)) {
+        return Err(("position", format!("three coordinates within ±{MAX_COORD} m, found {:?}", o.position)));
+    }
+    if !o.yaw.is_finite() {
+        return Err(("yaw", "a finite angle".into()));
+    }
+    if o.feature.iter().any(|s| !s.is_finite()) {
+        return Err(("feature", "finite values".into()));
+    }
+    Ok(())
+}
+
 impl Scene {
     fn field_err(&self, field: impl Into<String>, expected: impl Into<String>) -> FieldError {
         FieldError { room: self.id.clone(), field: field.into(), expected: expected.into() }
@@ -325,20 +353,32 @@ impl Scene {
                 return Err(self
                     .field_err(format!("floor.polygons[{i}]"), format!("at least 3 vertices, found {}", poly.len())));
             }
-            if poly.iter().flatten().any(|v| !v.is_finite()) {
-                return Err(self.field_err(format!("floor.polygons[{i}]"), "finite coordinates"));
+            if poly.iter().flatten().any(|v| !(v.is_finite() && v.abs() <= MAX_COORD)) {
+                return Err(self.field_err(
+                    format!("floor.polygons[{i}]"),
+                    format!("finite coordinates within ±{MAX_COORD} m of the room centre"),
+                ));
             }
         }
         if self.floor.area() <= 1e-9 {
             return Err(self.field_err("floor.polygons", "a floor of positive area"));
         }
-        if !(self.ceiling_height.is_finite() && self.ceiling_height > 0.0) {
-            return Err(self.field_err("ceiling_height", "a positive finite height"));
+        if !(self.ceiling_height > 0.0 && self.ceiling_height <= MAX_EXTENT) {
+            return Err(self.field_err(
+                "ceiling_height",
+                format!("a height above 0 and at most {MAX_EXTENT} m, found {}", self.ceiling_height),
+            ));
         }
         for (i, d) in self.doors.iter().enumerate() {
-            let ok = d.center.iter().chain(&d.inward).all(|v| v.is_finite()) && d.width.is_finite() && d.width > 0.0;
+            let ok = d.center.iter().all(|v| v.is_finite() && v.abs() <= MAX_COORD)
+                && d.inward.iter().all(|v| v.is_finite())
+                && d.width > 0.0
+                && d.width <= MAX_EXTENT;
             if !ok {
-                return Err(self.field_err(format!("doors[{i}]"), "finite centre and normal and a positive width"));
+                return Err(self.field_err(
+                    format!("doors[{i}]"),
+                    format!("a centre within ±{MAX_COORD} m, a finite normal and a width above 0 and at most {MAX_EXTENT} m"),
+                ));
             }
         }
         for (i, o) in self.objects.iter().enumerate() {
@@ -354,24 +394,7 @@ impl Scene {
                     ),
                 ));
             }
-            if o.size.iter().any(|s| !s.is_finite() || *s <= 0.0) {
-                return Err(self.field_err(
-                    format!("objects[{i}].size"),
-                    format!("three positive finite half-extents, found {:?}", o.size),
-                ));
-            }
-            if o.position.iter().any(|s| !s.is_finite()) {
-                return Err(self.field_err(
-                    format!("objects[{i}].position"),
-                    format!("three finite coordinates, found {:?}", o.position),
-                ));
-            }
-            if !o.yaw.is_finite() {
-                return Err(self.field_err(format!("objects[{i}].yaw"), "a finite angle"));
-            }
-            if o.feature.iter().any(|s| !s.is_finite()) {
-                return Err(self.field_err(format!("objects[{i}].feature"), "finite values"));
-            }
+            check_object(o).map_err(|(field, expected)| self.field_err(format!("objects[{i}].{field}"), expected))?;
         }
         Ok(())
     }
