@@ -210,3 +210,26 @@ def test_python_render_refuses_sizes_it_cannot_allocate():
     with pytest.raises(ValueError, match="size: expected 16 to 8192"):
         s.render(size=10**6)
     assert s.render(size=64).shape == (64, 64, 3)
+
+
+def test_triplets_refuse_rooms_no_data_set_holds_at_once(hierrel, bedrooms, tmp_path):
+    s = json.loads((Path(bedrooms) / "scenes.json").read_text())
+    room = s["scenes"][0]
+    # 1000 small objects on a grid: a room no room type holds.
+    obj = room["objects"][0]
+    room["objects"] = [{**obj, "class": "nightstand", "size": [0.1, 0.2, 0.1],
+                        "position": [-2.0 + 0.13 * (i % 32), 0.2, -2.0 + 0.13 * (i // 32)]} for i in range(1000)]
+    s["scenes"] = [room]
+    d = tmp_path / "big"
+    d.mkdir()
+    (d / "scenes.json").write_text(json.dumps(s))
+    for cmd in (["triplets", d / "scenes.json", "--out", tmp_path / "t.png"], ["triplets", "extract", d],
+                ["triplets", "stats", d]):
+        p = hierrel(*cmd, check=False)
+        assert p.returncode == 1 and "1000 objects" in p.stderr and "at most 256" in p.stderr, p.stderr
+    hierrel_py = pytest.importorskip("hierrel")
+    big = hierrel_py.load_scenes(d)[0]
+    with pytest.raises(ValueError, match="at most 256"):
+        hierrel_py.extract_triplets(big)
+    with pytest.raises(ValueError, match="eps"):
+        hierrel_py.extract_triplets(hierrel_py.load_scenes(bedrooms)[0], eps=float("nan"))

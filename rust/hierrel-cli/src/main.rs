@@ -345,7 +345,7 @@ fn triplets(args: TripletsArgs) -> Result<()> {
                 eprintln!("triplets cache {}: {:?}", dir.join(cache::TRIPLETS_FILE).display(), status);
                 set.rooms
             } else {
-                cache::extract_all(&sio::load_scenes(&dir)?, &cfg)
+                cache::extract_all(&sio::load_scenes(&dir)?, &cfg).map_err(|e| anyhow!("{}: {e}", dir.display()))?
             };
             let text = stats::report(&rooms);
             print!("{text}");
@@ -381,7 +381,8 @@ fn triplets(args: TripletsArgs) -> Result<()> {
                     other => bail!("--kind: expected all, o2r, o2o or c2c, found '{other}'"),
                 }
             }
-            let rt = hierrel_relations::extract(scene, &args.params.config());
+            let rt = hierrel_relations::try_extract(scene, &args.params.config())
+                .map_err(|e| anyhow!("{}: {e}", path.display()))?;
             save_png(&draw::draw(scene, &rt, &kinds, 640), &out)?;
             println!(
                 "{}: {} regions, O2R {}, O2O {}, C2C {} -> {}",

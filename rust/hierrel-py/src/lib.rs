@@ -393,7 +393,8 @@ fn parse_kind(kind: &str) -> PyResult<Kind> {
 fn extract_triplets(scene: &Scene, o2o: &str, eps: f64, min_samples: usize, lambda_giou: f64) -> PyResult<Triplets> {
     let o2o: O2oMethod = o2o.parse().map_err(PyValueError::new_err)?;
     let cfg = TripletConfig { o2o, eps, min_samples, lambda_giou, ..Default::default() };
-    Ok(Triplets { inner: hierrel_relations::extract(&scene.inner, &cfg), layout: Layout::from_scene(&scene.inner) })
+    let inner = hierrel_relations::try_extract(&scene.inner, &cfg).map_err(PyValueError::new_err)?;
+    Ok(Triplets { inner, layout: Layout::from_scene(&scene.inner) })
 }
 
 /// A furniture library: the procedural one, a library folder, or a 3D-FUTURE folder.

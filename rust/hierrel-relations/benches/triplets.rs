@@ -33,7 +33,7 @@ fn main() {
         let mut rooms = Vec::new();
         for _ in 0..7 {
             let t = Instant::now();
-            rooms = std::hint::black_box(extract_all(&set.scenes, &cfg));
+            rooms = std::hint::black_box(extract_all(&set.scenes, &cfg).expect("rooms the extractor takes"));
             runs.push(t.elapsed().as_secs_f64());
         }
         runs.sort_by(f64::total_cmp);

@@ -1,7 +1,7 @@
 //! Triplets cached next to a data set (`<dataset>/triplets.json`), versioned and
 //! invalidated when the data (hash of `scenes.json`) or the parameters change.
 
-use crate::{extract, RoomTriplets, TripletConfig};
+use crate::{RoomTriplets, TripletConfig};
 use hierrel_scene::io::{atomic_write, fnv1a64, scene_set_from_json, IoError, SCENE_SET_FILE};
 use hierrel_scene::Scene;
 use serde::{Deserialize, Serialize};
@@ -33,9 +33,10 @@ pub enum CacheStatus {
     Rebuilt,
 }
 
-/// Extracts the triplets of every room.
-pub fn extract_all(scenes: &[Scene], cfg: &TripletConfig) -> Vec<RoomTriplets> {
-    scenes.iter().map(|s| extract(s, cfg)).collect()
+/// Extracts the triplets of every room ([`crate::try_extract`]: the first room or
+/// setting it cannot take is the error).
+pub fn extract_all(scenes: &[Scene], cfg: &TripletConfig) -> Result<Vec<RoomTriplets>, String> {
+    scenes.iter().map(|s| crate::try_extract(s, cfg)).collect()
 }
 
 /// Loads `<dir>/triplets.json` if it matches the data and `cfg`, else extracts and
@@ -67,7 +68,11 @@ pub fn load_or_build(dir: &Path, cfg: &TripletConfig) -> Result<(TripletSet, Cac
         version: TRIPLETS_VERSION,
         config: cfg.clone(),
         data_hash: hash,
-        rooms: extract_all(&scenes, cfg),
+        rooms: extract_all(&scenes, cfg).map_err(|msg| IoError::Field {
+            path: data_path.clone(),
+            field: "scenes".into(),
+            msg,
+        })?,
     };
     atomic_write(&cache, serde_json::to_string(&set).unwrap_or_default().as_bytes())?;
     Ok((set, status))

@@ -132,6 +132,43 @@ pub fn wdt_weight(o: &SceneObject) -> f64 {
     o.size.iter().map(|s| *s as f64).product()
 }
 
+/// Most objects a room may hold for triplet extraction (the largest room type holds
+/// 21; DBSCAN and the triangulations grow quadratically and beyond, so a room of
+/// thousands of objects would not finish).
+pub const MAX_OBJECTS: usize = 256;
+
+impl TripletConfig {
+    /// Its numbers: the field and what was expected, else `Ok`.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.eps.is_finite() && self.eps > 0.0 && self.eps <= 100.0) {
+            return Err(format!("eps: expected a DBSCAN radius above 0 and at most 100, found {}", self.eps));
+        }
+        if !(1..=MAX_OBJECTS).contains(&self.min_samples) {
+            return Err(format!("min_samples: expected 1 to {MAX_OBJECTS}, found {}", self.min_samples));
+        }
+        if !(self.lambda_giou.is_finite() && (0.0..=100.0).contains(&self.lambda_giou)) {
+            return Err(format!("lambda_giou: expected 0 to 100, found {}", self.lambda_giou));
+        }
+        if !(self.max_o2r_angle_deg > 0.0 && self.max_o2r_angle_deg <= 180.0) {
+            return Err(format!("max_o2r_angle_deg: expected (0, 180] degrees, found {}", self.max_o2r_angle_deg));
+        }
+        Ok(())
+    }
+}
+
+/// [`extract`] after checking `cfg` and the room's size ([`MAX_OBJECTS`]).
+pub fn try_extract(scene: &Scene, cfg: &TripletConfig) -> Result<RoomTriplets, String> {
+    cfg.validate()?;
+    if scene.objects.len() > MAX_OBJECTS {
+        return Err(format!(
+            "room '{}': {} objects; triplet extraction takes rooms of at most {MAX_OBJECTS} (the largest room type holds 21)",
+            scene.id,
+            scene.objects.len()
+        ));
+    }
+    Ok(extract(scene, cfg))
+}
+
 /// Extracts every triplet of one room.
 pub fn extract(scene: &Scene, cfg: &TripletConfig) -> RoomTriplets {
     let objects = &scene.objects;
