@@ -245,7 +245,8 @@ pub fn read_room(path: &Path, room: RoomType, labels: &[String]) -> Result<Scene
     Ok(scene)
 }
 
-/// Reads every room folder under `dir`. Bad rooms are reported and skipped.
+/// Reads every room folder under `dir` (each folder not hidden is one room). Bad rooms
+/// are reported and skipped: one without a readable `boxes.npz` file counts as bad.
 pub fn import(dir: &Path, room: RoomType) -> Result<(SceneSet, Vec<DataError>), DataError> {
     let labels = read_stats_labels(dir)?.unwrap_or_else(|| {
         let mut l: Vec<String> = room.classes().iter().map(|c| c.to_string()).collect();
@@ -255,13 +256,19 @@ pub fn import(dir: &Path, room: RoomType) -> Result<(SceneSet, Vec<DataError>), 
     let mut folders: Vec<_> = std::fs::read_dir(dir)
         .map_err(|e| DataError::io(dir, e))?
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.join(BOXES_FILE).is_file())
+        .filter(|p| p.is_dir() && !p.file_name().is_some_and(|n| n.to_string_lossy().starts_with('.')))
         .collect();
     folders.sort();
     let mut scenes = Vec::new();
     let mut errors = Vec::new();
     for f in folders {
-        match read_room(&f.join(BOXES_FILE), room, &labels) {
+        let boxes = f.join(BOXES_FILE);
+        if !boxes.is_file() {
+            let what = if boxes.exists() { "a file (this is a folder)" } else { "this file in the room folder" };
+            errors.push(DataError::field(&boxes, BOXES_FILE, what));
+            continue;
+        }
+        match read_room(&boxes, room, &labels) {
             Ok(s) => scenes.push(s),
             Err(e) => errors.push(e),
         }
@@ -305,10 +312,18 @@ mod tests {
         let bad = dir.join(hierrel_scene::io::file_stem(&set.scenes[2].id)).join(BOXES_FILE);
         let bytes = std::fs::read(&bad).expect("read");
         std::fs::write(&bad, &bytes[..bytes.len() / 2]).expect("write");
+        // A room folder without boxes.npz, and one whose boxes.npz is a folder, are
+        // counted as bad rooms, not passed over; hidden folders are not rooms.
+        std::fs::create_dir_all(dir.join("EmptyRoom-1")).expect("mkdir");
+        std::fs::create_dir_all(dir.join("OddRoom-2").join(BOXES_FILE)).expect("mkdir");
+        std::fs::create_dir_all(dir.join(".cache")).expect("mkdir");
         let (back, errors) = import(&dir, RoomType::DiningRoom).expect("import");
         assert_eq!(back.scenes.len(), 5);
-        assert_eq!(errors.len(), 1);
-        assert!(errors[0].to_string().contains("boxes.npz"), "{}", errors[0]);
+        assert_eq!(errors.len(), 3, "{errors:?}");
+        let text: Vec<String> = errors.iter().map(|e| e.to_string()).collect();
+        assert!(text.iter().all(|t| t.contains("boxes.npz")), "{text:?}");
+        assert!(text.iter().any(|t| t.contains("EmptyRoom-1") && t.contains("in the room folder")), "{text:?}");
+        assert!(text.iter().any(|t| t.contains("OddRoom-2") && t.contains("this is a folder")), "{text:?}");
         for s in &back.scenes {
             let orig = set.scenes.iter().find(|o| o.id == s.id).expect("same id");
             assert_eq!(s.objects.len(), orig.objects.len());

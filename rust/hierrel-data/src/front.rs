@@ -241,6 +241,12 @@ fn import_room(
         if pos.iter().chain(&rot).chain(&scale).any(|v| !v.is_finite()) {
             return Err(format!("furniture '{}': pos/rot/scale must be finite", f.uid));
         }
+        if rot.iter().map(|v| v * v).sum::<f64>().sqrt() < 1e-6 {
+            return Err(format!(
+                "furniture '{}': rot {rot:?} is no rotation (expected a unit quaternion x, y, z, w)",
+                f.uid
+            ));
+        }
         if scale.iter().any(|s| *s < 1e-5 || *s > 5.0) {
             return Err(format!("furniture '{}': scale {scale:?} outside [1e-5, 5]", f.uid));
         }
@@ -248,7 +254,11 @@ fn import_room(
             Ok(b) => b,
             Err(e) => {
                 report.objects_skipped += 1;
-                report.bad_files.push((lib.root.join(jid), e));
+                // One report per broken model file, however many objects use it.
+                let file = lib.root.join(jid);
+                if !report.bad_files.iter().any(|(f, _)| *f == file) {
+                    report.bad_files.push((file, e));
+                }
                 continue;
             }
         };

@@ -98,8 +98,15 @@ fn scene_file(dir: &Path) {
                 child("f-bad", "furniture/4", [2.0, 0.0, 2.0], 0.0),
                 child("f-unknown", "furniture/5", [2.0, 0.0, 2.0], 0.0),
                 child("f-lamp", "furniture/6", [2.0, 0.0, 2.0], 0.0),
-                child("f-broken", "furniture/7", [2.0, 0.0, 2.0], 0.0)
+                child("f-broken", "furniture/7", [2.0, 0.0, 2.0], 0.0),
+                child("f-broken", "furniture/8", [2.5, 0.0, 2.5], 0.0)
              ]},
+            {"type": "Bedroom", "instanceid": "Bedroom-4", "children": [
+                child("m-floor", "mesh/0", [0.0, 0.0, 0.0], 0.0),
+                {"ref": "f-bed", "instanceid": "furniture/0", "pos": [0.9, 0.0, 2.0], "rot": [0.0, 0.0, 0.0, 0.0], "scale": [1.0, 1.0, 1.0]},
+                child("f-ns", "furniture/1", [0.3, 0.0, 0.6], FRAC_PI_2),
+                child("f-wd", "furniture/2", [3.0, 0.0, 3.6], std::f64::consts::PI)
+            ]},
             {"type": "SecondBedroom", "instanceid": "SecondBedroom-2", "size": 9.0, "children": [
                 child("m-floor2", "mesh/0", [0.0, 0.0, 0.0], 0.0),
                 child("f-bed", "furniture/0", [1.5, 0.0, 1.5], 0.0),
@@ -122,18 +129,26 @@ fn imports_real_schema_with_quirks() {
     scene_file(&scenes);
     let (set, report) = front::import(&scenes, &future, RoomType::Bedroom).expect("import");
     assert_eq!(report.files, 2);
-    assert_eq!(report.rooms_seen, 2);
+    assert_eq!(report.rooms_seen, 3);
     assert_eq!(set.scenes.len(), 1, "{report:?}");
-    assert_eq!(report.rejected.len(), 1);
-    assert!(report.rejected[0].reason.contains("2 objects"), "{:?}", report.rejected);
+    assert_eq!(report.rejected.len(), 2);
+    assert!(report.rejected.iter().any(|r| r.reason.contains("2 objects")), "{:?}", report.rejected);
+    // A zero quaternion is no rotation: the room is rejected, not read as yaw 0.
+    assert!(
+        report.rejected.iter().any(|r| r.room.contains("Bedroom-4") && r.reason.contains("no rotation")),
+        "{:?}",
+        report.rejected
+    );
     // The truncated file and the model without raw_model.obj are reported.
     assert!(report
         .bad_files
         .iter()
         .any(|(p, e)| p.ends_with("scene-truncated.json") && e.contains("scene-truncated.json")));
     assert!(report.bad_files.iter().any(|(p, e)| p.ends_with("broken-1") && e.contains("raw_model.obj")));
+    // The broken model is reported once, though two objects use it; both are counted.
+    assert_eq!(report.bad_files.iter().filter(|(p, _)| p.ends_with("broken-1")).count(), 1, "{:?}", report.bad_files);
     // Invalid, unknown-model, unmapped-category and broken furniture are skipped.
-    assert_eq!(report.objects_skipped, 4);
+    assert_eq!(report.objects_skipped, 5);
     let s = &set.scenes[0];
     assert_eq!(s.id, "scene-a_MasterBedroom-1");
     assert_eq!(s.objects.len(), 4);
