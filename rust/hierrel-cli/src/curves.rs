@@ -23,12 +23,13 @@ struct Point {
 /// A metric of the plots and table: name, getter, decimals.
 type Metric = (&'static str, fn(&EvalReport) -> Option<f64>, usize);
 
-const METRICS: [Metric; 6] = [
+const METRICS: [Metric; 7] = [
     ("FID", |r| r.fid, 2),
     ("KIDx1000", |r| r.kid_x1000, 2),
     ("SCA", |r| r.sca, 3),
     ("Col_obj", |r| Some(r.col_obj), 3),
     ("Col_scene", |r| Some(r.col_scene), 3),
+    ("Col_depth_m", |r| r.col_depth_median_m, 3),
     ("D_obj", |r| Some(r.d_obj), 3),
 ];
 

@@ -84,6 +84,12 @@ pub struct EvalReport {
     pub ckl_x100: f64,
     pub col_obj: f64,
     pub col_scene: f64,
+    /// How deep colliding footprints interpenetrate, metres: median and 90th
+    /// percentile over the colliding pairs (absent: no collision, or an older report).
+    #[serde(default)]
+    pub col_depth_median_m: Option<f64>,
+    #[serde(default)]
+    pub col_depth_p90_m: Option<f64>,
     pub r_out: Option<f64>,
     pub d_obj: f64,
     pub objects_per_room_generated: f64,
@@ -189,6 +195,8 @@ pub fn evaluate(
         ckl_x100: ckl,
         col_obj: col.col_obj,
         col_scene: col.col_scene,
+        col_depth_median_m: metrics::quantile(&col.depths_m, 0.5),
+        col_depth_p90_m: metrics::quantile(&col.depths_m, 0.9),
         r_out: opts.floor_conditioned.then_some(r_out),
         d_obj,
         objects_per_room_generated: per_room(generated),
@@ -274,6 +282,12 @@ pub fn markdown(r: &EvalReport) -> String {
         );
     }
     s += "\n## What a designer checks\n\n";
+    if let (Some(m), Some(p90)) = (r.col_depth_median_m, r.col_depth_p90_m) {
+        s += &format!(
+            "Colliding pairs interpenetrate by {:.3} m (median), {:.3} m (90th percentile): the shortest move that parts two footprints.\n",
+            m, p90
+        );
+    }
     s += &format!(
         "Chairs facing their nearest table (within {:.0}°): generated {}, reference {}.\n",
         metrics::FACING_DEGREES,

@@ -488,7 +488,8 @@ impl Library {
 }
 
 /// The geometric metrics of `generated` against `reference` (no images): a dict with
-/// col_obj, col_scene, r_out, ckl_x100, d_obj and the frequent pairs' expected
+/// col_obj, col_scene, col_depth_median_m (how deep colliding pairs interpenetrate,
+/// metres; None without collisions), r_out, ckl_x100, d_obj and the frequent pairs' expected
 /// distances (definitions: docs/evaluation.md). Image metrics (FID, KID, SCA) need
 /// libtorch and run in the worker: :func:`hierrel.evaluate`.
 #[pyfunction]
@@ -512,6 +513,7 @@ fn geometric_metrics<'py>(
     let d = pyo3::types::PyDict::new(py);
     d.set_item("col_obj", col.col_obj)?;
     d.set_item("col_scene", col.col_scene)?;
+    d.set_item("col_depth_median_m", metrics::quantile(&col.depths_m, 0.5))?;
     d.set_item("r_out", r_out)?;
     d.set_item("ckl_x100", metrics::ckl(&g, &r, room) * 100.0)?;
     d.set_item("d_obj", d_obj)?;

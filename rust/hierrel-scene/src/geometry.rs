@@ -182,6 +182,27 @@ pub fn box_intersection_area(a: &OrientedBox, b: &OrientedBox) -> f64 {
     convex_intersection_area(&a.corners(), &b.corners())
 }
 
+/// How deep two oriented boxes interpenetrate on the ground plane: over the four box
+/// axes (separating-axis test), the shortest move along one that parts their
+/// projections — the parting move, metres; 0 when they are apart.
+pub fn penetration_depth(a: &OrientedBox, b: &OrientedBox) -> f64 {
+    let (ca, cb) = (a.corners(), b.corners());
+    let mut depth = f64::INFINITY;
+    for axis in [a.axis_x(), a.axis_z(), b.axis_x(), b.axis_z()] {
+        let span = |c: &[DVec2; 4]| {
+            c.iter().map(|p| p.dot(axis)).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)))
+        };
+        let ((a0, a1), (b0, b1)) = (span(&ca), span(&cb));
+        // The shorter of the two moves along this axis that part the projections
+        // (a contained box must leave by its own width too).
+        depth = depth.min((a1 - b0).min(b1 - a0));
+        if depth <= 0.0 {
+            return 0.0;
+        }
+    }
+    depth
+}
+
 /// Rotated-box IoU on the ground plane, in `[0, 1]`; 0 when both boxes are empty.
 pub fn iou(a: &OrientedBox, b: &OrientedBox) -> f64 {
     let inter = box_intersection_area(a, b);
@@ -315,6 +336,21 @@ mod tests {
         // Yaw by π is the same footprint.
         assert!((iou(&a, &b(0.0, 0.0, 1.0, 1.0, PI)) - 1.0).abs() < 1e-9);
         assert_eq!(iou(&a, &b(5.0, 0.0, 1.0, 1.0, 0.3)), 0.0);
+    }
+
+    #[test]
+    fn penetration_depth_is_the_shortest_parting_move() {
+        let a = b(0.0, 0.0, 1.0, 1.0, 0.0); // half-extents 1: x in [-1, 1]
+                                            // Overlapping by 0.3 along x (and 2 along z): 0.3.
+        assert!((penetration_depth(&a, &b(1.7, 0.0, 1.0, 1.0, 0.0)) - 0.3).abs() < 1e-12);
+        assert!((penetration_depth(&a, &b(0.0, -1.9, 1.0, 1.0, FRAC_PI_2)) - 0.1).abs() < 1e-12);
+        assert_eq!(penetration_depth(&a, &b(2.5, 0.0, 1.0, 1.0, 0.0)), 0.0);
+        // A box inside another must move out by its own width plus the rest.
+        assert!((penetration_depth(&a, &b(0.0, 0.0, 0.2, 0.2, 0.0)) - 1.2).abs() < 1e-12);
+        // A corner of a diamond poking 0.1 into the square: its apex at x = 0.9.
+        let s = 0.5f64.sqrt();
+        let diamond = b(0.9 + s, 0.0, 0.5, 0.5, FRAC_PI_4);
+        assert!((penetration_depth(&a, &diamond) - 0.1).abs() < 1e-9);
     }
 
     #[test]

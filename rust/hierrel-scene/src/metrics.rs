@@ -38,16 +38,22 @@ pub struct Collisions {
     pub col_obj: f64,
     pub col_scene: f64,
     pub colliding: Vec<Vec<usize>>,
+    /// Of every colliding pair, how deep the two footprints interpenetrate (metres,
+    /// [`crate::geometry::penetration_depth`]): centimetres say a contact the model
+    /// blurs, tens of centimetres an object placed in another.
+    pub depths_m: Vec<f64>,
 }
 
 pub fn collisions(scenes: &[Scene]) -> Collisions {
     let (mut objs, mut hit_objs, mut hit_scenes) = (0usize, 0usize, 0usize);
     let mut colliding = Vec::with_capacity(scenes.len());
+    let mut depths_m = Vec::new();
     for s in scenes {
         let mut hit = vec![false; s.objects.len()];
         for (i, j) in s.collisions(COLLISION_TOL) {
             hit[i] = true;
             hit[j] = true;
+            depths_m.push(crate::geometry::penetration_depth(&s.objects[i].footprint(), &s.objects[j].footprint()));
         }
         let idx: Vec<usize> = hit.iter().enumerate().filter(|(_, h)| **h).map(|(i, _)| i).collect();
         objs += s.objects.len();
@@ -59,7 +65,19 @@ pub fn collisions(scenes: &[Scene]) -> Collisions {
         col_obj: hit_objs as f64 / objs.max(1) as f64,
         col_scene: hit_scenes as f64 / scenes.len().max(1) as f64,
         colliding,
+        depths_m,
     }
+}
+
+/// The `q`-quantile of `v` (nearest rank), `None` for no values.
+pub fn quantile(v: &[f64], q: f64) -> Option<f64> {
+    let mut s: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    if s.is_empty() {
+        return None;
+    }
+    s.sort_by(f64::total_cmp);
+    let k = ((q * (s.len() - 1) as f64).round() as usize).min(s.len() - 1);
+    Some(s[k])
 }
 
 /// R_out and the out-of-floor object indices per room.
@@ -425,6 +443,12 @@ mod tests {
         assert_eq!(c.col_obj, 0.5);
         assert_eq!(c.col_scene, 0.5);
         assert_eq!(c.colliding, vec![vec![0, 1], vec![]]);
+        // The nightstand (x in [0.6, 1.2]) sits 0.4 m inside the bed (x ≤ 1).
+        assert_eq!(c.depths_m.len(), 1);
+        assert!((c.depths_m[0] - 0.4).abs() < 1e-6, "{:?}", c.depths_m);
+        assert_eq!(quantile(&[3.0, 1.0, 2.0, 4.0, 5.0], 0.5), Some(3.0));
+        assert_eq!(quantile(&[3.0, 1.0, 2.0, 4.0, 5.0], 0.9), Some(5.0));
+        assert_eq!(quantile(&[], 0.5), None);
         let (r, per) = out_of_floor(&[a, b]);
         assert_eq!(r, 0.25);
         assert_eq!(per, vec![vec![], vec![1]]);
