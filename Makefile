@@ -31,6 +31,8 @@ lint: setup
 
 rust-test: setup
 	$(CARGO) test --lib --bins --tests
+	# Every fuzz target over its committed seeds and seeded mutations (stable, seconds).
+	$(CARGO) test --release --manifest-path fuzz/Cargo.toml --no-default-features
 
 py-test: build py-install
 	$(PY) -m pytest -q tests

@@ -1,9 +1,3 @@
-//! `.npz` archives and `.npy` arrays: any bytes give arrays or an error.
+//! `.npz` archives and `.npy` arrays: [`hierrel_fuzz::npz`].
 #![no_main]
-use libfuzzer_sys::fuzz_target;
-use std::path::Path;
-
-fuzz_target!(|data: &[u8]| {
-    let _ = hierrel_data::npz::parse_npy(data, "fuzz");
-    let _ = hierrel_data::npz::read_npz_bytes(data, Path::new("fuzz.npz"));
-});
+libfuzzer_sys::fuzz_target!(|data: &[u8]| hierrel_fuzz::npz(data));

@@ -250,8 +250,13 @@ pub struct ModelInfo {
 /// Reads `model_info.json` (a list of model entries; null values allowed).
 pub fn read_model_info(path: &Path) -> Result<Vec<ModelInfo>, DataError> {
     let text = std::fs::read_to_string(path).map_err(|e| DataError::io(path, e))?;
+    parse_model_info(&text, path)
+}
+
+/// [`read_model_info`] on text already read; `path` names it in errors.
+pub fn parse_model_info(text: &str, path: &Path) -> Result<Vec<ModelInfo>, DataError> {
     let v: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| DataError::field(path, "(json)", &e.to_string()))?;
+        serde_json::from_str(text).map_err(|e| DataError::field(path, "(json)", &e.to_string()))?;
     parse_model_list(path, v)
 }
 

@@ -329,7 +329,11 @@ fn read_latent(model_dir: &Path) -> Option<[f32; FEATURE_DIM]> {
 /// negative indices understood; `mtllib` and the rest ignored). Normals are flat.
 pub fn read_obj(path: &Path) -> Result<TriMesh, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let text = String::from_utf8_lossy(&bytes);
+    parse_obj(&String::from_utf8_lossy(&bytes), path)
+}
+
+/// [`read_obj`] on text already read; `path` names it in errors.
+pub fn parse_obj(text: &str, path: &Path) -> Result<TriMesh, String> {
     let mut verts: Vec<Vec3> = Vec::new();
     let mut mesh = TriMesh::default();
     for (ln, line) in text.lines().enumerate() {
