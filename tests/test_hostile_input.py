@@ -233,3 +233,21 @@ def test_triplets_refuse_rooms_no_data_set_holds_at_once(hierrel, bedrooms, tmp_
         hierrel_py.extract_triplets(big)
     with pytest.raises(ValueError, match="eps"):
         hierrel_py.extract_triplets(hierrel_py.load_scenes(bedrooms)[0], eps=float("nan"))
+
+
+def test_cards_must_agree_with_their_weights_and_have_sane_bounds(hierrel, bedrooms, tmp_path):
+    cfg = config(tmp_path, bedrooms, steps=2, every=2)
+    hierrel("train", "--config", cfg, "--out", tmp_path / "m")
+    card = tmp_path / "m" / "checkpoint" / "model.json"
+    good = json.loads(card.read_text())
+    for edit, message in [
+        (lambda c: c.update(slots=3), "fields 'slots'/'dim'"),
+        (lambda c: c["bounds"].update(translations=[1.0, 0.0, 1.0, -1.0, 0.0, -1.0]), "bounds.translations"),
+        (lambda c: c["model"]["denoiser"].update(heads=0), "model.denoiser.heads"),
+    ]:
+        c = json.loads(json.dumps(good))
+        edit(c)
+        card.write_text(json.dumps(c))
+        p = hierrel("generate", "--model", tmp_path / "m", "--guidance", "none", "--out", tmp_path / "g", check=False)
+        assert p.returncode == 1 and message in p.stderr and "model.json" in p.stderr, p.stderr
+    assert not (tmp_path / "g").exists()

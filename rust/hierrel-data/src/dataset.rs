@@ -32,6 +32,29 @@ pub struct Bounds {
 }
 
 impl Bounds {
+    /// Every range finite with its minimum at most its maximum (the unit-number
+    /// mapping divides by the width): the field and what was expected, else `Ok`.
+    pub fn validate(&self) -> Result<(), String> {
+        let t = &self.translations;
+        let s = &self.sizes;
+        let pairs = [
+            ("translations", [t[0], t[3]]),
+            ("translations", [t[1], t[4]]),
+            ("translations", [t[2], t[5]]),
+            ("sizes", [s[0], s[3]]),
+            ("sizes", [s[1], s[4]]),
+            ("sizes", [s[2], s[5]]),
+            ("angles", self.angles),
+            ("features", self.features),
+        ];
+        for (field, [lo, hi]) in pairs {
+            if !(lo.is_finite() && hi.is_finite() && lo <= hi && (hi - lo) < 1e6) {
+                return Err(format!("bounds.{field}: expected finite ranges with min ≤ max, found {lo} .. {hi}"));
+            }
+        }
+        Ok(())
+    }
+
     /// The model's bounds of `scenes`: [`Bounds::min_max`] with the centroid bounds
     /// along x and z made symmetric about 0 (rooms are centred), so a quarter turn of
     /// a room is a quarter turn of its unit numbers; with `rotation_augmented` the x

@@ -2,7 +2,8 @@
 //! ([`Trainer::train_step`]: diffusion loss per part, the paper's three triplet losses
 //! with exact IoU, DiffuScene's box-IoU term, Adam, EMA) on bedrooms, in samples per
 //! second, for the presets `small` (version 2: linear attention), `small`, `wide`,
-//! `transformer` and — a few steps only — `paper`.
+//! `transformer`, `relational` and — a few steps only — `paper`
+//! (`HIERREL_PRESETS=transformer,relational` runs a subset beside `small_v2`).
 //!
 //! `cargo bench -p hierrel-model --bench architectures` (threads: `HIERREL_THREADS`,
 //! default all; `HIERREL_QUICK=1` for batches 32 and 64 only; on the GPU when one is
@@ -65,8 +66,17 @@ fn main() {
         ("small", batches, 12),
         ("wide", batches, 12),
         ("transformer", batches, 12),
+        ("relational", batches, 12),
         ("paper", &[32], 3),
     ];
+    // HIERREL_PRESETS=a,b: only these (side by side in one run); small_v2 stays in
+    // as the reference of the ratio column.
+    let only: Option<Vec<String>> =
+        std::env::var("HIERREL_PRESETS").ok().map(|v| v.split(',').map(|s| s.trim().to_string()).collect());
+    let runs: Vec<_> = runs
+        .into_iter()
+        .filter(|(p, _, _)| *p == "small_v2" || only.as_ref().is_none_or(|o| o.iter().any(|x| x == p)))
+        .collect();
     for (preset, bs, steps) in runs {
         for &batch in bs {
             let cfg = dir.join(format!("{preset}-{batch}.toml"));

@@ -374,8 +374,23 @@ impl LayoutModel {
                 ),
             ));
         }
+        card.bounds
+            .validate()
+            .map_err(|e| ModelError::file(&card_path, format!("field '{}", e.replacen(':', "':", 1))))?;
         let mut m = Self::build(&card.name, room, card.bounds.clone(), &card.model, device, card.version)
             .map_err(|e| ModelError::file(&card_path, e.to_string()))?;
+        if (card.slots, card.dim) != (m.layout.slots, m.layout.dim()) {
+            return Err(ModelError::file(
+                &card_path,
+                format!(
+                    "fields 'slots'/'dim': a {room} model of this build has {} slots of {} numbers, the card says {} of {}",
+                    m.layout.slots,
+                    m.layout.dim(),
+                    card.slots,
+                    card.dim
+                ),
+            ));
+        }
         let weights = dir.join(WEIGHTS_FILE);
         let tensors = Tensor::read_safetensors(&weights).map_err(|e| ModelError::file(&weights, e.to_string()))?;
         let mut vars = m.vs.variables();
