@@ -2,7 +2,8 @@
 //! ([`Trainer::train_step`]: diffusion loss per part, the paper's three triplet losses
 //! with exact IoU, DiffuScene's box-IoU term, Adam, EMA) on bedrooms, in samples per
 //! second, for the presets `small` (version 2: linear attention), `small`, `wide`,
-//! `transformer`, `relational` and — a few steps only — `paper`
+//! `transformer`, `relational`, `transformer_nofeat` (`diffuse_features = false`) and
+//! — a few steps only — `paper`
 //! (`HIERREL_PRESETS=transformer,relational` runs a subset beside `small_v2`).
 //!
 //! `cargo bench -p hierrel-model --bench architectures` (threads: `HIERREL_THREADS`,
@@ -26,6 +27,8 @@ fn config(preset: &str, batch: usize, threads: usize) -> String {
     // name `small` means version 3's).
     let model = match preset {
         "small_v2" => "[model.denoiser]\npart_dim = 64\nbase = 104\nmults = [1, 2]\nblocks = 1\nheads = 4\nembed = 64\ngroups = 8\nfull_attention = false".to_string(),
+        // The transformer with the shape feature left out of the diffusion.
+        "transformer_nofeat" => "preset = \"transformer\"\ndiffuse_features = false".to_string(),
         p => format!("preset = \"{p}\""),
     };
     format!(
@@ -67,6 +70,7 @@ fn main() {
         ("wide", batches, 12),
         ("transformer", batches, 12),
         ("relational", batches, 12),
+        ("transformer_nofeat", batches, 12),
         ("paper", &[32], 3),
     ];
     // HIERREL_PRESETS=a,b: only these (side by side in one run); small_v2 stays in
