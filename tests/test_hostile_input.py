@@ -190,6 +190,18 @@ def test_numbers_are_checked_before_they_are_used(hierrel, bedrooms, tmp_path):
         bad.write_text(base.replace(old, new))
         p = hierrel("train", "--config", bad, "--check", check=False)
         assert p.returncode == 1 and message in p.stderr, p.stderr
+    # --check also reads what the run would read: the data set and the init_from model.
+    # (An init_from folder a pipeline has not written yet is a warning; one that is not a model, an error.)
+    (tmp_path / "notamodel").mkdir()
+    for old, new, rc, message in [
+        (f'dataset = "{bedrooms}"', 'dataset = "/nonexistent/rooms"', 1, "/nonexistent/rooms"),
+        ("[train]", f'[train]\ninit_from = "{tmp_path / "notamodel"}"', 1, "train.init_from"),
+        ("[train]", '[train]\ninit_from = "/nonexistent/model"', 0, "warning: train.init_from"),
+    ]:
+        assert old in base
+        bad.write_text(base.replace(old, new))
+        p = hierrel("train", "--config", bad, "--check", check=False)
+        assert p.returncode == rc and message in p.stderr, p.stderr
     # Positions and sizes out of any room: refused where they are read, once each.
     s = json.loads((Path(bedrooms) / "scenes.json").read_text())
     room = s["scenes"][0]

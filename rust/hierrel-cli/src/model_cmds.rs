@@ -183,6 +183,9 @@ pub enum ModelCmd {
 pub fn train(a: TrainArgs) -> Result<()> {
     let cfg = hierrel_model::train::TrainConfig::load(&a.config)?;
     if a.check {
+        for w in cfg.check_sources(a.config.parent().unwrap_or(Path::new(".")))? {
+            eprintln!("warning: {w}");
+        }
         let l = &cfg.losses;
         println!(
             "{}: ok ({} {}, {} steps at batch {}, losses O2R {} O2O {} C2C {} form {:?} iou {:?}, O2O {:?})",

@@ -291,6 +291,31 @@ impl TrainConfig {
         Ok(())
     }
 
+    /// What a run reads besides the configuration, checked without training: the data
+    /// set (its rooms load and some are training rooms of the room type) and the
+    /// `init_from` model (it loads). `config_dir` resolves relative paths. An
+    /// `init_from` folder that does not exist yet (a pipeline's earlier stage writes it)
+    /// is not an error: it comes back as a warning.
+    pub fn check_sources(&self, config_dir: &Path) -> Result<Vec<String>, ModelError> {
+        let mut warnings = Vec::new();
+        if self.data.dataset.is_some() {
+            self.training_scenes(config_dir)?;
+        }
+        if let Some(p) = &self.train.init_from {
+            let p = if p.is_absolute() { p.clone() } else { config_dir.join(p) };
+            if p.exists() {
+                LayoutModel::load(&p, tch::Device::Cpu)
+                    .map_err(|e| ModelError::Invalid(format!("train.init_from: {e}")))?;
+            } else {
+                warnings.push(format!(
+                    "train.init_from: {} does not exist yet; a run started now would stop there",
+                    p.display()
+                ));
+            }
+        }
+        Ok(warnings)
+    }
+
     /// The rooms to train on: the non-test rooms of the data set or of the generator.
     pub fn training_scenes(&self, config_dir: &Path) -> Result<Vec<Scene>, ModelError> {
         let d = &self.data;
