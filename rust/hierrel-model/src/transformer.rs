@@ -246,7 +246,7 @@ mod tests {
         two.get(0).get(0).narrow(0, 6, 2).copy_(&Tensor::from_slice(&[1.0f32, 0.0]));
         let _ = two.get(0).get(1).narrow(0, 0, 1).fill_(1.0);
         two.get(0).get(1).narrow(0, 6, 2).copy_(&Tensor::from_slice(&[0.0f32, 1.0]));
-        let f: Vec<f32> = Vec::try_from(pair_geometry(&two).get(0).get(0).get(1)).unwrap();
+        let f: Vec<f32> = Vec::try_from(pair_geometry(&two).get(0).get(0).get(1)).expect("a float tensor");
         let want = [1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0];
         assert!(f.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-3), "{f:?}");
         // A quarter turn of the room (rotate_quarter's convention: (x, z) → (z, −x),
@@ -321,6 +321,6 @@ mod tests {
         let e = cfg.denoiser_config().unwrap_err().to_string();
         assert!(e.contains("model.denoiser.relative_geometry"), "{e}");
         let cfg = crate::model::ModelConfig { preset: "relational".into(), ..Default::default() };
-        assert!(cfg.denoiser_config().unwrap().relative_geometry);
+        assert!(cfg.denoiser_config().expect("the relational preset").relative_geometry);
     }
 }

@@ -448,7 +448,7 @@ mod tests {
         assert!(sa.len() <= MAX_STEM && sb.len() <= MAX_STEM && sa != sb, "{sa} {sb}");
         assert!(!sa[..sa.len() - 17].ends_with('%'));
         // Sets: the same id twice, or a clash on case-insensitive disks, names both.
-        assert_eq!(file_stems(["a", "b/c"]).unwrap(), vec!["a", "b%2Fc"]);
+        assert_eq!(file_stems(["a", "b/c"]).expect("distinct ids"), vec!["a", "b%2Fc"]);
         let e = file_stems(["r1", "r2", "r1"]).unwrap_err();
         assert!(e.contains("rooms 0 and 2") && e.contains("'r1'"), "{e}");
         let e = file_stems(["Bed", "bed"]).unwrap_err();
@@ -464,7 +464,7 @@ mod tests {
         let f = dir.join("scenes.json");
         let e = save_scene_set(&f, &set).unwrap_err().to_string();
         assert!(e.contains("scenes[2].id") && e.contains("scenes[0]") && !f.exists(), "{e}");
-        let text = serde_json::to_string(&with_envelope(&set, SCENE_SET_FORMAT)).unwrap();
+        let text = serde_json::to_string(&with_envelope(&set, SCENE_SET_FORMAT)).expect("json");
         let e = scene_set_from_json(&f, &text).unwrap_err().to_string();
         assert!(e.contains("scenes[2].id") && e.contains("'r1'"), "{e}");
         let _ = fs::remove_dir_all(dir);
