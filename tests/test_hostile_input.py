@@ -263,3 +263,42 @@ def test_cards_must_agree_with_their_weights_and_have_sane_bounds(hierrel, bedro
         p = hierrel("generate", "--model", tmp_path / "m", "--guidance", "none", "--out", tmp_path / "g", check=False)
         assert p.returncode == 1 and message in p.stderr and "model.json" in p.stderr, p.stderr
     assert not (tmp_path / "g").exists()
+
+
+def test_weights_files_that_lie_about_their_tensors_are_refused(hierrel, bedrooms, tmp_path):
+    """The safetensors header is checked before libtorch reads a file: a truncated
+    file, a header length past the end, a non-float weight, offsets that overlap."""
+    cfg = config(tmp_path, bedrooms, steps=2, every=2)
+    hierrel("train", "--config", cfg, "--out", tmp_path / "m")
+    ckpt = tmp_path / "m" / "checkpoint"
+    weights = ckpt / "model.safetensors"
+    good = weights.read_bytes()
+    n = int.from_bytes(good[:8], "little")
+    header = json.loads(good[8 : 8 + n])
+    name = next(k for k in sorted(header) if k != "__metadata__" and header[k]["dtype"] == "F32")
+
+    def with_header(h):
+        text = json.dumps(h).encode()
+        return len(text).to_bytes(8, "little") + text + good[8 + n :]
+
+    lying_dtype = json.loads(json.dumps(header))
+    lying_dtype[name]["dtype"] = "I32"
+    overlap = json.loads(json.dumps(header))
+    b, e = overlap[name]["data_offsets"]
+    overlap[name]["data_offsets"] = [b + 4, e + 4] if b else [4, e + 4]
+    for data, message in [
+        (good[: len(good) // 2], "truncated"),
+        ((10**9).to_bytes(8, "little") + good[8:], "header length"),
+        (with_header(lying_dtype), f"tensor '{name}' field 'dtype'"),
+        (with_header(overlap), "data_offsets"),
+    ]:
+        weights.write_bytes(data)
+        p = hierrel("generate", "--model", tmp_path / "m", "--guidance", "none", "--out", tmp_path / "g", check=False)
+        assert p.returncode == 1 and message in p.stderr and "model.safetensors" in p.stderr, p.stderr
+    assert not (tmp_path / "g").exists()
+    # A resumed run reads its optimiser state the same way.
+    weights.write_bytes(good)
+    opt = ckpt / "optimizer.safetensors"
+    opt.write_bytes(opt.read_bytes()[:100])
+    p = hierrel("train", "--config", cfg, "--out", tmp_path / "m", "--resume", check=False)
+    assert p.returncode == 1 and "optimizer.safetensors" in p.stderr, p.stderr

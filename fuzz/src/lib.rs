@@ -10,13 +10,16 @@ use hierrel_scene::RoomType;
 use std::path::Path;
 
 /// Every target: its name (the seed folder under `seeds/`) and its check.
-pub const TARGETS: [(&str, fn(&[u8])); 6] = [
+pub const TARGETS: [(&str, fn(&[u8])); 9] = [
     ("scene_json", scene_json),
     ("front_scene", front_scene),
     ("npz", npz),
     ("triplets", triplets),
     ("obj", obj),
     ("model_info", model_info),
+    ("train_config", train_config),
+    ("model_card", model_card),
+    ("safetensors", safetensors),
 ];
 
 /// Scene and scene-set JSON: a parsed scene renders, round-trips and its collision
@@ -82,4 +85,47 @@ pub fn obj(data: &[u8]) {
 pub fn model_info(data: &[u8]) {
     let Ok(text) = std::str::from_utf8(data) else { return };
     let _ = hierrel_data::future::parse_model_info(text, Path::new("model_info.json"));
+}
+
+/// Training configurations (TOML): a configuration that passes its checks writes back
+/// to TOML that parses to the same text again, and names a network that can be sized.
+pub fn train_config(data: &[u8]) {
+    use hierrel_config::train::TrainConfig;
+    let Ok(text) = std::str::from_utf8(data) else { return };
+    let p = Path::new("config.toml");
+    if let Ok(cfg) = TrainConfig::from_toml(p, text) {
+        cfg.model.denoiser_config().expect("a checked configuration names a valid network");
+        let again = toml::to_string(&cfg).expect("a checked configuration writes as TOML");
+        let back = TrainConfig::from_toml(p, &again).expect("its TOML reads back");
+        assert_eq!(toml::to_string(&back).expect("TOML"), again, "TOML round trip");
+    }
+}
+
+/// Model cards (`model.json`): a card that passes its checks has the slot layout of its
+/// room type, a valid network, and round-trips through JSON.
+pub fn model_card(data: &[u8]) {
+    use hierrel_config::model::ModelCard;
+    let Ok(text) = std::str::from_utf8(data) else { return };
+    let p = Path::new("model.json");
+    if let Ok(card) = ModelCard::from_json(p, text) {
+        let layout = card.layout();
+        assert_eq!((card.slots, card.dim), (layout.slots, layout.dim()));
+        card.model.denoiser_config_for(&card.encoding()).expect("a checked card names a valid network");
+        let again = serde_json::to_string(&card).expect("JSON");
+        let back = ModelCard::from_json(p, &again).expect("its JSON reads back");
+        assert_eq!(serde_json::to_string(&back).expect("JSON"), again, "JSON round trip");
+    }
+}
+
+/// Safetensors headers: a header that passes its checks describes tensors that tile
+/// the data exactly, each as long as its shape and dtype say.
+pub fn safetensors(data: &[u8]) {
+    let Ok(h) = hierrel_config::safetensors::parse(data, data.len() as u64) else { return };
+    let total: u64 = h.tensors.iter().map(|t| t.end - t.begin).sum();
+    assert_eq!(h.data_start + total, data.len() as u64, "tensors tile the data");
+    assert!(h.tensors.windows(2).all(|w| w[0].name < w[1].name), "names sorted and unique");
+    for t in &h.tensors {
+        assert!(t.end <= data.len() as u64 - h.data_start);
+        assert!(h.get(&t.name).is_some());
+    }
 }

@@ -83,3 +83,34 @@ fn every_target_survives_its_seeds_and_their_mutations() {
         eprintln!("{name}: {} seeds, {runs} mutations", seeds.len());
     }
 }
+
+/// The seeds of the configuration, card and weights targets are valid files, so the
+/// mutations start from inputs that pass every check (and reach the round trips).
+#[test]
+fn the_config_card_and_weights_seeds_are_valid() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("seeds");
+    for (dir, check) in [
+        (
+            "train_config",
+            (|b: &[u8]| {
+                let text = std::str::from_utf8(b).map_err(|e| e.to_string())?;
+                hierrel_config::train::TrainConfig::from_toml(Path::new("seed.toml"), text)
+                    .map(|_| ())
+                    .map_err(|e| e.to_string())
+            }) as fn(&[u8]) -> Result<(), String>,
+        ),
+        ("model_card", |b| {
+            let text = std::str::from_utf8(b).map_err(|e| e.to_string())?;
+            hierrel_config::model::ModelCard::from_json(Path::new("model.json"), text)
+                .map(|_| ())
+                .map_err(|e| e.to_string())
+        }),
+        ("safetensors", |b| hierrel_config::safetensors::parse(b, b.len() as u64).map(|_| ())),
+    ] {
+        let seeds = inputs(&root.join(dir));
+        assert!(seeds.len() >= 2, "seeds/{dir}: expected seeds");
+        for (i, s) in seeds.iter().enumerate() {
+            check(s).unwrap_or_else(|e| panic!("seeds/{dir} #{i} is not valid: {e}"));
+        }
+    }
+}

@@ -183,7 +183,7 @@ pub enum ModelCmd {
 pub fn train(a: TrainArgs) -> Result<()> {
     let cfg = hierrel_model::train::TrainConfig::load(&a.config)?;
     if a.check {
-        for w in cfg.check_sources(a.config.parent().unwrap_or(Path::new(".")))? {
+        for w in hierrel_model::train::check_sources(&cfg, a.config.parent().unwrap_or(Path::new(".")))? {
             eprintln!("warning: {w}");
         }
         let l = &cfg.losses;

@@ -58,18 +58,7 @@ impl RowNoise {
     }
 }
 
-/// What the network predicts.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum Prediction {
-    /// The added noise ε (DDPM; the paper).
-    #[default]
-    Epsilon,
-    /// `v = √ᾱ·ε − √(1−ᾱ)·x0` (Salimans & Ho).
-    V,
-    /// The clean layout `x0` itself (DiffuScene's `model_mean_type = 'x0'`).
-    X0,
-}
+pub use hierrel_config::model::Prediction;
 
 /// A discrete noise schedule over `T` steps, indexed 0..T (step 0 is the least noisy).
 #[derive(Debug, Clone, PartialEq)]
@@ -79,6 +68,12 @@ pub struct NoiseSchedule {
 }
 
 impl NoiseSchedule {
+    /// The schedule a model configuration names.
+    pub fn of_model(cfg: &crate::model::ModelConfig) -> Self {
+        let (steps, start, end) = cfg.schedule_params();
+        Self::linear(steps, start, end)
+    }
+
     /// Linear `β` from `beta_start` to `beta_end` over `steps` (DDPM: 1e-4 → 0.02, 1000).
     pub fn linear(steps: usize, beta_start: f64, beta_end: f64) -> Self {
         let steps = steps.max(1);

@@ -3,50 +3,19 @@
 //! normalisation bounds, noise schedule and prediction type — saved as a model
 //! folder: `model.safetensors` (weights) beside `model.json` (the card).
 
-use crate::denoiser::{parameter_count, Denoiser, DenoiserConfig, DenoiserKind};
+use crate::denoiser::{parameter_count, Denoiser};
 use crate::diffusion::{NoiseSchedule, Prediction};
 use crate::floor::{FloorEncoder, FloorFrame, FLOOR_RES};
-use hierrel_data::dataset::{Bounds, ClassCode, SlotLayout};
+use hierrel_config::ConfigError;
+use hierrel_data::dataset::{Bounds, SlotLayout};
 use hierrel_scene::io::atomic_write;
 use hierrel_scene::RoomType;
-use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use tch::{nn, Device, Kind, Tensor};
 
-pub const MODEL_FORMAT: &str = "hierrel.model";
-/// 2: floor-conditioned models have the per-slot floor context (version-1 floor
-/// models, with the global floor vector only, must be retrained; unconditional
-/// version-1 models load as they are).
-/// 3: classes are coded ±1, `x̄0` is clamped to ±1 when sampling, the `small` preset
-/// has full attention at every level, and floor models read the floor under the
-/// `x̄0` estimate (see [`Encoding`]). Version-2 models load and sample as they were
-/// trained.
-pub const MODEL_VERSION: u32 = 3;
-
-/// What a card's version says about the numbers a model works on.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Encoding {
-    pub classes: ClassCode,
-    /// `x̄0` is clamped to `±x0_clip` at every sampling step.
-    pub x0_clip: f64,
-    /// The floor encoder samples its per-slot features under the `x̄0` estimate
-    /// (self-conditioning) instead of the noisy `x_t`.
-    pub floor_under_x0: bool,
-    /// `small` means the version-2 network (linear attention on its levels).
-    pub legacy_small: bool,
-}
-
-impl Encoding {
-    pub fn of_version(version: u32) -> Self {
-        if version >= 3 {
-            Self { classes: ClassCode::Signed, x0_clip: 1.0, floor_under_x0: true, legacy_small: false }
-        } else {
-            Self { classes: ClassCode::Binary, x0_clip: 3.0, floor_under_x0: false, legacy_small: true }
-        }
-    }
-}
-pub const WEIGHTS_FILE: &str = "model.safetensors";
-pub const CARD_FILE: &str = "model.json";
+pub use hierrel_config::model::{
+    Encoding, ModelCard, ModelConfig, CARD_FILE, MODEL_FORMAT, MODEL_VERSION, WEIGHTS_FILE,
+};
 
 /// Errors of loading, saving and using models; each names the file and what was
 /// expected.
@@ -62,124 +31,20 @@ pub enum ModelError {
     Io(#[from] hierrel_scene::io::IoError),
 }
 
+/// A configuration, card or header error is a model error of the same shape.
+impl From<ConfigError> for ModelError {
+    fn from(e: ConfigError) -> Self {
+        match e {
+            ConfigError::File { path, message } => ModelError::File { path, message },
+            ConfigError::Invalid(m) => ModelError::Invalid(m),
+        }
+    }
+}
+
 impl ModelError {
     pub fn file(path: &Path, message: impl Into<String>) -> Self {
         ModelError::File { path: path.to_path_buf(), message: message.into() }
     }
-}
-
-/// The architecture and diffusion settings of a model.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ModelConfig {
-    /// Denoiser preset (`small`, `wide`, `transformer`, `relational` or `paper`); `denoiser`
-    /// overrides it when given.
-    #[serde(default = "default_preset")]
-    pub preset: String,
-    #[serde(default)]
-    pub denoiser: Option<DenoiserConfig>,
-    #[serde(default)]
-    pub prediction: Prediction,
-    /// Condition on the 64×64 floor mask.
-    #[serde(default)]
-    pub floor_conditioned: bool,
-    /// Diffusion steps of the linear schedule (1e-4 → 0.02).
-    #[serde(default = "default_steps")]
-    pub diffusion_steps: usize,
-    /// Diffuse the 32-d shape feature with the layout (DiffuScene). `false`: the
-    /// feature part is left out of the diffusion (held at zero, outside the loss) and
-    /// each generated object's feature is retrieved afterwards by class (ATISS's way;
-    /// see [`crate::generate`]).
-    #[serde(default = "default_true")]
-    pub diffuse_features: bool,
-}
-
-fn default_true() -> bool {
-    true
-}
-
-fn default_preset() -> String {
-    "small".into()
-}
-
-fn default_steps() -> usize {
-    1000
-}
-
-impl Default for ModelConfig {
-    fn default() -> Self {
-        Self {
-            preset: default_preset(),
-            denoiser: None,
-            prediction: Prediction::Epsilon,
-            floor_conditioned: false,
-            diffusion_steps: 1000,
-            diffuse_features: true,
-        }
-    }
-}
-
-impl ModelConfig {
-    /// The denoiser sizes: the explicit table, else the preset.
-    pub fn denoiser_config(&self) -> Result<DenoiserConfig, ModelError> {
-        self.denoiser_config_for(&Encoding::of_version(MODEL_VERSION))
-    }
-
-    /// The denoiser sizes of a model with `enc` (version-2 cards' `small` is the
-    /// linear-attention network they were trained as).
-    pub fn denoiser_config_for(&self, enc: &Encoding) -> Result<DenoiserConfig, ModelError> {
-        let d = match &self.denoiser {
-            Some(d) => d.clone(),
-            None if enc.legacy_small && self.preset == "small" => DenoiserConfig::small_v2(),
-            None => DenoiserConfig::preset(&self.preset).ok_or_else(|| {
-                ModelError::Invalid(format!(
-                    "model.preset: expected one of {}, found '{}'",
-                    DenoiserConfig::PRESETS.join(", "),
-                    self.preset
-                ))
-            })?,
-        };
-        d.validate().map_err(ModelError::Invalid)?;
-        if d.relative_geometry && d.kind != DenoiserKind::Transformer {
-            return Err(ModelError::Invalid(
-                "model.denoiser.relative_geometry: only the transformer reads pair geometry (set kind = \"transformer\" or relative_geometry = false)".into(),
-            ));
-        }
-        Ok(d)
-    }
-
-    pub fn schedule(&self) -> NoiseSchedule {
-        NoiseSchedule::linear(self.diffusion_steps, 1e-4, 0.02)
-    }
-}
-
-/// `model.json`: what a model folder holds.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ModelCard {
-    pub format: String,
-    pub version: u32,
-    /// Short name (`bedroom-uncond`, ...).
-    pub name: String,
-    pub room_type: RoomType,
-    /// The class list in one-hot order (the empty class follows).
-    pub classes: Vec<String>,
-    pub slots: usize,
-    pub dim: usize,
-    pub bounds: Bounds,
-    pub model: ModelConfig,
-    /// Training steps done.
-    pub step: u64,
-    pub parameters: i64,
-    /// Where the training rooms' object features came from (generated rooms carry it).
-    #[serde(default)]
-    pub feature_source: hierrel_scene::FeatureSource,
-    /// The training configuration (TOML text) for the record.
-    #[serde(default)]
-    pub training: String,
-    /// Sampling-time guidance and settle defaults for this model (absent: the
-    /// defaults of [`crate::guidance::GuidanceConfig`]).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub guidance: Option<crate::guidance::GuidanceConfig>,
 }
 
 /// A denoiser with its card, on a device.
@@ -266,7 +131,7 @@ impl LayoutModel {
             training: String::new(),
             guidance: None,
         };
-        Ok(Self { vs, net, floor, schedule: cfg.schedule(), layout, card })
+        Ok(Self { vs, net, floor, schedule: NoiseSchedule::of_model(cfg), layout, card })
     }
 
     pub fn floor_conditioned(&self) -> bool {
@@ -340,59 +205,12 @@ impl LayoutModel {
                 ),
             ));
         }
-        let text = std::fs::read_to_string(&card_path).map_err(|e| ModelError::file(&card_path, e.to_string()))?;
-        let de = &mut serde_json::Deserializer::from_str(&text);
-        let card: ModelCard = serde_path_to_error::deserialize(de)
-            .map_err(|e| ModelError::file(&card_path, format!("field '{}': {}", e.path(), e.inner())))?;
-        if card.format != MODEL_FORMAT || card.version > MODEL_VERSION {
-            return Err(ModelError::file(
-                &card_path,
-                format!(
-                    "field 'format'/'version': expected {MODEL_FORMAT} version ≤ {MODEL_VERSION}, found {} version {}",
-                    card.format, card.version
-                ),
-            ));
-        }
-        if card.version < 2 && card.model.floor_conditioned {
-            return Err(ModelError::file(
-                &card_path,
-                format!(
-                    "field 'version': a floor-conditioned model of version {} (global floor vector only); this build's floor models (version {MODEL_VERSION}) also read the floor per slot: retrain it",
-                    card.version
-                ),
-            ));
-        }
+        let card = ModelCard::load(&card_path)?;
         let room = card.room_type;
-        let expect: Vec<String> = room.classes().iter().map(|c| c.to_string()).collect();
-        if card.classes != expect {
-            return Err(ModelError::file(
-                &card_path,
-                format!(
-                    "field 'classes': expected the {} {room} classes of this build, found {:?}",
-                    expect.len(),
-                    card.classes
-                ),
-            ));
-        }
-        card.bounds
-            .validate()
-            .map_err(|e| ModelError::file(&card_path, format!("field '{}", e.replacen(':', "':", 1))))?;
         let mut m = Self::build(&card.name, room, card.bounds.clone(), &card.model, device, card.version)
             .map_err(|e| ModelError::file(&card_path, e.to_string()))?;
-        if (card.slots, card.dim) != (m.layout.slots, m.layout.dim()) {
-            return Err(ModelError::file(
-                &card_path,
-                format!(
-                    "fields 'slots'/'dim': a {room} model of this build has {} slots of {} numbers, the card says {} of {}",
-                    m.layout.slots,
-                    m.layout.dim(),
-                    card.slots,
-                    card.dim
-                ),
-            ));
-        }
         let weights = dir.join(WEIGHTS_FILE);
-        let tensors = Tensor::read_safetensors(&weights).map_err(|e| ModelError::file(&weights, e.to_string()))?;
+        let tensors = crate::tensors::read_safetensors(&weights, true)?;
         let mut vars = m.vs.variables();
         let n_expected = vars.len();
         let mut seen = 0;

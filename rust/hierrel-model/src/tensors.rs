@@ -9,6 +9,25 @@ use hierrel_data::dataset::{rotate_quarter, Bounds, SlotLayout};
 use hierrel_scene::{FieldError, Scene};
 use tch::{Device, Kind, Tensor};
 
+/// The tensors of the safetensors file `path`, by name. The header is checked first
+/// ([`hierrel_config::safetensors::read_header`]: a dtype, shape and byte range for
+/// every tensor, tiling the file exactly), so libtorch is only handed sound files;
+/// `float_only` also refuses non-float tensors (model weights).
+pub fn read_safetensors(
+    path: &std::path::Path,
+    float_only: bool,
+) -> Result<Vec<(String, Tensor)>, crate::model::ModelError> {
+    use crate::model::ModelError;
+    let header = hierrel_config::safetensors::read_header(path)?;
+    if let Some(t) = header.tensors.iter().find(|t| float_only && !t.is_float()) {
+        return Err(ModelError::file(
+            path,
+            format!("tensor '{}' field 'dtype': expected F16, BF16, F32 or F64 weights, found {}", t.name, t.dtype),
+        ));
+    }
+    Tensor::read_safetensors(path).map_err(|e| ModelError::file(path, e.to_string()))
+}
+
 /// CUDA when a GPU is visible, else CPU.
 pub fn default_device() -> Device {
     Device::cuda_if_available()

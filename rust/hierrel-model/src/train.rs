@@ -22,333 +22,80 @@
 
 use crate::diffusion::NoiseSource;
 use crate::floor::{floor_mask, out_of_floor_loss, FloorEdges};
-use crate::model::{LayoutModel, ModelConfig, ModelError, CARD_FILE};
-use crate::relation_loss::{box_collision_loss, relation_losses, RelationLossConfig, TripletBatch};
+use crate::model::{LayoutModel, ModelError, CARD_FILE};
+use crate::relation_loss::{box_collision_loss, relation_losses, TripletBatch};
 use crate::tensors::TensorDataset;
 use hierrel_data::dataset::{rotate_quarter, Bounds};
-use hierrel_relations::{extract, RoomTriplets, TripletConfig};
+use hierrel_relations::{extract, RoomTriplets};
 use hierrel_scene::io::atomic_write;
 use hierrel_scene::plot::{LinePlot, Series, PALETTE};
-use hierrel_scene::{RoomType, Scene, Split};
+use hierrel_scene::{Scene, Split};
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use tch::{Device, Kind, Tensor};
 
-pub const CONFIG_FILE: &str = "config.toml";
-/// Largest `train.batch` (rooms per step): beyond it one step's tensors outgrow any
-/// machine this runs on.
-pub const MAX_BATCH: usize = 65_536;
-/// Largest `model.diffusion_steps`.
-pub const MAX_DIFFUSION_STEPS: usize = 100_000;
-pub const LOG_FILE: &str = "log.jsonl";
-pub const CURVE_FILE: &str = "loss.png";
-pub const OPTIMIZER_FILE: &str = "optimizer.safetensors";
-/// The raw (non-averaged) training weights of a checkpoint whose model weights are the EMA.
-pub const TRAINING_WEIGHTS_FILE: &str = "training_weights.safetensors";
-/// The run folder's copies of the sampling model at `train.snapshots` steps.
-pub const SNAPSHOT_DIR: &str = "snapshots";
+pub use hierrel_config::train::{
+    DataConfig, DiffusionLoss, TrainConfig, TrainParams, CONFIG_FILE, CURVE_FILE, LOG_FILE, MAX_BATCH,
+    MAX_DIFFUSION_STEPS, OPTIMIZER_FILE, SNAPSHOT_DIR, TRAINING_WEIGHTS_FILE, WARM_START_WARMUP,
+};
 
-/// Where the training rooms come from.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct DataConfig {
-    pub room: RoomType,
-    /// A scene file or folder (relative paths are relative to the config file).
-    /// Without it, rooms come from the built-in generator.
-    #[serde(default)]
-    pub dataset: Option<PathBuf>,
-    /// Generator: number of rooms (default: the paper's count for the room type).
-    #[serde(default)]
-    pub synth_count: Option<usize>,
-    #[serde(default)]
-    pub synth_seed: u64,
-    /// Generator: object features from the mesh library (`library`) or zeros (`zero`).
-    #[serde(default = "library")]
-    pub features: String,
-    /// Share of generated rooms held out as test (never trained on).
-    #[serde(default = "test_fraction")]
-    pub test_fraction: f64,
-    /// DiffuScene's augmentation: every room also in its three quarter turns.
-    #[serde(default = "yes")]
-    pub rotations: bool,
-}
-
-fn library() -> String {
-    "library".into()
-}
-fn test_fraction() -> f64 {
-    0.2
-}
-fn yes() -> bool {
-    true
-}
-
-/// Optimisation settings.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct TrainParams {
-    pub steps: u64,
-    pub batch: usize,
-    pub lr: f64,
-    pub grad_clip: f64,
-    pub seed: u64,
-    pub checkpoint_every: u64,
-    /// Cosine decay of the learning rate from `lr` to `lr · lr_final_ratio` over
-    /// `steps` (1 = constant, DiffuScene's choice).
-    pub lr_final_ratio: f64,
-    /// CPU threads for libtorch; 0 = all.
-    pub threads: usize,
-    /// Start from this model's weights (a model or run folder; relative to the config
-    /// file): every tensor of the same name and shape is copied, the rest (e.g. a new
-    /// floor encoder) keeps its initialisation. The normalisation bounds must match.
-    pub init_from: Option<PathBuf>,
-    /// Decay of the exponential moving average of the weights that the checkpoints
-    /// hold for sampling (the shipped configurations use 0.999). 0, the default so
-    /// that configurations written before it keep their meaning = off: the
-    /// checkpoints hold the training weights. The
-    /// effective decay warms up as `min(ema_decay, (1 + n) / (10 + n))` after n steps.
-    pub ema_decay: f64,
-    /// Linear warm-up of the learning rate over the first steps: step n (from 1) runs
-    /// at `lr · min(1, n / warmup_steps)` times the schedule. Default: 0 from scratch,
-    /// [`WARM_START_WARMUP`] with `init_from` — a warm start begins with fresh Adam
-    /// moments, whose first steps at the full rate undo what the source model learnt
-    /// (bedroom-uncond's loss went 0.025 → 0.32 on its first update without it).
-    pub warmup_steps: Option<u64>,
-    /// How the diffusion loss averages a slot (default: per part, DiffuScene's).
-    pub diffusion_loss: DiffusionLoss,
-    /// Steps at which a copy of the sampling model (float16) is kept in
-    /// `snapshots/step-NNNNNNN/`, for quality-against-compute curves of one run.
-    pub snapshots: Vec<u64>,
-    /// Checkpoints small enough to commit: the sampling weights in float16 and Adam's
-    /// moments in bfloat16 (the training weights stay float32, so a resumed run
-    /// continues from the exact weights). Off: everything float32.
-    pub compact_checkpoints: bool,
-}
-
-/// How the diffusion loss averages a slot's numbers.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum DiffusionLoss {
-    /// The mean over each part (box 8, class C+1, feature 32), summed: DiffuScene's
-    /// `loss_separate`, which gives the box a third of the loss.
-    #[default]
-    PerPart,
-    /// One mean over every number of the slot (the box gets 8 of 62 shares).
-    Flat,
-}
-
-/// Warm-up steps of a warm start (`train.init_from`) unless `train.warmup_steps` says.
-pub const WARM_START_WARMUP: u64 = 500;
-
-impl TrainParams {
-    /// The warm-up in force.
-    pub fn warmup(&self) -> u64 {
-        self.warmup_steps.unwrap_or(if self.init_from.is_some() { WARM_START_WARMUP } else { 0 })
+/// What a run reads besides the configuration, checked without training: the data
+/// set (its rooms load and some are training rooms of the room type) and the
+/// `init_from` model (it loads). `config_dir` resolves relative paths. An
+/// `init_from` folder that does not exist yet (a pipeline's earlier stage writes it)
+/// is not an error: it comes back as a warning.
+pub fn check_sources(cfg: &TrainConfig, config_dir: &Path) -> Result<Vec<String>, ModelError> {
+    let mut warnings = Vec::new();
+    if cfg.data.dataset.is_some() {
+        training_scenes(cfg, config_dir)?;
     }
-
-    /// The learning rate of step `n` (0-based: the rate the `n+1`-th update uses).
-    pub fn lr_at(&self, n: u64) -> f64 {
-        let progress = n as f64 / self.steps.max(1) as f64;
-        let r = self.lr_final_ratio.clamp(0.0, 1.0);
-        let cosine = r + (1.0 - r) * 0.5 * (1.0 + (std::f64::consts::PI * progress.min(1.0)).cos());
-        let w = self.warmup();
-        let ramp = if w == 0 { 1.0 } else { ((n + 1) as f64 / w as f64).min(1.0) };
-        self.lr * cosine * ramp
-    }
-}
-
-impl Default for TrainParams {
-    fn default() -> Self {
-        Self {
-            steps: 10_000,
-            batch: 128,
-            lr: 2e-4,
-            grad_clip: 10.0,
-            seed: 0,
-            checkpoint_every: 500,
-            lr_final_ratio: 1.0,
-            threads: 0,
-            init_from: None,
-            ema_decay: 0.0,
-            warmup_steps: None,
-            diffusion_loss: DiffusionLoss::PerPart,
-            snapshots: Vec::new(),
-            compact_checkpoints: false,
-        }
-    }
-}
-
-/// A whole training configuration (`hierrel train --config FILE`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TrainConfig {
-    /// The model's name (`bedroom-uncond`, ...).
-    pub name: String,
-    pub data: DataConfig,
-    #[serde(default)]
-    pub model: ModelConfig,
-    #[serde(default)]
-    pub train: TrainParams,
-    /// Triplet-loss weights and form; `[losses]` absent = the paper's three losses.
-    #[serde(default)]
-    pub losses: RelationLossConfig,
-    #[serde(default)]
-    pub triplets: TripletConfig,
-    /// Sampling-time guidance and settle settings written into the model card
-    /// (absent: the defaults of [`crate::guidance::GuidanceConfig`]).
-    #[serde(default)]
-    pub guidance: Option<crate::guidance::GuidanceConfig>,
-}
-
-impl TrainConfig {
-    /// Parses TOML text; errors name the file, the field and what was expected.
-    pub fn from_toml(path: &Path, text: &str) -> Result<Self, ModelError> {
-        let cfg: TrainConfig =
-            toml::from_str(text).map_err(|e| ModelError::file(path, e.to_string().trim().to_string()))?;
-        cfg.check().map_err(|m| ModelError::file(path, m))?;
-        Ok(cfg)
-    }
-
-    pub fn load(path: &Path) -> Result<Self, ModelError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ModelError::file(path, e.to_string()))?;
-        Self::from_toml(path, &text)
-    }
-
-    fn check(&self) -> Result<(), String> {
-        let t = &self.train;
-        if !(1..=MAX_BATCH).contains(&t.batch) {
-            return Err(format!("field 'train.batch': expected 1 to {MAX_BATCH}, found {}", t.batch));
-        }
-        if !(2..=MAX_DIFFUSION_STEPS).contains(&self.model.diffusion_steps) {
-            return Err(format!(
-                "field 'model.diffusion_steps': expected 2 to {MAX_DIFFUSION_STEPS}, found {}",
-                self.model.diffusion_steps
+    if let Some(p) = &cfg.train.init_from {
+        let p = if p.is_absolute() { p.clone() } else { config_dir.join(p) };
+        if p.exists() {
+            LayoutModel::load(&p, tch::Device::Cpu)
+                .map_err(|e| ModelError::Invalid(format!("train.init_from: {e}")))?;
+        } else {
+            warnings.push(format!(
+                "train.init_from: {} does not exist yet; a run started now would stop there",
+                p.display()
             ));
         }
-        if t.threads > 1024 {
-            return Err(format!("field 'train.threads': expected 0 (all) to 1024, found {}", t.threads));
-        }
-        if let Some(n) = self.data.synth_count {
-            if !(1..=hierrel_data::synth::MAX_COUNT).contains(&n) {
-                return Err(format!(
-                    "field 'data.synth_count': expected 1 to {}, found {n}",
-                    hierrel_data::synth::MAX_COUNT
-                ));
-            }
-        }
-        self.triplets.validate().map_err(|e| format!("field 'triplets.{}", e.replacen(':', "':", 1)))?;
-        // The network's sizes (a zero or huge size would fail inside libtorch).
-        self.model.denoiser_config().map_err(|e| e.to_string())?;
-        if !(t.lr.is_finite() && t.lr > 0.0) {
-            return Err(format!("field 'train.lr': expected a positive number, found {}", t.lr));
-        }
-        if !(0.0..=1.0).contains(&t.lr_final_ratio) {
-            return Err(format!("field 'train.lr_final_ratio': expected 0 ≤ r ≤ 1, found {}", t.lr_final_ratio));
-        }
-        if !(0.0..1.0).contains(&t.ema_decay) {
-            return Err(format!("field 'train.ema_decay': expected 0 ≤ d < 1, found {}", t.ema_decay));
-        }
-        if let Some(g) = &self.guidance {
-            g.validate(self.model.diffusion_steps, self.model.floor_conditioned)?;
-        }
-        if t.checkpoint_every == 0 {
-            return Err("field 'train.checkpoint_every': expected at least 1".into());
-        }
-        if !(0.0..1.0).contains(&self.data.test_fraction) {
-            return Err(format!("field 'data.test_fraction': expected 0 ≤ f < 1, found {}", self.data.test_fraction));
-        }
-        if !["library", "zero"].contains(&self.data.features.as_str()) {
-            return Err(format!("field 'data.features': expected 'library' or 'zero', found '{}'", self.data.features));
-        }
-        if self.name.trim().is_empty() || self.name.contains(['/', '\\']) {
-            return Err(format!("field 'name': expected a plain model name, found '{}'", self.name));
-        }
-        let l = &self.losses;
-        if l.weights().iter().chain([&l.collision, &l.floor]).any(|w| !w.is_finite() || *w < 0.0) || l.res < 4 {
-            return Err("field 'losses': expected non-negative finite weights and res ≥ 4".into());
-        }
-        for (field, power) in
-            [("alpha_bar_power", l.alpha_bar_power), ("floor_alpha_bar_power", l.floor_alpha_bar_power)]
-        {
-            if !(power >= 1.0 && power.is_finite()) {
-                return Err(format!("field 'losses.{field}': expected a finite power ≥ 1, found {power}"));
-            }
-        }
-        if l.alpha_bar_power != 1.0 && !l.alpha_bar_weight {
-            return Err(format!(
-                "field 'losses.alpha_bar_power': {} has no effect without losses.alpha_bar_weight = true",
-                l.alpha_bar_power
-            ));
-        }
-        if l.floor > 0.0 && !self.model.floor_conditioned {
-            return Err(format!(
-                "field 'losses.floor': the out-of-floor term needs model.floor_conditioned = true (found weight {})",
-                l.floor
-            ));
-        }
-        Ok(())
     }
+    Ok(warnings)
+}
 
-    /// What a run reads besides the configuration, checked without training: the data
-    /// set (its rooms load and some are training rooms of the room type) and the
-    /// `init_from` model (it loads). `config_dir` resolves relative paths. An
-    /// `init_from` folder that does not exist yet (a pipeline's earlier stage writes it)
-    /// is not an error: it comes back as a warning.
-    pub fn check_sources(&self, config_dir: &Path) -> Result<Vec<String>, ModelError> {
-        let mut warnings = Vec::new();
-        if self.data.dataset.is_some() {
-            self.training_scenes(config_dir)?;
-        }
-        if let Some(p) = &self.train.init_from {
+/// The rooms to train on: the non-test rooms of the data set or of the generator.
+pub fn training_scenes(cfg: &TrainConfig, config_dir: &Path) -> Result<Vec<Scene>, ModelError> {
+    let d = &cfg.data;
+    let scenes = match &d.dataset {
+        Some(p) => {
             let p = if p.is_absolute() { p.clone() } else { config_dir.join(p) };
-            if p.exists() {
-                LayoutModel::load(&p, tch::Device::Cpu)
-                    .map_err(|e| ModelError::Invalid(format!("train.init_from: {e}")))?;
-            } else {
-                warnings.push(format!(
-                    "train.init_from: {} does not exist yet; a run started now would stop there",
-                    p.display()
-                ));
-            }
+            hierrel_scene::io::load_scenes(&p)?
         }
-        Ok(warnings)
-    }
-
-    /// The rooms to train on: the non-test rooms of the data set or of the generator.
-    pub fn training_scenes(&self, config_dir: &Path) -> Result<Vec<Scene>, ModelError> {
-        let d = &self.data;
-        let scenes = match &d.dataset {
-            Some(p) => {
-                let p = if p.is_absolute() { p.clone() } else { config_dir.join(p) };
-                hierrel_scene::io::load_scenes(&p)?
-            }
-            None => {
-                let table = hierrel_data::future::shipped_extent_table()
-                    .map_err(|e| ModelError::Invalid(format!("size table: {e}")))?;
-                let variants = (d.features == "library").then(hierrel_mesh::shape_variants);
-                let count = d.synth_count.unwrap_or_else(|| hierrel_data::synth::default_count(d.room));
-                let cfg = hierrel_data::synth::SynthConfig {
-                    room: d.room,
-                    count,
-                    seed: d.synth_seed,
-                    test_fraction: d.test_fraction,
-                };
-                hierrel_data::synth::synthesize_with(&cfg, &table, variants.as_ref())
-                    .map_err(ModelError::Invalid)?
-                    .scenes
-            }
-        };
-        let mut train: Vec<Scene> =
-            scenes.into_iter().filter(|s| s.split != Some(Split::Test) && s.room_type == d.room).collect();
-        // Slots in the canonical order (largest first), whatever order the source lists objects in.
-        train.iter_mut().for_each(hierrel_data::dataset::canonicalize);
-        if train.is_empty() {
-            return Err(ModelError::Invalid(format!("data: no {} training rooms (non-test) found", d.room)));
+        None => {
+            let table = hierrel_data::future::shipped_extent_table()
+                .map_err(|e| ModelError::Invalid(format!("size table: {e}")))?;
+            let variants = (d.features == "library").then(hierrel_mesh::shape_variants);
+            let count = d.synth_count.unwrap_or_else(|| hierrel_data::synth::default_count(d.room));
+            let cfg = hierrel_data::synth::SynthConfig {
+                room: d.room,
+                count,
+                seed: d.synth_seed,
+                test_fraction: d.test_fraction,
+            };
+            hierrel_data::synth::synthesize_with(&cfg, &table, variants.as_ref()).map_err(ModelError::Invalid)?.scenes
         }
-        Ok(train)
+    };
+    let mut train: Vec<Scene> =
+        scenes.into_iter().filter(|s| s.split != Some(Split::Test) && s.room_type == d.room).collect();
+    // Slots in the canonical order (largest first), whatever order the source lists objects in.
+    train.iter_mut().for_each(hierrel_data::dataset::canonicalize);
+    if train.is_empty() {
+        return Err(ModelError::Invalid(format!("data: no {} training rooms (non-test) found", d.room)));
     }
+    Ok(train)
 }
 
 /// One step's numbers (one line of `log.jsonl`).
@@ -462,8 +209,7 @@ impl Adam {
 
 /// The tensors of a safetensors file by name.
 fn read_named(path: &Path) -> Result<std::collections::HashMap<String, Tensor>, ModelError> {
-    let tensors = Tensor::read_safetensors(path).map_err(|e| ModelError::file(path, e.to_string()))?;
-    Ok(tensors.into_iter().collect())
+    Ok(crate::tensors::read_safetensors(path, false)?.into_iter().collect())
 }
 
 /// Tensor `key` of `map` (read from `path`), checked to have the shape of `like` and
@@ -566,7 +312,7 @@ impl Trainer {
             check_run_folder(dir)?;
         }
         let config_dir = config_path.parent().unwrap_or(Path::new("."));
-        let scenes = cfg.training_scenes(config_dir)?;
+        let scenes = training_scenes(&cfg, config_dir)?;
         let refs: Vec<&Scene> = scenes.iter().collect();
         let triplets: Vec<RoomTriplets> = scenes.iter().map(|s| extract(s, &cfg.triplets)).collect();
         let (mut model, step) = if has_ckpt {

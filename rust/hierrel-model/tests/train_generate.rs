@@ -186,6 +186,9 @@ fn bad_configurations_and_model_folders_are_named() {
         (tiny("t", 2, true, "floor = 0.1\nfloor_alpha_bar_power = 0.5"), "losses.floor_alpha_bar_power"),
         (tiny("t", 2, false, "alpha_bar_weight = true\nalpha_bar_power = 0"), "losses.alpha_bar_power"),
         (tiny("t", 2, false, "alpha_bar_power = 3"), "alpha_bar_weight"),
+        (tiny("t", 2, false, "").replace("res = 16", "res = 100000"), "losses.res"),
+        (tiny("t", 2, false, "sigma_ndc = nan"), "losses.sigma_ndc"),
+        (tiny("t", 2, false, "").replace("[train]", "[train]\ngrad_clip = -1.0"), "train.grad_clip"),
     ];
     for (text, needle) in cases {
         let p = write(&d, "bad.toml", &text);

@@ -1,0 +1,130 @@
+//! The `[losses]` table: weights and form of the triplet losses and of the baseline
+//! regularisers; the losses themselves are `hierrel_model::relation_loss`.
+
+/// How triangle IoU is computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum IouMethod {
+    /// The paper's: soft IoU of SoftRas renders on a `res × res` grid.
+    #[default]
+    Raster,
+    /// Exact IoU by polygon clipping (`hierrel_model::exact_iou`), no grid.
+    Exact,
+}
+
+/// How a rebuilt triangle is compared with its ground truth (the paper's ablation
+/// "IoU vs MSE vs pairwise").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum LossForm {
+    /// `1 − IoU` (the paper's), by [`IouMethod`].
+    #[default]
+    Iou,
+    /// Pixel-level mean squared error of the two soft renders.
+    Mse,
+    /// Mean absolute change of the triangle's three pairwise vertex distances, metres.
+    Pairwise,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// Weights and settings of the three losses (defaults: the paper's weights, IoU by
+/// 128² renders, O2O and C2C centred, no rotation alignment).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RelationLossConfig {
+    pub o2r: f64,
+    pub o2o: f64,
+    pub c2c: f64,
+    #[serde(default)]
+    pub form: LossForm,
+    #[serde(default)]
+    pub iou: IouMethod,
+    #[serde(default = "default_res")]
+    pub res: i64,
+    #[serde(default = "default_sigma")]
+    pub sigma_ndc: f64,
+    /// Centre O2O and C2C triangles before comparing (translation invariance; the
+    /// paper's choice). O2R triangles are never centred.
+    #[serde(default = "yes")]
+    pub align_translation: bool,
+    /// Rotate each predicted O2O/C2C triangle so the edge that is longest in the
+    /// ground truth has the ground truth's direction (rotation invariance; the
+    /// paper found it does not help).
+    #[serde(default)]
+    pub align_rotation: bool,
+    /// Weight each room's triplet losses by its `ᾱ_t` (as DiffuScene weights its
+    /// IoU term), so nearly pure-noise steps, whose `x̄0` is meaningless and whose
+    /// gradients through `1/√ᾱ_t` are huge, barely count. The paper's text has no
+    /// such weight (default off).
+    #[serde(default)]
+    pub alpha_bar_weight: bool,
+    /// With `alpha_bar_weight`, each room's triplet losses are weighted by `ᾱ_t` to
+    /// this power (≥ 1): a higher power keeps the triplets to nearly clean steps,
+    /// where `x̄0` is a layout rather than the posterior mean of many.
+    #[serde(default = "default_power")]
+    pub alpha_bar_power: f64,
+    /// Weight of DiffuScene's box-IoU collision term (`hierrel_model::relation_loss::box_collision_loss`; its
+    /// paper uses 0.1), a baseline regulariser, not a triplet loss. 0 = off.
+    #[serde(default)]
+    pub collision: f64,
+    /// Weight of the out-of-floor term (`hierrel_model::floor::out_of_floor_loss`: metres
+    /// by which `x̄0`'s footprint corners lie outside the floor, `ᾱ_t`-weighted), for
+    /// floor-conditioned models; not a triplet loss. 0 = off.
+    #[serde(default)]
+    pub floor: f64,
+    /// The out-of-floor term weights each room by `ᾱ_t` to this power (≥ 1).
+    #[serde(default = "default_power")]
+    pub floor_alpha_bar_power: f64,
+}
+
+/// The default of both `ᾱ_t` powers: plain `ᾱ_t` weighting.
+fn default_power() -> f64 {
+    1.0
+}
+
+fn default_res() -> i64 {
+    128
+}
+
+fn default_sigma() -> f64 {
+    1e-4
+}
+
+impl Default for RelationLossConfig {
+    fn default() -> Self {
+        Self {
+            o2r: 0.025,
+            o2o: 0.05,
+            c2c: 0.04,
+            form: LossForm::Iou,
+            iou: IouMethod::Raster,
+            res: 128,
+            sigma_ndc: 1e-4,
+            align_translation: true,
+            align_rotation: false,
+            alpha_bar_weight: false,
+            alpha_bar_power: 1.0,
+            collision: 0.0,
+            floor: 0.0,
+            floor_alpha_bar_power: 1.0,
+        }
+    }
+}
+
+impl RelationLossConfig {
+    /// No triplet loss at all (the ablation baseline).
+    pub fn none() -> Self {
+        Self { o2r: 0.0, o2o: 0.0, c2c: 0.0, ..Self::default() }
+    }
+
+    pub fn weights(&self) -> [f64; 3] {
+        [self.o2r, self.o2o, self.c2c]
+    }
+
+    pub fn any(&self) -> bool {
+        self.weights().iter().any(|w| *w != 0.0)
+    }
+}

@@ -1,0 +1,251 @@
+//! `model.json`, the card of a model folder (beside `model.safetensors`): room type,
+//! class list, slot layout, normalisation bounds, the architecture and diffusion
+//! settings, and what its version says about the numbers the model works on. Read and
+//! checked here without libtorch; `hierrel_model::model::LayoutModel` builds the
+//! network from it.
+
+use crate::denoiser::{DenoiserConfig, DenoiserKind};
+use crate::ConfigError;
+use hierrel_data::dataset::{Bounds, ClassCode, SlotLayout};
+use hierrel_scene::RoomType;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// What the network predicts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Prediction {
+    /// The added noise ε (DDPM; the paper).
+    #[default]
+    Epsilon,
+    /// `v = √ᾱ·ε − √(1−ᾱ)·x0` (Salimans & Ho).
+    V,
+    /// The clean layout `x0` itself (DiffuScene's `model_mean_type = 'x0'`).
+    X0,
+}
+
+pub const MODEL_FORMAT: &str = "hierrel.model";
+/// 2: floor-conditioned models have the per-slot floor context (version-1 floor
+/// models, with the global floor vector only, must be retrained; unconditional
+/// version-1 models load as they are).
+/// 3: classes are coded ±1, `x̄0` is clamped to ±1 when sampling, the `small` preset
+/// has full attention at every level, and floor models read the floor under the
+/// `x̄0` estimate (see [`Encoding`]). Version-2 models load and sample as they were
+/// trained.
+pub const MODEL_VERSION: u32 = 3;
+
+/// What a card's version says about the numbers a model works on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Encoding {
+    pub classes: ClassCode,
+    /// `x̄0` is clamped to `±x0_clip` at every sampling step.
+    pub x0_clip: f64,
+    /// The floor encoder samples its per-slot features under the `x̄0` estimate
+    /// (self-conditioning) instead of the noisy `x_t`.
+    pub floor_under_x0: bool,
+    /// `small` means the version-2 network (linear attention on its levels).
+    pub legacy_small: bool,
+}
+
+impl Encoding {
+    pub fn of_version(version: u32) -> Self {
+        if version >= 3 {
+            Self { classes: ClassCode::Signed, x0_clip: 1.0, floor_under_x0: true, legacy_small: false }
+        } else {
+            Self { classes: ClassCode::Binary, x0_clip: 3.0, floor_under_x0: false, legacy_small: true }
+        }
+    }
+}
+pub const WEIGHTS_FILE: &str = "model.safetensors";
+pub const CARD_FILE: &str = "model.json";
+
+/// The architecture and diffusion settings of a model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelConfig {
+    /// Denoiser preset (`small`, `wide`, `transformer`, `relational` or `paper`); `denoiser`
+    /// overrides it when given.
+    #[serde(default = "default_preset")]
+    pub preset: String,
+    #[serde(default)]
+    pub denoiser: Option<DenoiserConfig>,
+    #[serde(default)]
+    pub prediction: Prediction,
+    /// Condition on the 64×64 floor mask.
+    #[serde(default)]
+    pub floor_conditioned: bool,
+    /// Diffusion steps of the linear schedule (1e-4 → 0.02).
+    #[serde(default = "default_steps")]
+    pub diffusion_steps: usize,
+    /// Diffuse the 32-d shape feature with the layout (DiffuScene). `false`: the
+    /// feature part is left out of the diffusion (held at zero, outside the loss) and
+    /// each generated object's feature is retrieved afterwards by class (ATISS's way;
+    /// see `hierrel_model::generate`).
+    #[serde(default = "default_true")]
+    pub diffuse_features: bool,
+}
+
+fn default_true() -> bool {
+    true
+}
+
+fn default_preset() -> String {
+    "small".into()
+}
+
+fn default_steps() -> usize {
+    1000
+}
+
+impl Default for ModelConfig {
+    fn default() -> Self {
+        Self {
+            preset: default_preset(),
+            denoiser: None,
+            prediction: Prediction::Epsilon,
+            floor_conditioned: false,
+            diffusion_steps: 1000,
+            diffuse_features: true,
+        }
+    }
+}
+
+impl ModelConfig {
+    /// The denoiser sizes: the explicit table, else the preset.
+    pub fn denoiser_config(&self) -> Result<DenoiserConfig, ConfigError> {
+        self.denoiser_config_for(&Encoding::of_version(MODEL_VERSION))
+    }
+
+    /// The denoiser sizes of a model with `enc` (version-2 cards' `small` is the
+    /// linear-attention network they were trained as).
+    pub fn denoiser_config_for(&self, enc: &Encoding) -> Result<DenoiserConfig, ConfigError> {
+        let d = match &self.denoiser {
+            Some(d) => d.clone(),
+            None if enc.legacy_small && self.preset == "small" => DenoiserConfig::small_v2(),
+            None => DenoiserConfig::preset(&self.preset).ok_or_else(|| {
+                ConfigError::Invalid(format!(
+                    "model.preset: expected one of {}, found '{}'",
+                    DenoiserConfig::PRESETS.join(", "),
+                    self.preset
+                ))
+            })?,
+        };
+        d.validate().map_err(ConfigError::Invalid)?;
+        if d.relative_geometry && d.kind != DenoiserKind::Transformer {
+            return Err(ConfigError::Invalid(
+                "model.denoiser.relative_geometry: only the transformer reads pair geometry (set kind = \"transformer\" or relative_geometry = false)".into(),
+            ));
+        }
+        Ok(d)
+    }
+
+    /// The linear noise schedule's `(steps, β_start, β_end)` (DDPM: 1e-4 → 0.02).
+    pub fn schedule_params(&self) -> (usize, f64, f64) {
+        (self.diffusion_steps, 1e-4, 0.02)
+    }
+}
+
+/// `model.json`: what a model folder holds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModelCard {
+    pub format: String,
+    pub version: u32,
+    /// Short name (`bedroom-uncond`, ...).
+    pub name: String,
+    pub room_type: RoomType,
+    /// The class list in one-hot order (the empty class follows).
+    pub classes: Vec<String>,
+    pub slots: usize,
+    pub dim: usize,
+    pub bounds: Bounds,
+    pub model: ModelConfig,
+    /// Training steps done.
+    pub step: u64,
+    pub parameters: i64,
+    /// Where the training rooms' object features came from (generated rooms carry it).
+    #[serde(default)]
+    pub feature_source: hierrel_scene::FeatureSource,
+    /// The training configuration (TOML text) for the record.
+    #[serde(default)]
+    pub training: String,
+    /// Sampling-time guidance and settle defaults for this model (absent: the
+    /// defaults of [`crate::guidance::GuidanceConfig`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub guidance: Option<crate::guidance::GuidanceConfig>,
+}
+
+impl ModelCard {
+    /// Parses and checks the card text of `path`: the format and version this build
+    /// reads, the class list and slot layout of its room type, the bounds, and the
+    /// network sizes. Errors name the file and the field.
+    pub fn from_json(path: &Path, text: &str) -> Result<Self, ConfigError> {
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let card: ModelCard = serde_path_to_error::deserialize(de)
+            .map_err(|e| ConfigError::file(path, format!("field '{}': {}", e.path(), e.inner())))?;
+        card.check().map_err(|m| ConfigError::file(path, m))?;
+        Ok(card)
+    }
+
+    /// Reads and checks the card file `path` ([`ModelCard::from_json`]).
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::file(path, e.to_string()))?;
+        Self::from_json(path, &text)
+    }
+
+    /// What its version says about the numbers the model works on.
+    pub fn encoding(&self) -> Encoding {
+        Encoding::of_version(self.version)
+    }
+
+    /// The slot layout of a model with this card.
+    pub fn layout(&self) -> SlotLayout {
+        SlotLayout::new(self.room_type).with_classes(self.encoding().classes)
+    }
+
+    fn check(&self) -> Result<(), String> {
+        if self.format != MODEL_FORMAT || self.version > MODEL_VERSION {
+            return Err(format!(
+                "field 'format'/'version': expected {MODEL_FORMAT} version ≤ {MODEL_VERSION}, found {} version {}",
+                self.format, self.version
+            ));
+        }
+        if self.version < 2 && self.model.floor_conditioned {
+            return Err(format!(
+                "field 'version': a floor-conditioned model of version {} (global floor vector only); this build's floor models (version {MODEL_VERSION}) also read the floor per slot: retrain it",
+                self.version
+            ));
+        }
+        let room = self.room_type;
+        let expect: Vec<String> = room.classes().iter().map(|c| c.to_string()).collect();
+        if self.classes != expect {
+            return Err(format!(
+                "field 'classes': expected the {} {room} classes of this build, found {:?}",
+                expect.len(),
+                self.classes
+            ));
+        }
+        self.bounds.validate().map_err(|e| format!("field '{}", e.replacen(':', "':", 1)))?;
+        if !(2..=crate::train::MAX_DIFFUSION_STEPS).contains(&self.model.diffusion_steps) {
+            return Err(format!(
+                "field 'model.diffusion_steps': expected 2 to {}, found {}",
+                crate::train::MAX_DIFFUSION_STEPS,
+                self.model.diffusion_steps
+            ));
+        }
+        self.model.denoiser_config_for(&self.encoding()).map_err(|e| e.to_string())?;
+        let layout = self.layout();
+        if (self.slots, self.dim) != (layout.slots, layout.dim()) {
+            return Err(format!(
+                "fields 'slots'/'dim': a {room} model of this build has {} slots of {} numbers, the card says {} of {}",
+                layout.slots,
+                layout.dim(),
+                self.slots,
+                self.dim
+            ));
+        }
+        if let Some(g) = &self.guidance {
+            g.validate(self.model.diffusion_steps, self.model.floor_conditioned)?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,282 @@
+//! A training configuration (`hierrel train --config FILE`, TOML) and the files of a
+//! run folder, parsed and checked without libtorch; `hierrel_model::train` runs it.
+
+use crate::guidance::GuidanceConfig;
+use crate::losses::RelationLossConfig;
+use crate::model::ModelConfig;
+use crate::ConfigError;
+use hierrel_relations::TripletConfig;
+use hierrel_scene::RoomType;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+pub const CONFIG_FILE: &str = "config.toml";
+/// Largest `train.batch` (rooms per step): beyond it one step's tensors outgrow any
+/// machine this runs on.
+pub const MAX_BATCH: usize = 65_536;
+/// Largest `losses.res` (the soft-IoU render side, pixels).
+pub const MAX_LOSS_RES: i64 = 1024;
+/// Largest `model.diffusion_steps`.
+pub const MAX_DIFFUSION_STEPS: usize = 100_000;
+pub const LOG_FILE: &str = "log.jsonl";
+pub const CURVE_FILE: &str = "loss.png";
+pub const OPTIMIZER_FILE: &str = "optimizer.safetensors";
+/// The raw (non-averaged) training weights of a checkpoint whose model weights are the EMA.
+pub const TRAINING_WEIGHTS_FILE: &str = "training_weights.safetensors";
+/// The run folder's copies of the sampling model at `train.snapshots` steps.
+pub const SNAPSHOT_DIR: &str = "snapshots";
+
+/// Where the training rooms come from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DataConfig {
+    pub room: RoomType,
+    /// A scene file or folder (relative paths are relative to the config file).
+    /// Without it, rooms come from the built-in generator.
+    #[serde(default)]
+    pub dataset: Option<PathBuf>,
+    /// Generator: number of rooms (default: the paper's count for the room type).
+    #[serde(default)]
+    pub synth_count: Option<usize>,
+    #[serde(default)]
+    pub synth_seed: u64,
+    /// Generator: object features from the mesh library (`library`) or zeros (`zero`).
+    #[serde(default = "library")]
+    pub features: String,
+    /// Share of generated rooms held out as test (never trained on).
+    #[serde(default = "test_fraction")]
+    pub test_fraction: f64,
+    /// DiffuScene's augmentation: every room also in its three quarter turns.
+    #[serde(default = "yes")]
+    pub rotations: bool,
+}
+
+fn library() -> String {
+    "library".into()
+}
+fn test_fraction() -> f64 {
+    0.2
+}
+fn yes() -> bool {
+    true
+}
+
+/// Optimisation settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainParams {
+    pub steps: u64,
+    pub batch: usize,
+    pub lr: f64,
+    /// Gradients are scaled down to this global norm when above it (0: no clipping).
+    pub grad_clip: f64,
+    pub seed: u64,
+    pub checkpoint_every: u64,
+    /// Cosine decay of the learning rate from `lr` to `lr · lr_final_ratio` over
+    /// `steps` (1 = constant, DiffuScene's choice).
+    pub lr_final_ratio: f64,
+    /// CPU threads for libtorch; 0 = all.
+    pub threads: usize,
+    /// Start from this model's weights (a model or run folder; relative to the config
+    /// file): every tensor of the same name and shape is copied, the rest (e.g. a new
+    /// floor encoder) keeps its initialisation. The normalisation bounds must match.
+    pub init_from: Option<PathBuf>,
+    /// Decay of the exponential moving average of the weights that the checkpoints
+    /// hold for sampling (the shipped configurations use 0.999). 0, the default so
+    /// that configurations written before it keep their meaning = off: the
+    /// checkpoints hold the training weights. The
+    /// effective decay warms up as `min(ema_decay, (1 + n) / (10 + n))` after n steps.
+    pub ema_decay: f64,
+    /// Linear warm-up of the learning rate over the first steps: step n (from 1) runs
+    /// at `lr · min(1, n / warmup_steps)` times the schedule. Default: 0 from scratch,
+    /// [`WARM_START_WARMUP`] with `init_from` — a warm start begins with fresh Adam
+    /// moments, whose first steps at the full rate undo what the source model learnt
+    /// (bedroom-uncond's loss went 0.025 → 0.32 on its first update without it).
+    pub warmup_steps: Option<u64>,
+    /// How the diffusion loss averages a slot (default: per part, DiffuScene's).
+    pub diffusion_loss: DiffusionLoss,
+    /// Steps at which a copy of the sampling model (float16) is kept in
+    /// `snapshots/step-NNNNNNN/`, for quality-against-compute curves of one run.
+    pub snapshots: Vec<u64>,
+    /// Checkpoints small enough to commit: the sampling weights in float16 and Adam's
+    /// moments in bfloat16 (the training weights stay float32, so a resumed run
+    /// continues from the exact weights). Off: everything float32.
+    pub compact_checkpoints: bool,
+}
+
+/// How the diffusion loss averages a slot's numbers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum DiffusionLoss {
+    /// The mean over each part (box 8, class C+1, feature 32), summed: DiffuScene's
+    /// `loss_separate`, which gives the box a third of the loss.
+    #[default]
+    PerPart,
+    /// One mean over every number of the slot (the box gets 8 of 62 shares).
+    Flat,
+}
+
+/// Warm-up steps of a warm start (`train.init_from`) unless `train.warmup_steps` says.
+pub const WARM_START_WARMUP: u64 = 500;
+
+impl TrainParams {
+    /// The warm-up in force.
+    pub fn warmup(&self) -> u64 {
+        self.warmup_steps.unwrap_or(if self.init_from.is_some() { WARM_START_WARMUP } else { 0 })
+    }
+
+    /// The learning rate of step `n` (0-based: the rate the `n+1`-th update uses).
+    pub fn lr_at(&self, n: u64) -> f64 {
+        let progress = n as f64 / self.steps.max(1) as f64;
+        let r = self.lr_final_ratio.clamp(0.0, 1.0);
+        let cosine = r + (1.0 - r) * 0.5 * (1.0 + (std::f64::consts::PI * progress.min(1.0)).cos());
+        let w = self.warmup();
+        let ramp = if w == 0 { 1.0 } else { ((n + 1) as f64 / w as f64).min(1.0) };
+        self.lr * cosine * ramp
+    }
+}
+
+impl Default for TrainParams {
+    fn default() -> Self {
+        Self {
+            steps: 10_000,
+            batch: 128,
+            lr: 2e-4,
+            grad_clip: 10.0,
+            seed: 0,
+            checkpoint_every: 500,
+            lr_final_ratio: 1.0,
+            threads: 0,
+            init_from: None,
+            ema_decay: 0.0,
+            warmup_steps: None,
+            diffusion_loss: DiffusionLoss::PerPart,
+            snapshots: Vec::new(),
+            compact_checkpoints: false,
+        }
+    }
+}
+
+/// A whole training configuration (`hierrel train --config FILE`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainConfig {
+    /// The model's name (`bedroom-uncond`, ...).
+    pub name: String,
+    pub data: DataConfig,
+    #[serde(default)]
+    pub model: ModelConfig,
+    #[serde(default)]
+    pub train: TrainParams,
+    /// Triplet-loss weights and form; `[losses]` absent = the paper's three losses.
+    #[serde(default)]
+    pub losses: RelationLossConfig,
+    #[serde(default)]
+    pub triplets: TripletConfig,
+    /// Sampling-time guidance and settle settings written into the model card
+    /// (absent: the defaults of [`GuidanceConfig`]).
+    #[serde(default)]
+    pub guidance: Option<GuidanceConfig>,
+}
+
+impl TrainConfig {
+    /// Parses TOML text; errors name the file, the field and what was expected.
+    pub fn from_toml(path: &Path, text: &str) -> Result<Self, ConfigError> {
+        let cfg: TrainConfig =
+            toml::from_str(text).map_err(|e| ConfigError::file(path, e.to_string().trim().to_string()))?;
+        cfg.check().map_err(|m| ConfigError::file(path, m))?;
+        Ok(cfg)
+    }
+
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::file(path, e.to_string()))?;
+        Self::from_toml(path, &text)
+    }
+
+    fn check(&self) -> Result<(), String> {
+        let t = &self.train;
+        if !(1..=MAX_BATCH).contains(&t.batch) {
+            return Err(format!("field 'train.batch': expected 1 to {MAX_BATCH}, found {}", t.batch));
+        }
+        if !(2..=MAX_DIFFUSION_STEPS).contains(&self.model.diffusion_steps) {
+            return Err(format!(
+                "field 'model.diffusion_steps': expected 2 to {MAX_DIFFUSION_STEPS}, found {}",
+                self.model.diffusion_steps
+            ));
+        }
+        if t.threads > 1024 {
+            return Err(format!("field 'train.threads': expected 0 (all) to 1024, found {}", t.threads));
+        }
+        if let Some(n) = self.data.synth_count {
+            if !(1..=hierrel_data::synth::MAX_COUNT).contains(&n) {
+                return Err(format!(
+                    "field 'data.synth_count': expected 1 to {}, found {n}",
+                    hierrel_data::synth::MAX_COUNT
+                ));
+            }
+        }
+        self.triplets.validate().map_err(|e| format!("field 'triplets.{}", e.replacen(':', "':", 1)))?;
+        // The network's sizes (a zero or huge size would fail inside libtorch).
+        self.model.denoiser_config().map_err(|e| e.to_string())?;
+        if !(t.lr.is_finite() && t.lr > 0.0) {
+            return Err(format!("field 'train.lr': expected a positive number, found {}", t.lr));
+        }
+        if !(0.0..=1.0).contains(&t.lr_final_ratio) {
+            return Err(format!("field 'train.lr_final_ratio': expected 0 ≤ r ≤ 1, found {}", t.lr_final_ratio));
+        }
+        if !(0.0..1.0).contains(&t.ema_decay) {
+            return Err(format!("field 'train.ema_decay': expected 0 ≤ d < 1, found {}", t.ema_decay));
+        }
+        if let Some(g) = &self.guidance {
+            g.validate(self.model.diffusion_steps, self.model.floor_conditioned)?;
+        }
+        if t.checkpoint_every == 0 {
+            return Err("field 'train.checkpoint_every': expected at least 1".into());
+        }
+        if !(0.0..1.0).contains(&self.data.test_fraction) {
+            return Err(format!("field 'data.test_fraction': expected 0 ≤ f < 1, found {}", self.data.test_fraction));
+        }
+        if !["library", "zero"].contains(&self.data.features.as_str()) {
+            return Err(format!("field 'data.features': expected 'library' or 'zero', found '{}'", self.data.features));
+        }
+        if self.name.trim().is_empty() || self.name.contains(['/', '\\']) {
+            return Err(format!("field 'name': expected a plain model name, found '{}'", self.name));
+        }
+        let l = &self.losses;
+        if l.weights().iter().chain([&l.collision, &l.floor]).any(|w| !w.is_finite() || *w < 0.0) {
+            return Err("field 'losses': expected non-negative finite weights".into());
+        }
+        if !(4..=MAX_LOSS_RES).contains(&l.res) {
+            return Err(format!("field 'losses.res': expected 4 to {MAX_LOSS_RES} pixels, found {}", l.res));
+        }
+        if !(l.sigma_ndc.is_finite() && l.sigma_ndc > 0.0 && l.sigma_ndc <= 1.0) {
+            return Err(format!("field 'losses.sigma_ndc': expected a blur in (0, 1], found {}", l.sigma_ndc));
+        }
+        if !(t.grad_clip.is_finite() && t.grad_clip >= 0.0) {
+            return Err(format!(
+                "field 'train.grad_clip': expected a norm ≥ 0 (0: no clipping), found {}",
+                t.grad_clip
+            ));
+        }
+        for (field, power) in
+            [("alpha_bar_power", l.alpha_bar_power), ("floor_alpha_bar_power", l.floor_alpha_bar_power)]
+        {
+            if !(power >= 1.0 && power.is_finite()) {
+                return Err(format!("field 'losses.{field}': expected a finite power ≥ 1, found {power}"));
+            }
+        }
+        if l.alpha_bar_power != 1.0 && !l.alpha_bar_weight {
+            return Err(format!(
+                "field 'losses.alpha_bar_power': {} has no effect without losses.alpha_bar_weight = true",
+                l.alpha_bar_power
+            ));
+        }
+        if l.floor > 0.0 && !self.model.floor_conditioned {
+            return Err(format!(
+                "field 'losses.floor': the out-of-floor term needs model.floor_conditioned = true (found weight {})",
+                l.floor
+            ));
+        }
+        Ok(())
+    }
+}
