@@ -236,7 +236,7 @@ pub fn read_room(path: &Path, room: RoomType, labels: &[String]) -> Result<Scene
         room_type: room,
         floor,
         doors: vec![],
-        ceiling_height: 2.8,
+        ceiling_height: hierrel_scene::DEFAULT_CEILING_M,
         objects,
         feature_source: if feats.is_some() { FeatureSource::External } else { FeatureSource::Zero },
         split: None,

@@ -308,7 +308,7 @@ fn import_room(
         room_type: room,
         floor,
         doors: vec![],
-        ceiling_height: 2.8,
+        ceiling_height: hierrel_scene::DEFAULT_CEILING_M,
         objects,
         feature_source: if missing_latent == 0 { FeatureSource::DiffusceneLatent } else { FeatureSource::Zero },
         split: None,

@@ -242,7 +242,7 @@ mod tests {
             room_type: RoomType::Bedroom,
             floor,
             doors: vec![],
-            ceiling_height: 2.8,
+            ceiling_height: hierrel_scene::DEFAULT_CEILING_M,
             objects: vec![
                 obj("double_bed", 0.0, -1.0),
                 obj("nightstand", -1.0, -1.0),

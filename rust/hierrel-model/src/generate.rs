@@ -151,7 +151,7 @@ fn known_rows(model: &LayoutModel, task: &Task) -> Result<Option<KnownRows>, Mod
             glam::DVec2::new(1.0, 1.0),
         ]),
         doors: Vec::new(),
-        ceiling_height: 2.8,
+        ceiling_height: hierrel_scene::DEFAULT_CEILING_M,
         objects: objects.clone(),
         feature_source: FeatureSource::default(),
         split: None,
@@ -432,7 +432,7 @@ pub fn generate_reported(
                     FloorPlan { polygons: Vec::new() }
                 },
                 doors,
-                ceiling_height: 2.8,
+                ceiling_height: hierrel_scene::DEFAULT_CEILING_M,
                 objects,
                 feature_source: model.card.feature_source.clone(),
                 split: None,

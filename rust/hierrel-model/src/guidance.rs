@@ -374,7 +374,7 @@ mod tests {
                 room_type: RoomType::Bedroom,
                 floor: FloorPlan::rectangle(DVec2::splat(-3.0), DVec2::splat(3.0)),
                 doors: Vec::new(),
-                ceiling_height: 2.8,
+                ceiling_height: hierrel_scene::DEFAULT_CEILING_M,
                 objects: objects.clone(),
                 feature_source: FeatureSource::Zero,
                 split: None,

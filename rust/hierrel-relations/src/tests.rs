@@ -25,7 +25,7 @@ fn room(objects: Vec<SceneObject>, half: f64) -> Scene {
             DVec2::new(-half, half),
         ]),
         doors: vec![],
-        ceiling_height: 2.8,
+        ceiling_height: hierrel_scene::DEFAULT_CEILING_M,
         objects,
         feature_source: FeatureSource::Zero,
         split: None,

@@ -363,7 +363,7 @@ mod tests {
             room_type: RoomType::Bedroom,
             floor: FloorPlan::rectangle(DVec2::splat(-2.0), DVec2::splat(2.0)),
             doors: vec![],
-            ceiling_height: 2.8,
+            ceiling_height: crate::scene::DEFAULT_CEILING_M,
             objects: vec![SceneObject {
                 class: "double_bed".into(),
                 size: [0.9, 0.5, 1.05],

@@ -16,4 +16,6 @@ pub mod settle;
 
 pub use classes::RoomType;
 pub use geometry::OrientedBox;
-pub use scene::{Door, FeatureSource, FieldError, FloorPlan, Scene, SceneObject, SceneSet, Split, FEATURE_DIM};
+pub use scene::{
+    Door, FeatureSource, FieldError, FloorPlan, Scene, SceneObject, SceneSet, Split, DEFAULT_CEILING_M, FEATURE_DIM,
+};

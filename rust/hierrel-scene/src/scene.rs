@@ -286,8 +286,12 @@ pub struct Scene {
     pub split: Option<Split>,
 }
 
+/// The ceiling height of a room whose source gives none (ATISS/DiffuScene's
+/// preprocessed rooms, 3D-FRONT rooms), metres: the usual height of 3D-FRONT's houses.
+pub const DEFAULT_CEILING_M: f32 = 2.8;
+
 fn default_ceiling() -> f32 {
-    2.8
+    DEFAULT_CEILING_M
 }
 
 /// A problem with one field of one room.

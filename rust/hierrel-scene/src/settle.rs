@@ -453,7 +453,7 @@ mod tests {
             room_type: RoomType::Bedroom,
             floor,
             doors: Vec::new(),
-            ceiling_height: 2.8,
+            ceiling_height: crate::scene::DEFAULT_CEILING_M,
             objects,
             feature_source: FeatureSource::Zero,
             split: None,
