@@ -141,7 +141,6 @@ def test_generate_errors_are_clear(hierrel, bedrooms, tiny_models, tmp_path):
         (["--model", "no-such-model"], "no shipped model"),
         (["--model", f], "floor-conditioned"),
         (["--model", u, "--room", "livingroom"], "generates bedroom"),
-        (["--model", u, "--sampler", "euler"], "--sampler"),
         (["--model", u, "--keep", tmp_path / "missing.json"], "missing.json"),
         (["--model", u, "--collision-weight=-1"], "collision_weight"),
         (["--model", u, "--floor-weight", "nan"], "floor_weight"),
@@ -152,9 +151,10 @@ def test_generate_errors_are_clear(hierrel, bedrooms, tiny_models, tmp_path):
     for args, needle in cases:
         r = hierrel("generate", *args, "--out", tmp_path / "x", check=False)
         assert r.returncode == 1 and needle in r.stderr, (args, r.stderr)
-    # An unknown guidance mode is a usage error (clap's exit status 2) naming the choices.
-    r = hierrel("generate", "--model", u, "--guidance", "strong", "--out", tmp_path / "x", check=False)
-    assert r.returncode == 2 and "--guidance" in r.stderr and "collision" in r.stderr, r.stderr
+    # An unknown guidance mode or sampler is a usage error (clap's exit status 2) naming the choices.
+    for flag, value, choice in [("--guidance", "strong", "collision"), ("--sampler", "euler", "ddpm")]:
+        r = hierrel("generate", "--model", u, flag, value, "--out", tmp_path / "x", check=False)
+        assert r.returncode == 2 and flag in r.stderr and choice in r.stderr, r.stderr
     bad = tmp_path / "bad.toml"
     bad.write_text(TINY.format(name="t", data=bedrooms, floor="false", steps=2, every=1).replace("lr = 1e-3", "lr = 'fast'"))
     r = hierrel("train", "--config", bad, "--out", tmp_path / "t", check=False)

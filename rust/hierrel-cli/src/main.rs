@@ -24,6 +24,13 @@ struct Cli {
     cmd: Cmd,
 }
 
+/// `hierrel schema WHAT`.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum SchemaKind {
+    /// A generation request (`hierrel generate --request FILE`).
+    Request,
+}
+
 #[derive(Subcommand)]
 enum Cmd {
     /// Data sets: synthesise, import, export, statistics.
@@ -42,6 +49,15 @@ enum Cmd {
     /// Generate rooms with a trained model (unconditional, floor-conditioned,
     /// rearrangement with --objects, completion with --keep).
     Generate(model_cmds::GenerateArgs),
+    /// JSON Schemas of the files hierrel reads: `schema request` (a generation request).
+    Schema {
+        /// Which schema: request.
+        #[arg(value_enum)]
+        what: SchemaKind,
+        /// Write it here (atomically) instead of printing it.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Score generated rooms against a reference set with every metric of the paper.
     Eval(eval_cmds::EvalArgs),
     /// Backbone features of PNG images (as used by FID/KID/SCA), to a .npy file.
@@ -545,6 +561,13 @@ fn run(cli: Cli) -> Result<()> {
         Cmd::Triplets(args) => triplets(args)?,
         Cmd::Train(a) => model_cmds::train(a)?,
         Cmd::Generate(a) => model_cmds::generate_cmd(a)?,
+        Cmd::Schema { what: SchemaKind::Request, out } => {
+            let text = hierrel_config::request::request_schema();
+            match out {
+                Some(p) => sio::atomic_write(&p, text.as_bytes())?,
+                None => print!("{text}"),
+            }
+        }
         Cmd::Model(c) => model_cmds::model_cmd(c)?,
         Cmd::Eval(a) => eval_cmds::eval(a)?,
         Cmd::Features(a) => eval_cmds::features(a)?,

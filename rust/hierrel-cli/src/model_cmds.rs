@@ -2,6 +2,7 @@
 
 use anyhow::{anyhow, bail, Context, Result};
 use clap::{Args, Subcommand};
+use hierrel_config::request::{FloorSpec, GenerateRequest, GuidanceOverrides, SamplerKind, TaskKind};
 use hierrel_model::generate::{generate_reported, Request, SamplerChoice, Task};
 use hierrel_model::guidance::{GuidanceConfig, GuidanceMode};
 use hierrel_model::model::{resolve_model, LayoutModel, CARD_FILE};
@@ -34,6 +35,11 @@ pub struct TrainArgs {
 
 #[derive(Args)]
 pub struct GenerateArgs {
+    /// A request file (JSON, docs/schema/request.schema.json; `hierrel schema request`
+    /// prints the schema): every setting below in one document. Flags given beside it
+    /// override its fields.
+    #[arg(long)]
+    request: Option<PathBuf>,
     /// A model folder or the name of a shipped model (assets/models/NAME). Default:
     /// <room>-uncond, or <room>-floor with --floor.
     #[arg(long)]
@@ -41,10 +47,12 @@ pub struct GenerateArgs {
     /// Room type (checked against the model's).
     #[arg(long)]
     room: Option<RoomType>,
-    #[arg(long, default_value_t = 1)]
-    count: usize,
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
+    /// Rooms to generate [default: 1].
+    #[arg(long)]
+    count: Option<usize>,
+    /// [default: 0]
+    #[arg(long)]
+    seed: Option<u64>,
     /// Floor plans: a scene file or folder; room i takes the floor of scene i mod N.
     #[arg(long)]
     floor: Option<PathBuf>,
@@ -54,25 +62,25 @@ pub struct GenerateArgs {
     /// Completion: keep the objects of this scene file (its first room), add the rest.
     #[arg(long)]
     keep: Option<PathBuf>,
-    /// ddpm (all steps, the paper's) or ddim.
-    #[arg(long, default_value = "ddim")]
-    sampler: String,
-    /// DDIM steps.
-    #[arg(long, default_value_t = 50)]
-    steps: usize,
-    /// DDIM η: 0 deterministic, 1 ancestral on the respaced schedule (default; both
-    /// are reproducible by seed).
-    #[arg(long, default_value_t = 1.0)]
-    eta: f64,
-    /// Rooms sampled together.
-    #[arg(long, default_value_t = 64)]
-    batch: usize,
+    /// ddim, or ddpm (all steps, the paper's) [default: ddim].
+    #[arg(long, value_enum)]
+    sampler: Option<SamplerArg>,
+    /// DDIM steps [default: 50].
+    #[arg(long)]
+    steps: Option<usize>,
+    /// DDIM η: 0 deterministic, 1 ancestral on the respaced schedule (both are
+    /// reproducible by seed) [default: 1].
+    #[arg(long)]
+    eta: Option<f64>,
+    /// Rooms sampled together [default: 64].
+    #[arg(long)]
+    batch: Option<usize>,
     #[command(flatten)]
     guidance: GuidanceArgs,
     /// Output folder: one <id>.json and <id>.png per room, sheet.png, and
     /// settle.json (how far the settle step moved each room's objects).
     #[arg(long)]
-    out: PathBuf,
+    out: Option<PathBuf>,
     /// Skip the PNG renders.
     #[arg(long)]
     no_render: bool,
@@ -83,6 +91,13 @@ pub struct GenerateArgs {
     /// Sample on CPU even when a GPU is visible.
     #[arg(long)]
     cpu: bool,
+}
+
+/// `--sampler`.
+#[derive(Clone, Copy, clap::ValueEnum)]
+pub enum SamplerArg {
+    Ddim,
+    Ddpm,
 }
 
 /// Physical guidance and the settle step (defaults: the model card's `guidance`,
@@ -122,35 +137,104 @@ pub struct GuidanceArgs {
 }
 
 impl GuidanceArgs {
-    /// The card's settings (or the defaults) with these flags on top.
-    pub fn apply(&self, base: Option<&GuidanceConfig>) -> GuidanceConfig {
-        let mut g = base.cloned().unwrap_or_default();
-        if let Some(m) = self.guidance {
-            g.mode = m;
-        }
-        for (dst, src) in [
-            (&mut g.collision_weight, self.collision_weight),
-            (&mut g.floor_weight, self.floor_weight),
-            (&mut g.door_weight, self.door_weight),
-            (&mut g.angle_weight, self.angle_weight),
-        ] {
-            if let Some(v) = src {
-                *dst = v;
+    /// These flags on top of a request's guidance changes.
+    fn overlay(&self, o: &mut GuidanceOverrides) {
+        let pairs = [
+            (&mut o.collision_weight, self.collision_weight),
+            (&mut o.floor_weight, self.floor_weight),
+            (&mut o.door_weight, self.door_weight),
+            (&mut o.angle_weight, self.angle_weight),
+            (&mut o.clip_m, self.guidance_clip),
+        ];
+        for (dst, src) in pairs {
+            if src.is_some() {
+                *dst = src;
             }
         }
-        if self.guidance_steps.is_some() {
-            g.last_steps = self.guidance_steps;
+        if self.guidance.is_some() {
+            o.mode = self.guidance;
         }
-        if self.guidance_clip.is_some() {
-            g.clip_m = self.guidance_clip;
+        if self.guidance_steps.is_some() {
+            o.last_steps = self.guidance_steps;
         }
         if self.settle.is_some() {
-            g.settle = self.settle;
+            o.settle = self.settle;
         }
-        if let Some(v) = self.square_up {
-            g.settle_options.square_up = v;
+        if self.square_up.is_some() {
+            o.square_up = self.square_up;
         }
-        g
+    }
+}
+
+impl GenerateArgs {
+    /// The request these flags (on top of `--request`'s file, if any) make. Scene files
+    /// named by --floor, --objects and --keep are read into it.
+    fn request(&self) -> Result<GenerateRequest> {
+        let mut r = match &self.request {
+            Some(p) => GenerateRequest::load(p)?,
+            None => GenerateRequest::default(),
+        };
+        if self.model.is_some() {
+            r.model = self.model.clone();
+        }
+        if self.room.is_some() {
+            r.room = self.room;
+        }
+        if let Some(v) = self.count {
+            r.count = v;
+        }
+        if let Some(v) = self.seed {
+            r.seed = v;
+        }
+        if let Some(v) = self.sampler {
+            r.sampler = match v {
+                SamplerArg::Ddim => SamplerKind::Ddim,
+                SamplerArg::Ddpm => SamplerKind::Ddpm,
+            };
+        }
+        if let Some(v) = self.steps {
+            r.steps = v;
+        }
+        if let Some(v) = self.eta {
+            r.eta = v;
+        }
+        if let Some(v) = self.batch {
+            r.batch = v;
+        }
+        self.guidance.overlay(&mut r.guidance);
+        if let Some(p) = &self.floor {
+            let s = sio::load_scenes(p)?;
+            if s.is_empty() {
+                bail!("{}: no rooms to take a floor plan from", p.display());
+            }
+            r.floors = s.into_iter().map(|s| FloorSpec { floor: s.floor, doors: s.doors }).collect();
+        }
+        for (path, task) in [(&self.objects, TaskKind::Rearrange), (&self.keep, TaskKind::Complete)] {
+            if let Some(p) = path {
+                let scenes = sio::load_scenes(p)?;
+                let Some(s) = scenes.into_iter().next() else { bail!("{}: no rooms", p.display()) };
+                if let Some(room) = r.room {
+                    if s.room_type != room {
+                        bail!("{}: room '{}' is a {}, the request is for {room}", p.display(), s.id, s.room_type);
+                    }
+                }
+                r.task = task;
+                r.objects = s.objects;
+                if r.room.is_none() && r.model.is_none() {
+                    r.room = Some(s.room_type);
+                }
+            }
+        }
+        if self.out.is_some() {
+            r.out = self.out.clone();
+        }
+        if self.no_render {
+            r.render = false;
+        }
+        if self.overwrite {
+            r.overwrite = true;
+        }
+        Ok(r)
     }
 }
 
@@ -253,13 +337,9 @@ pub fn train(a: TrainArgs) -> Result<()> {
 }
 
 /// The first room of a scene file, for --objects / --keep.
-fn given_objects(path: &Path, room: RoomType) -> Result<Vec<hierrel_scene::SceneObject>> {
-    let scenes = sio::load_scenes(path)?;
-    let Some(s) = scenes.into_iter().next() else { bail!("{}: no rooms", path.display()) };
-    if s.room_type != room {
-        bail!("{}: room '{}' is a {}, the model generates {room}", path.display(), s.id, s.room_type);
-    }
-    Ok(s.objects)
+/// `FILE: ` when the request came from a file (its errors then name it).
+fn request_origin(a: &GenerateArgs) -> String {
+    a.request.as_ref().map(|p| format!("{}: ", p.display())).unwrap_or_default()
 }
 
 /// Scene files (and their renders) a generate run left in `dir`.
@@ -282,78 +362,68 @@ fn generated_files(dir: &Path) -> Vec<PathBuf> {
 }
 
 pub fn generate_cmd(a: GenerateArgs) -> Result<()> {
-    // The numbers first: nothing is loaded or locked for a request that cannot run.
-    hierrel_model::generate::Request {
-        count: a.count,
-        batch: a.batch,
-        sampler: SamplerChoice::Ddim { steps: a.steps, eta: a.eta },
-        ..Default::default()
-    }
-    .validate()
-    .map_err(|e| anyhow!("--{e}"))?;
-    let name = match (&a.model, a.room) {
-        (Some(m), _) => m.clone(),
-        (None, Some(r)) => format!("{}-{}", r, if a.floor.is_some() { "floor" } else { "uncond" }),
-        (None, None) => bail!("--model or --room: expected at least one"),
-    };
+    // The request first: nothing is loaded or locked for one that cannot run.
+    let r = a.request()?;
+    let what = if a.request.is_some() { "" } else { "--" };
+    r.validate().map_err(|e| anyhow!("{}{what}{e}", request_origin(&a)))?;
+    let Some(out) = r.out.clone() else { bail!("{}--out: expected an output folder", request_origin(&a)) };
+    let name = r.model_name().map_err(|e| anyhow!("{}{what}{e}", request_origin(&a)))?;
     let dir = resolve_model(&name)?;
     let model = LayoutModel::load(&dir, crate::device(a.cpu))?;
     let room = model.card.room_type;
-    if let Some(r) = a.room {
-        if r != room {
-            bail!("--room {r}: the model '{}' ({}) generates {room}", name, dir.display());
+    if let Some(want) = r.room {
+        if want != room {
+            bail!("{}{what}room {want}: the model '{}' ({}) generates {room}", request_origin(&a), name, dir.display());
         }
     }
-    let sampler = match a.sampler.as_str() {
-        "ddpm" => SamplerChoice::Ddpm,
-        "ddim" => SamplerChoice::Ddim { steps: a.steps.max(1), eta: a.eta },
-        other => bail!("--sampler: expected 'ddpm' or 'ddim', found '{other}'"),
-    };
-    let floors: Vec<Scene> = match &a.floor {
-        Some(p) => {
-            let s = sio::load_scenes(p)?;
-            if s.is_empty() {
-                bail!("{}: no rooms to take a floor plan from", p.display());
-            }
-            s
+    for (i, o) in r.objects.iter().enumerate() {
+        if room.class_index(&o.class).is_none() {
+            bail!(
+                "{}objects[{i}].class: '{}' is not a {room} class, and the model '{name}' generates {room}",
+                request_origin(&a),
+                o.class
+            );
         }
-        None => Vec::new(),
+    }
+    let sampler = match r.sampler {
+        SamplerKind::Ddpm => SamplerChoice::Ddpm,
+        SamplerKind::Ddim => SamplerChoice::Ddim { steps: r.steps, eta: r.eta },
     };
-    let task = match (&a.objects, &a.keep) {
-        (Some(p), _) => Task::Rearrange(given_objects(p, room)?),
-        (_, Some(p)) => Task::Complete(given_objects(p, room)?),
-        _ => Task::Unconditional,
+    let task = match r.task {
+        TaskKind::Unconditional => Task::Unconditional,
+        TaskKind::Rearrange => Task::Rearrange(r.objects.clone()),
+        TaskKind::Complete => Task::Complete(r.objects.clone()),
     };
     let req = Request {
-        count: a.count,
-        seed: a.seed,
+        count: r.count,
+        seed: r.seed,
         sampler,
-        floors: floors.iter().map(|s| s.floor.clone()).collect(),
-        doors: floors.iter().map(|s| s.doors.clone()).collect(),
+        floors: r.floors.iter().map(|f| f.floor.clone()).collect(),
+        doors: r.floors.iter().map(|f| f.doors.clone()).collect(),
         task,
-        guidance: a.guidance.apply(model.card.guidance.as_ref()),
-        batch: a.batch,
-        id_prefix: format!("{}_s{}", model.card.name, a.seed),
+        guidance: r.guidance.apply(model.card.guidance.as_ref()),
+        batch: r.batch,
+        id_prefix: format!("{}_s{}", model.card.name, r.seed),
     };
     hierrel_model::generate::check_request(&model, &req)?;
     // The folder is locked and checked only for a request that can run.
-    let _lock = sio::FolderLock::acquire(&a.out, "generate")?;
-    let old = generated_files(&a.out);
+    let _lock = sio::FolderLock::acquire(&out, "generate")?;
+    let old = generated_files(&out);
     let old_rooms = old.iter().filter(|p| p.extension().is_some_and(|e| e == "json")).count();
-    if old_rooms > 0 && !a.overwrite {
+    if old_rooms > 0 && !r.overwrite {
         bail!(
             "{}: holds {} rooms of an earlier run: pass --overwrite to replace them, or choose another --out",
-            a.out.display(),
+            out.display(),
             old_rooms
         );
     }
-    let pb = crate::progress(a.count, "generate");
+    let pb = crate::progress(r.count, "generate");
     let t0 = std::time::Instant::now();
     let generation = generate_reported(&model, &req, |done, _| pb.set_position(done as u64))?;
     pb.finish_and_clear();
     let dt = t0.elapsed().as_secs_f64();
     let scenes = generation.scenes;
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     // --overwrite: the earlier run's rooms go only now that the new ones exist.
     for p in &old {
         std::fs::remove_file(p).with_context(|| format!("removing the earlier run's {}", p.display()))?;
@@ -361,7 +431,7 @@ pub fn generate_cmd(a: GenerateArgs) -> Result<()> {
     if !generation.settle.is_empty() {
         let report = SettleFile::new(&req.guidance, &scenes, &generation.settle);
         let text = serde_json::to_string_pretty(&report).context("writing settle.json")?;
-        sio::atomic_write(&a.out.join(SETTLE_FILE), text.as_bytes())?;
+        sio::atomic_write(&out.join(SETTLE_FILE), text.as_bytes())?;
         let sum = &report.summary;
         println!(
             "settle: moved objects {:.3} m on average, at most {:.3} m; {} of {} rooms left with a conflict",
@@ -374,16 +444,16 @@ pub fn generate_cmd(a: GenerateArgs) -> Result<()> {
     let mut views = Vec::new();
     let stems = sio::file_stems(scenes.iter().map(|s| s.id.as_str())).map_err(|e| anyhow!("generate: {e}"))?;
     for (s, stem) in scenes.iter().zip(&stems) {
-        sio::save_scene(&a.out.join(format!("{stem}.json")), s)?;
-        if !a.no_render {
+        sio::save_scene(&out.join(format!("{stem}.json")), s)?;
+        if r.render {
             let img =
                 render::render_view(s, &ViewOptions { size: 420, title: Some(s.id.clone()), ..Default::default() });
-            crate::save_png(&img, &a.out.join(format!("{stem}.png")))?;
+            crate::save_png(&img, &out.join(format!("{stem}.png")))?;
             views.push(img);
         }
     }
     if !views.is_empty() {
-        crate::save_png(&render::contact_sheet(&views, 5, 2100), &a.out.join("sheet.png"))?;
+        crate::save_png(&render::contact_sheet(&views, 5, 2100), &out.join("sheet.png"))?;
     }
     let objs: usize = scenes.iter().map(|s| s.objects.len()).sum();
     println!(
@@ -399,7 +469,7 @@ pub fn generate_cmd(a: GenerateArgs) -> Result<()> {
         if req.guidance.settles() { " + settle" } else { "" },
         dt,
         dt / scenes.len().max(1) as f64,
-        a.out.display()
+        out.display()
     );
     Ok(())
 }

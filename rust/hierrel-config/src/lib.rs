@@ -19,6 +19,7 @@ mod error;
 pub mod guidance;
 pub mod losses;
 pub mod model;
+pub mod request;
 pub mod safetensors;
 pub mod train;
 

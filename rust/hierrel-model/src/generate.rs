@@ -69,10 +69,7 @@ pub struct Request {
     pub id_prefix: String,
 }
 
-/// Most rooms one request generates.
-pub const MAX_COUNT: usize = 1_000_000;
-/// Largest batch of rooms sampled together.
-pub const MAX_BATCH: usize = 16_384;
+pub use hierrel_config::request::{MAX_BATCH, MAX_COUNT};
 
 impl Request {
     /// Its numbers, checked before any work: the field and what was expected.

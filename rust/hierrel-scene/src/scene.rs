@@ -44,7 +44,7 @@ pub enum Split {
 }
 
 /// One furniture object.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct SceneObject {
     /// Class name from the room type's list ([`RoomType::classes`]).
     pub class: String,
@@ -110,7 +110,7 @@ impl SceneObject {
 
 /// A door: the centre of its opening on the floor-plan boundary, its width, and
 /// the unit normal pointing into the room (ground plane).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Door {
     pub center: [f32; 2],
     pub width: f32,
@@ -142,7 +142,7 @@ impl Door {
 
 /// The floor plan: one or more simple, non-overlapping polygons whose union is the
 /// floor (a synthetic room has one; a 3D-FRONT room has its floor mesh's triangles).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct FloorPlan {
     pub polygons: Vec<Vec<[f32; 2]>>,
 }

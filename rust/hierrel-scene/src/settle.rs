@@ -33,7 +33,7 @@ pub const SETTLE_OUT_TOL: f64 = 1e-4;
 pub const DOOR_HEIGHT_M: f64 = 2.0;
 
 /// How the settle step works.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct SettleOptions {
     /// Upper bound on the passes over all conflicts.
