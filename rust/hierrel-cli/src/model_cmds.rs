@@ -137,31 +137,18 @@ pub struct GuidanceArgs {
 }
 
 impl GuidanceArgs {
-    /// These flags on top of a request's guidance changes.
-    fn overlay(&self, o: &mut GuidanceOverrides) {
-        let pairs = [
-            (&mut o.collision_weight, self.collision_weight),
-            (&mut o.floor_weight, self.floor_weight),
-            (&mut o.door_weight, self.door_weight),
-            (&mut o.angle_weight, self.angle_weight),
-            (&mut o.clip_m, self.guidance_clip),
-        ];
-        for (dst, src) in pairs {
-            if src.is_some() {
-                *dst = src;
-            }
-        }
-        if self.guidance.is_some() {
-            o.mode = self.guidance;
-        }
-        if self.guidance_steps.is_some() {
-            o.last_steps = self.guidance_steps;
-        }
-        if self.settle.is_some() {
-            o.settle = self.settle;
-        }
-        if self.square_up.is_some() {
-            o.square_up = self.square_up;
+    /// The changes these flags ask for.
+    fn overrides(&self) -> GuidanceOverrides {
+        GuidanceOverrides {
+            mode: self.guidance,
+            collision_weight: self.collision_weight,
+            floor_weight: self.floor_weight,
+            door_weight: self.door_weight,
+            angle_weight: self.angle_weight,
+            last_steps: self.guidance_steps,
+            clip_m: self.guidance_clip,
+            settle: self.settle,
+            square_up: self.square_up,
         }
     }
 }
@@ -201,7 +188,7 @@ impl GenerateArgs {
         if let Some(v) = self.batch {
             r.batch = v;
         }
-        self.guidance.overlay(&mut r.guidance);
+        r.guidance = self.guidance.overrides().over(&r.guidance);
         if let Some(p) = &self.floor {
             let s = sio::load_scenes(p)?;
             if s.is_empty() {

@@ -91,6 +91,21 @@ pub struct GuidanceOverrides {
 }
 
 impl GuidanceOverrides {
+    /// These changes on top of `base`'s: a field set here wins.
+    pub fn over(&self, base: &GuidanceOverrides) -> GuidanceOverrides {
+        GuidanceOverrides {
+            mode: self.mode.or(base.mode),
+            collision_weight: self.collision_weight.or(base.collision_weight),
+            floor_weight: self.floor_weight.or(base.floor_weight),
+            door_weight: self.door_weight.or(base.door_weight),
+            angle_weight: self.angle_weight.or(base.angle_weight),
+            last_steps: self.last_steps.or(base.last_steps),
+            clip_m: self.clip_m.or(base.clip_m),
+            settle: self.settle.or(base.settle),
+            square_up: self.square_up.or(base.square_up),
+        }
+    }
+
     /// `base` (a card's settings, or the defaults) with these changes on top.
     pub fn apply(&self, base: Option<&GuidanceConfig>) -> GuidanceConfig {
         let mut g = base.cloned().unwrap_or_default();
@@ -369,6 +384,9 @@ mod tests {
         let g = o.apply(Some(&card));
         assert_eq!((g.mode, g.collision_weight, g.clip_m), (GuidanceMode::Collision, 3.0, Some(0.1)));
         assert_eq!(GuidanceOverrides::default().apply(Some(&card)), card);
+        let top = GuidanceOverrides { clip_m: Some(0.3), settle: Some(false), ..Default::default() };
+        let both = top.over(&o);
+        assert_eq!((both.mode, both.clip_m, both.settle), (Some(GuidanceMode::Collision), Some(0.3), Some(false)));
     }
 
     #[test]
