@@ -56,3 +56,17 @@ def test_bad_requests_name_the_file_and_the_field(hierrel, bedrooms, tmp_path):
     p = hierrel("generate", "--room", "bedroom", check=False)
     assert p.returncode == 1 and "--out: expected an output folder" in p.stderr, p.stderr
     assert not (tmp_path / "g").exists()
+
+
+def test_python_generate_sends_a_request_with_only_what_it_was_given(bedrooms, tmp_path):
+    import pytest
+
+    hierrel_py = pytest.importorskip("hierrel")
+    # No default is repeated in Python: an argument left out is the engine's.
+    rooms = hierrel_py.generate(room="bedroom", guidance="none", out=tmp_path / "g")
+    assert len(rooms) == 1 and rooms[0].id.endswith("_s0_0000"), rooms[0].id
+    src = hierrel_py.load_scenes(bedrooms)[0]
+    with pytest.raises(hierrel_py.HierrelError, match="the scene is a bedroom, the request is for livingroom"):
+        hierrel_py.generate(room="livingroom", rearrange=src)
+    with pytest.raises(hierrel_py.HierrelError, match="eta"):
+        hierrel_py.generate(room="bedroom", eta=3.0)

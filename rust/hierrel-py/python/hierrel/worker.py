@@ -47,11 +47,11 @@ def _run(args: Sequence[str]) -> subprocess.CompletedProcess:
 def generate(
     model: Optional[str] = None,
     room: Optional[str] = None,
-    count: int = 1,
-    seed: int = 0,
-    sampler: str = "ddim",
-    steps: int = 50,
-    eta: float = 1.0,
+    count: Optional[int] = None,
+    seed: Optional[int] = None,
+    sampler: Optional[str] = None,
+    steps: Optional[int] = None,
+    eta: Optional[float] = None,
     floor: Optional[Scene] = None,
     rearrange: Optional[Scene] = None,
     complete: Optional[Scene] = None,
@@ -63,6 +63,10 @@ def generate(
 ) -> list[Scene]:
     """Generates rooms with a trained model (a folder or a shipped model's name;
     default ``<room>-uncond`` or ``<room>-floor`` with ``floor``).
+
+    The arguments become one generation request (``docs/schema/request.schema.json``)
+    sent to ``hierrel generate --request``; an argument left at ``None`` takes the
+    engine's default (1 room, seed 0, DDIM-50 with η 1), so no default is repeated here.
 
     ``floor``: take the floor plan of this scene (floor-conditioned models);
     ``rearrange``: re-place this scene's objects; ``complete``: keep this scene's
@@ -76,51 +80,63 @@ def generate(
     0 switches guidance off while keeping the settle step);
     ``settle`` switches the settle step (default: on unless ``guidance="none"``).
     An ``out`` that holds rooms of an earlier run raises :class:`HierrelError` unless
-    ``overwrite`` (then they are replaced). ``count`` must be a whole number >= 1 and
-    ``steps`` >= 1, else ValueError."""
+    ``overwrite`` (then they are replaced). ``count`` and ``steps``, when given, must
+    be whole numbers >= 1, else ValueError; the engine checks everything else and
+    raises :class:`HierrelError` naming the field."""
     for name, v in (("count", count), ("steps", steps)):
-        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
             raise ValueError(f"{name}: expected a whole number >= 1, found {v!r}")
+    request: dict = {"guidance": guidance_request(guidance, guidance_weight, settle)}
+    for key, value in (("model", model), ("room", room), ("count", count), ("seed", seed),
+                       ("sampler", sampler), ("steps", steps), ("eta", eta)):
+        if value is not None:
+            request[key] = value
+    given = [(k, s) for k, s in (("rearrange", rearrange), ("complete", complete)) if s is not None]
+    if len(given) > 1:
+        raise HierrelError("rearrange and complete: expected at most one of them")
     with tempfile.TemporaryDirectory(prefix="hierrel-gen-") as tmp:
-        args = ["generate", "--count", count, "--seed", seed, "--sampler", sampler, "--steps", steps, "--eta", eta]
-        args += guidance_args(guidance, guidance_weight, settle)
-        if model is not None:
-            args += ["--model", model]
-        if room is not None:
-            args += ["--room", room]
-        for flag, scene in (("--floor", floor), ("--objects", rearrange), ("--keep", complete)):
-            if scene is not None:
-                p = Path(tmp) / f"{flag[2:]}.json"
-                scene.save(p)
-                args += [flag, p]
+        for key, scene in [(k, s) for k, s in [("floor", floor), *given] if s is not None]:
+            p = Path(tmp) / f"{key}.json"
+            scene.save(p)
+            doc = json.loads(p.read_text())
+            if key == "floor":
+                request["floors"] = [{"floor": doc["floor"], "doors": doc.get("doors", [])}]
+            else:
+                request["task"] = key
+                request["objects"] = doc["objects"]
+                if room is not None and room != doc["room_type"]:
+                    raise HierrelError(f"{key}: the scene is a {doc['room_type']}, the request is for {room}")
+                if model is None and room is None:
+                    request["room"] = doc["room_type"]
         dest = Path(out) if out is not None else Path(tmp) / "out"
-        if out is None:
-            args.append("--no-render")
-        if overwrite:
-            args.append("--overwrite")
-        _run(args + ["--out", dest])
+        request["out"] = str(dest)
+        request["render"] = out is not None
+        request["overwrite"] = bool(overwrite)
+        req = Path(tmp) / "request.json"
+        req.write_text(json.dumps(request))
+        _run(["generate", "--request", req])
         return load_scenes(dest)
 
 
 GUIDANCE_MODES = ("none", "collision", "floor", "all")
 
 
-def guidance_args(guidance: Optional[str], weight: Optional[float], settle: Optional[bool]) -> list:
-    """The ``hierrel generate`` flags for guidance settings (``None``: the engine's
-    default); bad values raise :class:`HierrelError` before any process starts."""
-    args: list = []
+def guidance_request(guidance: Optional[str], weight: Optional[float], settle: Optional[bool]) -> dict:
+    """The ``guidance`` part of a generation request (an absent key: the model card's
+    setting); bad values raise :class:`HierrelError` before any process starts."""
+    g: dict = {}
     if guidance is not None:
         if guidance not in GUIDANCE_MODES:
             raise HierrelError(f"guidance: expected one of {', '.join(GUIDANCE_MODES)}, found {guidance!r}")
-        args += ["--guidance", guidance]
+        g["mode"] = guidance
     if weight is not None:
         w = float(weight)
         if not (w >= 0.0 and w < float("inf")):
             raise HierrelError(f"guidance_weight: expected a finite weight >= 0, found {weight!r}")
-        args += [f"--collision-weight={w}", f"--floor-weight={w}", f"--door-weight={w}"]
+        g.update(collision_weight=w, floor_weight=w, door_weight=w)
     if settle is not None:
-        args += ["--settle", "true" if settle else "false"]
-    return args
+        g["settle"] = bool(settle)
+    return g
 
 
 def evaluate(
