@@ -1,7 +1,8 @@
-//! Every fuzz target on stable, in seconds: each committed seed (`seeds/<target>/`,
-//! and `corpus/<target>/` when a fuzzing run left one), then seeded mutations of the
-//! seeds — byte flips, insertions, deletions, splices and cuts — so a change that
-//! makes a parser panic on near-valid input fails `make test`, not only a fuzzing run.
+//! Every fuzz target on stable, in seconds: each input of the committed corpus
+//! (`corpus/<target>/`, what the libFuzzer runs kept, minimised), each seed
+//! (`seeds/<target>/`), then seeded mutations of the seeds — byte flips, insertions,
+//! deletions, splices and cuts — so a change that makes a parser panic on near-valid
+//! input fails `make test`, not only a fuzzing run.
 
 use std::path::Path;
 
@@ -67,9 +68,12 @@ fn inputs(dir: &Path) -> Vec<Vec<u8>> {
 fn every_target_survives_its_seeds_and_their_mutations() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     for (name, check) in hierrel_fuzz::TARGETS {
-        let mut seeds = inputs(&root.join("seeds").join(name));
-        seeds.extend(inputs(&root.join("corpus").join(name)));
+        let seeds = inputs(&root.join("seeds").join(name));
         assert!(!seeds.is_empty(), "no seeds for fuzz target {name}");
+        // The committed corpus of the fuzzing runs (`corpus/<target>/`, minimised):
+        // each input once, as a regression test of what libFuzzer found.
+        let corpus = inputs(&root.join("corpus").join(name));
+        corpus.iter().for_each(|c| check(c));
         let mut rng = Rng(0x9E37_79B9_7F4A_7C15 ^ name.len() as u64);
         let mut runs = 0;
         for (i, s) in seeds.iter().enumerate() {
@@ -80,7 +84,7 @@ fn every_target_survives_its_seeds_and_their_mutations() {
                 runs += 1;
             }
         }
-        eprintln!("{name}: {} seeds, {runs} mutations", seeds.len());
+        eprintln!("{name}: {} seeds, {runs} mutations, {} corpus inputs", seeds.len(), corpus.len());
     }
 }
 
