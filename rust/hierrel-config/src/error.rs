@@ -10,6 +10,18 @@ pub enum ConfigError {
     Invalid(String),
 }
 
+/// The text of `path`, or an error naming it.
+pub(crate) fn read_text(path: &Path) -> Result<String, ConfigError> {
+    std::fs::read_to_string(path).map_err(|e| ConfigError::file(path, e.to_string()))
+}
+
+/// JSON text of `path` as a `T`; an error names the file and the field's path.
+pub(crate) fn parse_json<T: serde::de::DeserializeOwned>(path: &Path, text: &str) -> Result<T, ConfigError> {
+    let de = &mut serde_json::Deserializer::from_str(text);
+    serde_path_to_error::deserialize(de)
+        .map_err(|e| ConfigError::file(path, format!("field '{}': {}", e.path(), e.inner())))
+}
+
 impl ConfigError {
     pub fn file(path: &Path, message: impl Into<String>) -> Self {
         ConfigError::File { path: path.to_path_buf(), message: message.into() }

@@ -24,3 +24,4 @@ pub mod safetensors;
 pub mod train;
 
 pub use error::ConfigError;
+use error::{parse_json, read_text};

@@ -179,16 +179,14 @@ impl ModelCard {
     /// reads, the class list and slot layout of its room type, the bounds, and the
     /// network sizes. Errors name the file and the field.
     pub fn from_json(path: &Path, text: &str) -> Result<Self, ConfigError> {
-        let de = &mut serde_json::Deserializer::from_str(text);
-        let card: ModelCard = serde_path_to_error::deserialize(de)
-            .map_err(|e| ConfigError::file(path, format!("field '{}': {}", e.path(), e.inner())))?;
+        let card: ModelCard = crate::parse_json(path, text)?;
         card.check().map_err(|m| ConfigError::file(path, m))?;
         Ok(card)
     }
 
     /// Reads and checks the card file `path` ([`ModelCard::from_json`]).
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::file(path, e.to_string()))?;
+        let text = crate::read_text(path)?;
         Self::from_json(path, &text)
     }
 

@@ -212,9 +212,7 @@ impl Default for GenerateRequest {
 impl GenerateRequest {
     /// Parses and checks request JSON; errors name the file and the field.
     pub fn from_json(path: &Path, text: &str) -> Result<Self, ConfigError> {
-        let de = &mut serde_json::Deserializer::from_str(text);
-        let req: GenerateRequest = serde_path_to_error::deserialize(de)
-            .map_err(|e| ConfigError::file(path, format!("field '{}': {}", e.path(), e.inner())))?;
+        let req: GenerateRequest = crate::parse_json(path, text)?;
         if req.format != REQUEST_FORMAT || req.version != REQUEST_VERSION {
             return Err(ConfigError::file(
                 path,
@@ -230,7 +228,7 @@ impl GenerateRequest {
 
     /// Reads and checks the request file `path`.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::file(path, e.to_string()))?;
+        let text = crate::read_text(path)?;
         Self::from_json(path, &text)
     }
 

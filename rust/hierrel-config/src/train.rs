@@ -189,7 +189,7 @@ impl TrainConfig {
     }
 
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::file(path, e.to_string()))?;
+        let text = crate::read_text(path)?;
         Self::from_toml(path, &text)
     }
 
