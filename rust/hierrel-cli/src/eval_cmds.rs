@@ -39,6 +39,9 @@ pub struct EvalArgs {
     /// Use the CPU even when a GPU is visible.
     #[arg(long)]
     cpu: bool,
+    /// libtorch threads [default: the cores not busy at start, from the load average].
+    #[arg(long)]
+    threads: Option<usize>,
     /// Do not cache the reference features (in <reference>/.hierrel-cache/).
     #[arg(long)]
     no_cache: bool,
@@ -108,6 +111,7 @@ pub fn eval(a: EvalArgs) -> Result<()> {
     if let Some(s) = generated.iter().find(|s| s.room_type != room) {
         bail!("{}: room '{}' is a {}, the reference rooms are {room}", a.generated.display(), s.id, s.room_type);
     }
+    crate::set_threads(a.threads)?;
     let dev = crate::device(a.cpu);
     let backbone = if a.geometric_only { None } else { Some(a.backbone.open(dev)?) };
     let opts = EvalOptions {

@@ -12,6 +12,7 @@ use std::path::{Path, PathBuf};
 mod curves;
 mod eval_cmds;
 mod model_cmds;
+mod serve;
 
 #[derive(Parser)]
 #[command(
@@ -49,6 +50,9 @@ enum Cmd {
     /// Generate rooms with a trained model (unconditional, floor-conditioned,
     /// rearrangement with --objects, completion with --keep).
     Generate(model_cmds::GenerateArgs),
+    /// The persistent engine: generation requests as JSON lines on stdin, answers on
+    /// stdout, models kept loaded (docs/serve.md).
+    Serve(serve::ServeArgs),
     /// JSON Schemas of the files hierrel reads: `schema request` (a generation request).
     Schema {
         /// Which schema: request.
@@ -344,6 +348,37 @@ fn device(cpu: bool) -> tch::Device {
     }
 }
 
+/// Most libtorch threads `--threads` takes.
+const MAX_THREADS: usize = 1024;
+
+/// libtorch's threads for the commands that run the network: `n`, else the cores
+/// not busy now (the core count less the 1-minute load average, at least one), so
+/// several engines started on one machine (a render-farm node) do not oversubscribe it.
+pub(crate) fn set_threads(n: Option<usize>) -> Result<()> {
+    let n = match n {
+        Some(n) if (1..=MAX_THREADS).contains(&n) => n,
+        Some(n) => bail!("--threads: expected 1 to {MAX_THREADS}, found {n}"),
+        None => idle_cores(),
+    };
+    tch::set_num_threads(n as i32);
+    Ok(())
+}
+
+/// The cores not busy now, from /proc/loadavg (all of them where it cannot be read).
+fn idle_cores() -> usize {
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    let load = std::fs::read_to_string("/proc/loadavg")
+        .ok()
+        .and_then(|s| s.split_whitespace().next().and_then(|v| v.parse::<f64>().ok()))
+        .unwrap_or(0.0);
+    let free = (cores as f64 - load).round();
+    if free.is_finite() && free >= 1.0 {
+        (free as usize).min(cores)
+    } else {
+        1
+    }
+}
+
 fn save_png(img: &image::RgbImage, path: &Path) -> Result<()> {
     let mut buf = std::io::Cursor::new(Vec::new());
     img.write_to(&mut buf, image::ImageFormat::Png).context("encoding PNG")?;
@@ -430,7 +465,7 @@ fn main() {
 
 /// An error and its causes on one line, each said once: our error types already
 /// write their cause into their message, so a cause the line holds is left out.
-fn error_report(e: &anyhow::Error) -> String {
+pub(crate) fn error_report(e: &anyhow::Error) -> String {
     let mut out = String::new();
     for cause in e.chain() {
         let s = cause.to_string();
@@ -561,6 +596,7 @@ fn run(cli: Cli) -> Result<()> {
         Cmd::Triplets(args) => triplets(args)?,
         Cmd::Train(a) => model_cmds::train(a)?,
         Cmd::Generate(a) => model_cmds::generate_cmd(a)?,
+        Cmd::Serve(a) => serve::serve(a)?,
         Cmd::Schema { what: SchemaKind::Request, out } => {
             let text = hierrel_config::request::request_schema();
             match out {

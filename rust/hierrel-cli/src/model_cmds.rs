@@ -91,6 +91,9 @@ pub struct GenerateArgs {
     /// Sample on CPU even when a GPU is visible.
     #[arg(long)]
     cpu: bool,
+    /// libtorch threads [default: the cores not busy at start, from the load average].
+    #[arg(long)]
+    threads: Option<usize>,
 }
 
 /// `--sampler`.
@@ -351,23 +354,113 @@ fn generated_files(dir: &Path) -> Vec<PathBuf> {
 pub fn generate_cmd(a: GenerateArgs) -> Result<()> {
     // The request first: nothing is loaded or locked for one that cannot run.
     let r = a.request()?;
-    let what = if a.request.is_some() { "" } else { "--" };
-    r.validate().map_err(|e| anyhow!("{}{what}{e}", request_origin(&a)))?;
-    let Some(out) = r.out.clone() else { bail!("{}--out: expected an output folder", request_origin(&a)) };
-    let name = r.model_name().map_err(|e| anyhow!("{}{what}{e}", request_origin(&a)))?;
+    let origin = RequestOrigin { prefix: request_origin(&a), flags: a.request.is_none() };
+    if r.out.is_none() {
+        bail!("{}--out: expected an output folder", origin.prefix);
+    }
+    crate::set_threads(a.threads)?;
+    let mut models = ModelCache::new(crate::device(a.cpu));
+    let mut pb: Option<ProgressBar> = None;
+    let done = run_request(&r, &origin, &mut models, &mut |done, total| {
+        pb.get_or_insert_with(|| crate::progress(total, "generate")).set_position(done as u64)
+    })?;
+    if let Some(pb) = pb {
+        pb.finish_and_clear();
+    }
+    if let Some(sum) = &done.settle_summary {
+        println!(
+            "settle: moved objects {:.3} m on average, at most {:.3} m; {} of {} rooms left with a conflict",
+            sum.mean_moved_m,
+            sum.max_moved_m,
+            sum.unresolved_rooms,
+            done.scenes.len()
+        );
+    }
+    println!("{}", done.summary);
+    Ok(())
+}
+
+/// Where a request came from, for its error messages: `FILE: ` for a request file,
+/// and whether its fields were given as flags (`--count`) or as JSON fields (`count`).
+pub struct RequestOrigin {
+    pub prefix: String,
+    pub flags: bool,
+}
+
+impl RequestOrigin {
+    fn field(&self, e: impl std::fmt::Display) -> anyhow::Error {
+        anyhow!("{}{}{e}", self.prefix, if self.flags { "--" } else { "" })
+    }
+}
+
+/// Loaded models kept by folder: `hierrel serve` loads each once, and again only when
+/// its card or weights changed on disk (size or modification time).
+pub struct ModelCache {
+    device: tch::Device,
+    models: std::collections::HashMap<PathBuf, (Vec<(u64, Option<std::time::SystemTime>)>, LayoutModel)>,
+}
+
+impl ModelCache {
+    pub fn new(device: tch::Device) -> Self {
+        Self { device, models: Default::default() }
+    }
+
+    /// The size and modification time of every file of a model folder.
+    fn stamp(dir: &Path) -> Vec<(u64, Option<std::time::SystemTime>)> {
+        let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+            .map(|it| it.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.is_file()).collect())
+            .unwrap_or_default();
+        files.sort();
+        files.iter().filter_map(|p| std::fs::metadata(p).ok()).map(|m| (m.len(), m.modified().ok())).collect()
+    }
+
+    /// The model in `dir`, loaded now or earlier (then checked to be unchanged).
+    pub fn get(&mut self, dir: &Path) -> Result<&LayoutModel> {
+        let stamp = Self::stamp(dir);
+        let fresh = self.models.get(dir).is_some_and(|(s, _)| *s == stamp);
+        if !fresh {
+            let model = LayoutModel::load(dir, self.device)?;
+            self.models.insert(dir.to_path_buf(), (stamp, model));
+        }
+        self.models.get(dir).map(|(_, m)| m).ok_or_else(|| anyhow!("{}: model not loaded", dir.display()))
+    }
+}
+
+/// What one request produced: the rooms, the settle reports and a one-line summary.
+pub struct RequestOutcome {
+    pub scenes: Vec<Scene>,
+    /// `settle.json`'s document, when the settle step ran.
+    pub settle: Option<serde_json::Value>,
+    pub settle_summary: Option<SettleSummary>,
+    pub seconds: f64,
+    pub summary: String,
+}
+
+/// Runs one generation request, as `hierrel generate` and `hierrel serve` both do:
+/// checked whole before the model samples; with `out` set, the rooms, their renders,
+/// `sheet.png` and `settle.json` are written there (an earlier run's only replaced
+/// with `overwrite`). `progress(done, total)` in rooms.
+pub fn run_request(
+    r: &GenerateRequest,
+    origin: &RequestOrigin,
+    models: &mut ModelCache,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<RequestOutcome> {
+    r.validate().map_err(|e| origin.field(e))?;
+    let name = r.model_name().map_err(|e| origin.field(e))?;
     let dir = resolve_model(&name)?;
-    let model = LayoutModel::load(&dir, crate::device(a.cpu))?;
+    let model = models.get(&dir)?;
     let room = model.card.room_type;
     if let Some(want) = r.room {
         if want != room {
-            bail!("{}{what}room {want}: the model '{}' ({}) generates {room}", request_origin(&a), name, dir.display());
+            bail!("{}room {want}: the model '{}' ({}) generates {room}", origin.field(""), name, dir.display());
         }
     }
     for (i, o) in r.objects.iter().enumerate() {
         if room.class_index(&o.class).is_none() {
             bail!(
                 "{}objects[{i}].class: '{}' is not a {room} class, and the model '{name}' generates {room}",
-                request_origin(&a),
+                origin.prefix,
                 o.class
             );
         }
@@ -392,59 +485,63 @@ pub fn generate_cmd(a: GenerateArgs) -> Result<()> {
         batch: r.batch,
         id_prefix: format!("{}_s{}", model.card.name, r.seed),
     };
-    hierrel_model::generate::check_request(&model, &req)?;
+    hierrel_model::generate::check_request(model, &req)?;
     // The folder is locked and checked only for a request that can run.
-    let _lock = sio::FolderLock::acquire(&out, "generate")?;
-    let old = generated_files(&out);
-    let old_rooms = old.iter().filter(|p| p.extension().is_some_and(|e| e == "json")).count();
-    if old_rooms > 0 && !r.overwrite {
-        bail!(
-            "{}: holds {} rooms of an earlier run: pass --overwrite to replace them, or choose another --out",
-            out.display(),
-            old_rooms
-        );
-    }
-    let pb = crate::progress(r.count, "generate");
+    let mut old = Vec::new();
+    let _lock = match &r.out {
+        Some(out) => {
+            let lock = sio::FolderLock::acquire(out, "generate")?;
+            old = generated_files(out);
+            let old_rooms = old.iter().filter(|p| p.extension().is_some_and(|e| e == "json")).count();
+            if old_rooms > 0 && !r.overwrite {
+                bail!(
+                    "{}: holds {} rooms of an earlier run: pass --overwrite to replace them, or choose another --out",
+                    out.display(),
+                    old_rooms
+                );
+            }
+            Some(lock)
+        }
+        None => None,
+    };
     let t0 = std::time::Instant::now();
-    let generation = generate_reported(&model, &req, |done, _| pb.set_position(done as u64))?;
-    pb.finish_and_clear();
+    let generation = generate_reported(model, &req, progress)?;
     let dt = t0.elapsed().as_secs_f64();
     let scenes = generation.scenes;
-    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-    // --overwrite: the earlier run's rooms go only now that the new ones exist.
-    for p in &old {
-        std::fs::remove_file(p).with_context(|| format!("removing the earlier run's {}", p.display()))?;
-    }
-    if !generation.settle.is_empty() {
+    let (settle, settle_summary) = if generation.settle.is_empty() {
+        (None, None)
+    } else {
         let report = SettleFile::new(&req.guidance, &scenes, &generation.settle);
-        let text = serde_json::to_string_pretty(&report).context("writing settle.json")?;
-        sio::atomic_write(&out.join(SETTLE_FILE), text.as_bytes())?;
-        let sum = &report.summary;
-        println!(
-            "settle: moved objects {:.3} m on average, at most {:.3} m; {} of {} rooms left with a conflict",
-            sum.mean_moved_m,
-            sum.max_moved_m,
-            sum.unresolved_rooms,
-            scenes.len()
-        );
-    }
-    let mut views = Vec::new();
-    let stems = sio::file_stems(scenes.iter().map(|s| s.id.as_str())).map_err(|e| anyhow!("generate: {e}"))?;
-    for (s, stem) in scenes.iter().zip(&stems) {
-        sio::save_scene(&out.join(format!("{stem}.json")), s)?;
-        if r.render {
-            let img =
-                render::render_view(s, &ViewOptions { size: 420, title: Some(s.id.clone()), ..Default::default() });
-            crate::save_png(&img, &out.join(format!("{stem}.png")))?;
-            views.push(img);
+        (Some(serde_json::to_value(&report).context("writing settle.json")?), Some(report.summary))
+    };
+    if let Some(out) = &r.out {
+        std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+        // overwrite: the earlier run's rooms go only now that the new ones exist.
+        for p in &old {
+            std::fs::remove_file(p).with_context(|| format!("removing the earlier run's {}", p.display()))?;
+        }
+        if let Some(doc) = &settle {
+            let text = serde_json::to_string_pretty(doc).context("writing settle.json")?;
+            sio::atomic_write(&out.join(SETTLE_FILE), text.as_bytes())?;
+        }
+        let mut views = Vec::new();
+        let stems = sio::file_stems(scenes.iter().map(|s| s.id.as_str())).map_err(|e| anyhow!("generate: {e}"))?;
+        for (s, stem) in scenes.iter().zip(&stems) {
+            sio::save_scene(&out.join(format!("{stem}.json")), s)?;
+            if r.render {
+                let img =
+                    render::render_view(s, &ViewOptions { size: 420, title: Some(s.id.clone()), ..Default::default() });
+                crate::save_png(&img, &out.join(format!("{stem}.png")))?;
+                views.push(img);
+            }
+        }
+        if !views.is_empty() {
+            crate::save_png(&render::contact_sheet(&views, 5, 2100), &out.join("sheet.png"))?;
         }
     }
-    if !views.is_empty() {
-        crate::save_png(&render::contact_sheet(&views, 5, 2100), &out.join("sheet.png"))?;
-    }
     let objs: usize = scenes.iter().map(|s| s.objects.len()).sum();
-    println!(
-        "{} {room} rooms ({} objects) from {} with {}, guidance {}{} in {:.2} s ({:.3} s per room) -> {}",
+    let summary = format!(
+        "{} {room} rooms ({} objects) from {} with {}, guidance {}{} in {:.2} s ({:.3} s per room){}",
         scenes.len(),
         objs,
         model.card.name,
@@ -456,9 +553,9 @@ pub fn generate_cmd(a: GenerateArgs) -> Result<()> {
         if req.guidance.settles() { " + settle" } else { "" },
         dt,
         dt / scenes.len().max(1) as f64,
-        out.display()
+        r.out.as_ref().map(|o| format!(" -> {}", o.display())).unwrap_or_default()
     );
-    Ok(())
+    Ok(RequestOutcome { scenes, settle, settle_summary, seconds: dt, summary })
 }
 
 /// `settle.json` of a generate output folder ([`sio::SETTLE_REPORT_FILE`]): the

@@ -172,7 +172,9 @@ pub enum Backbone {
     TorchScript { module: tch::CModule, path: PathBuf, size: i64 },
 }
 
-/// Where the converted EfficientNet-Lite0 weights are looked for by default.
+/// Where the converted EfficientNet-Lite0 weights are looked for by default:
+/// `$HIERREL_BACKBONE_WEIGHTS`, the project venv's, and beside the running executable
+/// (`share/hierrel/` above it, as in a venv or the `hierrel` wheel's package folder).
 pub fn default_weights() -> Vec<PathBuf> {
     let mut v = Vec::new();
     if let Some(p) = std::env::var_os("HIERREL_BACKBONE_WEIGHTS") {
@@ -182,6 +184,7 @@ pub fn default_weights() -> Vec<PathBuf> {
     if let Ok(exe) = std::env::current_exe() {
         for d in exe.ancestors().skip(1).take(4) {
             v.push(d.join(".venv/share/hierrel/efficientnet-lite0.npz"));
+            v.push(d.join("share/hierrel/efficientnet-lite0.npz"));
         }
     }
     v

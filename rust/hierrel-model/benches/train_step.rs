@@ -112,6 +112,7 @@ fn main() {
                 shape: vec![b, lay.slots as i64, lay.dim() as i64],
                 device: Device::Cpu,
                 seed: done as u64,
+                first_room: 0,
                 prediction: Prediction::Epsilon,
                 x0_clip: 1.0,
                 known: None,

@@ -37,17 +37,37 @@ impl NoiseSource {
     }
 }
 
-/// Noise for a batch whose row `i` comes from its own stream seeded `seed + i`, so
-/// a sample does not depend on the batch it was drawn in.
+/// The noise stream of room `index` of a request with `seed`: SplitMix64 of the seed,
+/// offset by the index, mixed again. Rooms of one seed never share a stream, and
+/// neither do rooms of nearby seeds (with `seed + index`, seeds 1 and 2 shared all
+/// but one of their rooms).
+pub fn room_seed(seed: u64, index: u64) -> u64 {
+    splitmix64(splitmix64(seed).wrapping_add(index))
+}
+
+/// SplitMix64's output function (Steele, Lea & Flood 2014).
+fn splitmix64(x: u64) -> u64 {
+    let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Noise for a batch whose row `i` is room `first + i` of the request and comes from
+/// that room's own stream ([`room_seed`]), so a sample does not depend on the batch
+/// it was drawn in.
 struct RowNoise {
     rows: Vec<NoiseSource>,
     shape: Vec<i64>,
 }
 
 impl RowNoise {
-    fn new(seed: u64, shape: &[i64]) -> Self {
+    fn new(seed: u64, first: u64, shape: &[i64]) -> Self {
         let b = shape.first().copied().unwrap_or(1).max(0) as u64;
-        Self { rows: (0..b).map(|i| NoiseSource::new(seed.wrapping_add(i))).collect(), shape: shape.to_vec() }
+        Self {
+            rows: (0..b).map(|i| NoiseSource::new(room_seed(seed, first.wrapping_add(i)))).collect(),
+            shape: shape.to_vec(),
+        }
     }
 
     fn randn(&mut self, device: Device) -> Tensor {
@@ -261,7 +281,9 @@ pub struct Known<'a> {
 pub struct SampleSpec<'a> {
     pub shape: Vec<i64>,
     pub device: Device,
+    /// The request's seed; row `i` is room `first_room + i` of it ([`room_seed`]).
     pub seed: u64,
+    pub first_room: u64,
     pub prediction: Prediction,
     /// `x̄0` is clamped to `±x0_clip` at every step (DiffuScene: 1, the data's range;
     /// [`crate::model::LayoutModel::encoding`] says a model's).
@@ -273,7 +295,7 @@ pub struct SampleSpec<'a> {
 /// returning the network output for a `[B]` int64 step tensor. With `known`, the
 /// known entries are replaced at every step by the known values noised to the
 /// current level (replacement inpainting) and set exactly at the end. Deterministic:
-/// row `i` of the batch draws its noise from [`NoiseSource`] seeded `seed + i`.
+/// row `i` of the batch draws its noise from room `first_room + i`'s stream ([`room_seed`]).
 pub fn sample(
     schedule: &NoiseSchedule,
     sampler: &dyn Sampler,
@@ -312,7 +334,7 @@ pub fn sample_guided(
     mut progress: impl FnMut(usize, usize),
 ) -> Tensor {
     let (shape, device) = (spec.shape.as_slice(), spec.device);
-    let mut rng = RowNoise::new(spec.seed, shape);
+    let mut rng = RowNoise::new(spec.seed, spec.first_room, shape);
     let mut x = rng.randn(device);
     let ts = sampler.timesteps(schedule);
     let b = shape[0];
@@ -393,6 +415,7 @@ mod tests {
                 shape: vec![2, 3, 4],
                 device: Device::Cpu,
                 seed: 7,
+                first_room: 0,
                 prediction: Prediction::Epsilon,
                 x0_clip: 1.0,
                 known: None,
@@ -424,6 +447,7 @@ mod tests {
                 shape: vec![1, 4, 3],
                 device: Device::Cpu,
                 seed,
+                first_room: 0,
                 prediction: Prediction::Epsilon,
                 x0_clip: 1.0,
                 known: Some(Known { values: &known, mask: &mask }),
@@ -438,5 +462,18 @@ mod tests {
         let ts = Ddim { steps: 10, eta: 0.0 }.timesteps(&s);
         assert_eq!(ts.len(), 10);
         assert!(ts.windows(2).all(|w| w[0] > w[1]));
+    }
+
+    /// Consecutive seeds used to share all but one of their rooms (room `i` of seed `s`
+    /// was stream `s + i`): 8 seeds × 1000 rooms now never repeat a stream.
+    #[test]
+    fn rooms_of_nearby_seeds_never_share_a_stream() {
+        let mut seen = std::collections::HashSet::new();
+        for seed in 0..8u64 {
+            for i in 0..1000u64 {
+                assert!(seen.insert(room_seed(seed, i)), "seed {seed} room {i} repeats a stream");
+            }
+        }
+        assert_eq!(room_seed(3, 5), room_seed(3, 5));
     }
 }

@@ -9,7 +9,7 @@
 //! * **Completion**: the given objects are known completely; the other slots are
 //!   generated (they may stay empty).
 //!
-//! Room `i` of a request is sampled from seed `seed + i`, so a room does not depend
+//! Room `i` of a request is sampled from its own stream `room_seed(seed, i)`, so a room does not depend
 //! on how many others are generated with it (to float precision: batched kernels
 //! round differently, by well under a millimetre with guidance on).
 //!
@@ -17,7 +17,7 @@
 //! [`hierrel_scene::settle`]), so every room is physically valid whatever the network;
 //! [`GuidanceConfig::none`] gives the raw samples.
 
-use crate::diffusion::{sample_guided, Ddim, Ddpm, Known, SampleSpec, Sampler};
+use crate::diffusion::{room_seed, sample_guided, Ddim, Ddpm, Known, SampleSpec, Sampler};
 use crate::floor::floor_mask;
 use crate::guidance::{guidance_delta, GuidanceConfig, GuideGeometry};
 use crate::model::{LayoutModel, ModelError};
@@ -294,6 +294,12 @@ fn sampler_of(req: &Request) -> Box<dyn Sampler> {
 /// ([`Request::validate`]) and its guidance settings against this model and sampler.
 pub fn check_request(model: &LayoutModel, req: &Request) -> Result<(), ModelError> {
     req.validate().map_err(ModelError::Invalid)?;
+    let room = model.layout.room;
+    for (i, f) in req.floors.iter().enumerate() {
+        let (lo, hi) = f.bounds();
+        let size = hi - lo;
+        room.check_floor_size(size.x, size.y).map_err(|e| ModelError::Invalid(format!("floors[{i}]: {e}")))?;
+    }
     let n_steps = sampler_of(req).timesteps(&model.schedule).len();
     req.guidance.validate(n_steps, model.floor_conditioned()).map_err(ModelError::Invalid)
 }
@@ -359,7 +365,8 @@ pub fn generate_reported(
         let spec = SampleSpec {
             shape: vec![n as i64, s, d],
             device,
-            seed: req.seed.wrapping_add(start as u64),
+            seed: req.seed,
+            first_room: start as u64,
             prediction: model.prediction(),
             x0_clip: model.encoding().x0_clip,
             known: kn.as_ref().map(|(v, m)| Known { values: v, mask: m }),
@@ -413,7 +420,7 @@ pub fn generate_reported(
             if !model.card.model.diffuse_features {
                 let generated = &mut objects[given_order.len()..];
                 match &variants {
-                    Some(v) => retrieve_features(generated, v, req.seed.wrapping_add((start + i) as u64)),
+                    Some(v) => retrieve_features(generated, v, room_seed(req.seed, (start + i) as u64)),
                     None => generated.iter_mut().for_each(|o| o.feature = [0.0; hierrel_scene::FEATURE_DIM]),
                 }
             }

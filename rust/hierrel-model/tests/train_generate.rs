@@ -370,6 +370,7 @@ fn guidance_and_settle_make_rooms_valid_and_none_is_raw() {
         shape: vec![6, s, dim],
         device: Device::Cpu,
         seed: 3,
+        first_room: 0,
         prediction: m.prediction(),
         x0_clip: m.encoding().x0_clip,
         known: None::<Known<'_>>,

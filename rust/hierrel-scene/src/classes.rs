@@ -109,6 +109,30 @@ impl RoomType {
         }
     }
 
+    /// Smallest side of a floor plan's bounding box the models are offered, metres: a
+    /// little under the smallest floor of the room type's data (2.9 m bedrooms, 3.0 m
+    /// dining, 3.6 m living rooms), so a floor of a size the model never saw (a 0.2 m
+    /// mesh picked by mistake) is refused instead of furnished outside its walls.
+    pub fn min_floor_side(self) -> f64 {
+        match self {
+            RoomType::Bedroom => 2.0,
+            _ => 2.5,
+        }
+    }
+
+    /// `Err(what is wrong)` for a floor whose bounding box (`width` × `depth`, metres)
+    /// lies outside [`Self::min_floor_side`] ..= [`Self::max_floor_extent`].
+    pub fn check_floor_size(self, width: f64, depth: f64) -> Result<(), String> {
+        let (lo, hi) = (self.min_floor_side(), self.max_floor_extent());
+        let (short, long) = (width.min(depth), width.max(depth));
+        if !(short >= lo && long <= hi) {
+            return Err(format!(
+                "the floor is {width:.2} × {depth:.2} m; a {self} floor must be at least {lo} m and at most {hi} m per side"
+            ));
+        }
+        Ok(())
+    }
+
     /// Half-extent of the FID-protocol orthographic render, metres (±3.1 / ±6.2).
     pub fn render_half_extent(self) -> f64 {
         match self {

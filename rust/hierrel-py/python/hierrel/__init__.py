@@ -9,9 +9,11 @@ The engine is Rust (the `_hierrel` extension); this package re-exports it:
 * relationships — :func:`extract_triplets` → :class:`Triplets`;
 * geometry — :class:`Library` (procedural, folder or 3D-FUTURE), retrieval by
   feature, glTF export;
-* models and metrics — :func:`generate` (any trained model, every task) and
-  :func:`evaluate` (every metric) run in the ``hierrel`` worker process;
-  :func:`geometric_metrics` runs in process.
+* models and metrics — :func:`generate` (any trained model, every task) runs in
+  the persistent engine ``hierrel serve`` (one per process, :class:`Engine`, see
+  :mod:`hierrel.engine`) and :func:`evaluate` (every metric) in a ``hierrel eval``
+  process; :func:`geometric_metrics` runs in process. :func:`find_binary` finds
+  the executable (``binary()`` is its old name).
 
 Errors from the engine raise :class:`HierrelError` with the engine's message,
 which names the file, the room and the field. The module does not load libtorch,
@@ -36,13 +38,18 @@ from ._hierrel import (
     settle,
     synthesize,
 )
+from .engine import REQUEST_TIMEOUT, Engine, EngineError, find_binary
 from .worker import binary, evaluate, generate
 
 __all__ = [
+    "REQUEST_TIMEOUT",
+    "Engine",
+    "EngineError",
     "HierrelError",
     "Library",
     "binary",
     "evaluate",
+    "find_binary",
     "generate",
     "geometric_metrics",
     "settle",

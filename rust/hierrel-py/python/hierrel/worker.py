@@ -1,39 +1,57 @@
-"""Generation and full evaluation through the ``hierrel`` binary in a worker process.
+"""Generation and full evaluation through the ``hierrel`` executable.
 
 The extension module never loads libtorch (so it imports next to ``bpy``); the model
-and the image metrics run in the ``hierrel`` executable instead, found by
-:func:`binary`. Results come back as :class:`hierrel.Scene` lists and dicts; a
-failing worker raises :class:`hierrel.HierrelError` with its message.
+runs in the persistent engine ``hierrel serve`` instead (one per process, started on
+the first :func:`generate`, stopped at exit; :mod:`hierrel.engine`), and the image
+metrics in a ``hierrel eval`` process. The executable is :func:`hierrel.find_binary`'s.
+Results come back as :class:`hierrel.Scene` lists and dicts; every failure raises
+:class:`hierrel.HierrelError` with the engine's message.
 """
 
 from __future__ import annotations
 
+import atexit
 import json
 import os
-import shutil
 import subprocess
 import tempfile
+import threading
 from pathlib import Path
 from typing import Optional, Sequence
 
-from ._hierrel import HierrelError, Scene, load_scenes, save_scenes
+from ._hierrel import HierrelError, Scene, save_scenes
+from .engine import REQUEST_TIMEOUT, Engine, EngineError, find_binary
+
+_ENGINE: Optional[Engine] = None
+_ENGINE_LOCK = threading.Lock()
 
 
 def binary() -> Path:
-    """The ``hierrel`` executable: ``$HIERREL_BIN``, else ``target/release/hierrel``
-    of the source tree this package was built from, else ``hierrel`` on ``PATH``."""
-    env = os.environ.get("HIERREL_BIN")
-    if env:
-        return Path(env)
-    here = Path(__file__).resolve()
-    for parent in here.parents:
-        cand = parent / "target" / "release" / "hierrel"
-        if cand.is_file():
-            return cand
-    found = shutil.which("hierrel")
-    if found:
-        return Path(found)
-    raise HierrelError("the hierrel binary was not found: build it (make build) or set HIERREL_BIN")
+    """The ``hierrel`` executable (:func:`hierrel.find_binary` without a preference);
+    raises :class:`HierrelError` when it is not found."""
+    try:
+        return find_binary()
+    except EngineError as e:
+        raise HierrelError(str(e)) from None
+
+
+def default_engine() -> Engine:
+    """The process's engine (``hierrel serve``), which :func:`generate` uses; it
+    starts on the first request and is closed at exit."""
+    global _ENGINE
+    with _ENGINE_LOCK:
+        if _ENGINE is None:
+            _ENGINE = Engine()
+            atexit.register(_close_engine)
+        return _ENGINE
+
+
+def _close_engine() -> None:
+    global _ENGINE
+    with _ENGINE_LOCK:
+        e, _ENGINE = _ENGINE, None
+    if e is not None:
+        e.close()
 
 
 def _run(args: Sequence[str]) -> subprocess.CompletedProcess:
@@ -65,13 +83,15 @@ def generate(
     default ``<room>-uncond`` or ``<room>-floor`` with ``floor``).
 
     The arguments become one generation request (``docs/schema/request.schema.json``)
-    sent to ``hierrel generate --request``; an argument left at ``None`` takes the
-    engine's default (1 room, seed 0, DDIM-50 with η 1), so no default is repeated here.
+    sent to the process's engine (``hierrel serve``, see :func:`default_engine`); an argument
+    left at ``None`` takes the engine's default (1 room, seed 0, DDIM-50 with η 1), so
+    no default is repeated here. The rooms come back in the answer (no files are
+    written) unless ``out`` is given.
 
     ``floor``: take the floor plan of this scene (floor-conditioned models);
     ``rearrange``: re-place this scene's objects; ``complete``: keep this scene's
-    objects and add the rest. ``out``: keep the JSON and PNG files there (and
-    ``settle.json``).
+    objects and add the rest. ``out``: write the JSON and PNG files there (and
+    ``settle.json``), as ``hierrel generate`` does.
 
     Physical guidance and the settle step are on by default (the model card's
     settings, else ``all`` with the settle step): ``guidance`` is ``"none"`` (raw
@@ -82,40 +102,46 @@ def generate(
     An ``out`` that holds rooms of an earlier run raises :class:`HierrelError` unless
     ``overwrite`` (then they are replaced). ``count`` and ``steps``, when given, must
     be whole numbers >= 1, else ValueError; the engine checks everything else and
-    raises :class:`HierrelError` naming the field."""
+    raises :class:`HierrelError` naming the field (as does an engine that could not
+    be found, exited, or took longer than ``hierrel.engine.REQUEST_TIMEOUT``)."""
     for name, v in (("count", count), ("steps", steps)):
         if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
             raise ValueError(f"{name}: expected a whole number >= 1, found {v!r}")
-    request: dict = {"guidance": guidance_request(guidance, guidance_weight, settle)}
-    for key, value in (("model", model), ("room", room), ("count", count), ("seed", seed),
+    request: dict = {}
+    g = guidance_request(guidance, guidance_weight, settle)
+    if g:
+        request["guidance"] = g
+    if model is not None:
+        # A model folder relative to this process's working directory, sent absolute
+        # (the engine keeps the working directory it started in); a name stays a name.
+        request["model"] = os.path.abspath(model) if os.path.isdir(model) else str(model)
+    for key, value in (("room", room), ("count", count), ("seed", seed),
                        ("sampler", sampler), ("steps", steps), ("eta", eta)):
         if value is not None:
             request[key] = value
     given = [(k, s) for k, s in (("rearrange", rearrange), ("complete", complete)) if s is not None]
     if len(given) > 1:
         raise HierrelError("rearrange and complete: expected at most one of them")
-    with tempfile.TemporaryDirectory(prefix="hierrel-gen-") as tmp:
-        for key, scene in [(k, s) for k, s in [("floor", floor), *given] if s is not None]:
-            p = Path(tmp) / f"{key}.json"
-            scene.save(p)
-            doc = json.loads(p.read_text())
-            if key == "floor":
-                request["floors"] = [{"floor": doc["floor"], "doors": doc.get("doors", [])}]
-            else:
-                request["task"] = key
-                request["objects"] = doc["objects"]
-                if room is not None and room != doc["room_type"]:
-                    raise HierrelError(f"{key}: the scene is a {doc['room_type']}, the request is for {room}")
-                if model is None and room is None:
-                    request["room"] = doc["room_type"]
-        dest = Path(out) if out is not None else Path(tmp) / "out"
-        request["out"] = str(dest)
-        request["render"] = out is not None
-        request["overwrite"] = bool(overwrite)
-        req = Path(tmp) / "request.json"
-        req.write_text(json.dumps(request))
-        _run(["generate", "--request", req])
-        return load_scenes(dest)
+    if floor is not None:
+        doc = json.loads(floor.to_json())
+        request["floors"] = [{"floor": doc["floor"], "doors": doc.get("doors", [])}]
+    for key, scene in given:
+        doc = json.loads(scene.to_json())
+        request["task"] = key
+        request["objects"] = doc["objects"]
+        if room is not None and room != doc["room_type"]:
+            raise HierrelError(f"{key}: the scene is a {doc['room_type']}, the request is for {room}")
+        if model is None and room is None:
+            request["room"] = doc["room_type"]
+    if out is not None:
+        request["out"] = os.path.abspath(out)
+        if overwrite:
+            request["overwrite"] = True
+    try:
+        result = default_engine().generate(request, timeout=REQUEST_TIMEOUT)
+    except EngineError as e:
+        raise HierrelError(str(e)) from None
+    return [Scene.from_json(json.dumps(doc)) for doc in result["rooms"]]
 
 
 GUIDANCE_MODES = ("none", "collision", "floor", "all")
