@@ -9,7 +9,7 @@ export LIBTORCH_USE_PYTORCH := 1
 export PATH := $(VENV)/bin:$(PATH)
 CARGO ?= cargo
 
-.PHONY: setup build py-install demo test lint rust-test py-test bench clean-out
+.PHONY: setup build py-install wheel addon demo test lint rust-test py-test bench clean-out
 
 setup:
 	@bash scripts/bootstrap.sh
@@ -20,6 +20,14 @@ build: setup
 # The Python package (pyo3 + maturin), installed into .venv.
 py-install: setup
 	VIRTUAL_ENV=$(VENV) $(VENV)/bin/maturin develop --release -q -m rust/hierrel-py/Cargo.toml
+
+# The one installable package: dist/hierrel-*.whl (Python API + engine + models + backbone).
+wheel: build
+	bash scripts/build_wheel.sh dist
+
+# The Blender extension zip (with engine.py and the request schema): dist/hierrel-*.zip.
+addon: setup
+	$(PY) scripts/build_addon.py --out dist
 
 demo: build
 	@bash examples/demo.sh

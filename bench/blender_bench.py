@@ -1,5 +1,5 @@
 """Blender timings (BENCHMARKS.md): seconds from Generate to a furnished room in the
-scene (the add-on's operator through the worker, shipped model, DDIM-50), and
+scene (the add-on's operator through its engine, shipped model, DDIM-50), and
 headless renders per minute for each view.
 
     .venv/bin/python bench/blender_bench.py        (after `make build`)
@@ -15,7 +15,6 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = ROOT / "target" / "release" / "hierrel"
-EXT = next((ROOT / ".venv" / "lib").glob("python3*/site-packages/bpy/*/scripts/addons_core/bl_pkg/cli/blender_ext.py"))
 
 SESSION = """
 import bpy, sys, time, json
@@ -40,9 +39,9 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp / "user"), HIERREL_BIN=str(BIN))
-        subprocess.run([sys.executable, str(EXT), "build", "--source-dir", str(ROOT / "blender_addon"),
-                        "--output-dir", str(tmp)], check=True, capture_output=True)
-        zip_path = next(tmp.glob("hierrel-*.zip"))
+        p = subprocess.run([sys.executable, str(ROOT / "scripts" / "build_addon.py"), "--out", str(tmp)],
+                           check=True, capture_output=True, text=True)
+        zip_path = Path(p.stdout.strip())
         p = subprocess.run([sys.executable, "-c", SESSION, str(zip_path)], capture_output=True, text=True, env=env)
         line = next(l for l in p.stdout.splitlines() if l.startswith("TIMES"))
         import json

@@ -1,10 +1,12 @@
 """HierRel for Blender: furnish rooms in the viewport with hierrel's layout diffusion
-models (sidebar > HierRel). Generation runs in the `hierrel` worker process, never
-inside Blender; see docs/blender.md."""
+models (sidebar > HierRel). Generation runs in the `hierrel serve` engine, one per
+Blender session, never inside Blender; see docs/blender.md."""
+
+import atexit
 
 import bpy
 
-from . import operators
+from . import backend, operators
 
 ROOMS = [
     ("bedroom", "Bedroom", "Bedroom models (21 classes, up to 12 objects)"),
@@ -13,13 +15,19 @@ ROOMS = [
 ]
 
 
+def _engine_path_changed(self, context):
+    operators.ENGINE_STATUS.clear()
+
+
 class HierrelPreferences(bpy.types.AddonPreferences):
     bl_idname = __package__
 
-    worker_path: bpy.props.StringProperty(
-        name="Worker",
-        description="The hierrel executable (empty: $HIERREL_BIN, the source tree's target/release/hierrel, or PATH)",
+    engine_path: bpy.props.StringProperty(
+        name="Engine",
+        description="The hierrel executable; empty: $HIERREL_BIN, an installed hierrel Python package's, "
+        "the source tree's target/release/hierrel, or hierrel on PATH",
         subtype="FILE_PATH",
+        update=_engine_path_changed,
     )
     library_path: bpy.props.StringProperty(
         name="Mesh library",
@@ -28,24 +36,60 @@ class HierrelPreferences(bpy.types.AddonPreferences):
     )
 
     def draw(self, context):
-        self.layout.prop(self, "worker_path")
-        self.layout.prop(self, "library_path")
+        layout = self.layout
+        layout.prop(self, "engine_path")
+        box = layout.box()
+        status = operators.ENGINE_STATUS
+        if not status:
+            try:
+                status = {"found": True, "path": str(backend.find_binary(self.engine_path))}
+            except backend.BackendError as e:
+                status = {"found": False, "error": str(e)}
+        row = box.row()
+        if status.get("found"):
+            row.label(text=f"Engine: {status.get('path', '')}", icon="CHECKMARK")
+        else:
+            row.label(text="Engine not found", icon="ERROR")
+        row.operator("hierrel.check_engine", text="Check")
+        if status.get("version"):
+            box.label(text=f"Version {status['version']} (protocol {status.get('protocol')})")
+        elif "error" in status:
+            for line in str(status["error"]).splitlines()[:6]:
+                box.label(text=line)
+        else:
+            box.label(text="Version: press Check to start the engine and ask")
+        layout.prop(self, "library_path")
 
 
 class HierrelSettings(bpy.types.PropertyGroup):
+    # Sampler, steps, seed and candidates start at the engine's defaults, read from its
+    # request schema (request.schema.json), never retyped here.
     room_type: bpy.props.EnumProperty(name="Room", items=ROOMS, default="bedroom")
     model: bpy.props.StringProperty(
         name="Model",
         description="A model folder or shipped model name; empty: <room>-floor with a floor, else <room>-uncond",
     )
-    seed: bpy.props.IntProperty(name="Seed", default=0, min=0)
-    candidates: bpy.props.IntProperty(name="Candidates", description="Rooms generated side by side", default=1, min=1, max=16)
-    sampler: bpy.props.EnumProperty(
-        name="Sampler",
-        items=[("ddim", "DDIM", "Respaced sampling (fast)"), ("ddpm", "DDPM", "All 1000 steps (the paper's)")],
-        default="ddim",
+    seed: bpy.props.IntProperty(
+        name="Seed", default=backend.schema_default("seed"), min=backend.schema_field("seed").get("minimum", 0)
     )
-    steps: bpy.props.IntProperty(name="Steps", description="DDIM steps", default=50, min=1, max=1000)
+    candidates: bpy.props.IntProperty(
+        name="Candidates",
+        description="Rooms generated side by side",
+        default=backend.schema_default("count"),
+        min=1,
+        max=16,
+    )
+    sampler: bpy.props.EnumProperty(
+        name="Sampler", items=backend.sampler_items(), default=backend.schema_default("sampler")
+    )
+    steps: bpy.props.IntProperty(
+        name="Steps",
+        description=backend.schema_field("steps").get("description", "DDIM steps"),
+        default=backend.schema_default("steps"),
+        min=backend.schema_field("steps").get("minimum", 1),
+        max=backend.schema_field("steps").get("maximum", 100000),
+        soft_max=1000,
+    )
     physical: bpy.props.BoolProperty(
         name="Keep physical",
         description="Guide sampling away from collisions, walls and door zones, then settle what is left "
@@ -54,7 +98,8 @@ class HierrelSettings(bpy.types.PropertyGroup):
     )
     guidance_weight: bpy.props.FloatProperty(
         name="Guidance weight",
-        description="Weight of the collision, floor and door penalties (0: no guidance, only the settle step)",
+        description="Weight of the collision, floor and door penalties (0: no guidance, only the settle step); "
+        "sent only once changed (else the model's own weights)",
         default=1.0,
         min=0.0,
         soft_max=10.0,
@@ -92,6 +137,7 @@ class HIERREL_PT_panel(bpy.types.Panel):
         row = col.row(align=True)
         row.operator("hierrel.rearrange", icon="ORIENTATION_GIMBAL")
         row.operator("hierrel.complete", icon="ADD")
+        col.operator("hierrel.next_seed", icon="FILE_REFRESH")
 
 
 CLASSES = (HierrelPreferences, HierrelSettings, HIERREL_PT_panel, *operators.CLASSES)
@@ -101,9 +147,14 @@ def register():
     for c in CLASSES:
         bpy.utils.register_class(c)
     bpy.types.Scene.hierrel = bpy.props.PointerProperty(type=HierrelSettings)
+    # The engine goes with Blender (and with the add-on, in unregister).
+    atexit.register(backend.stop_engine)
 
 
 def unregister():
+    atexit.unregister(backend.stop_engine)
+    backend.stop_engine()
+    operators.ENGINE_STATUS.clear()
     del bpy.types.Scene.hierrel
     for c in reversed(CLASSES):
         bpy.utils.unregister_class(c)

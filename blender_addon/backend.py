@@ -1,7 +1,8 @@
-"""The worker side of the add-on, free of bpy so it can be tested anywhere:
-finding the ``hierrel`` executable, writing the scene files a job needs, running
-``hierrel generate`` + ``hierrel export`` as a cancellable background process, and
-the floor-plan outline of a mesh.
+"""The engine side of the add-on, free of bpy so it can be tested anywhere: the one
+``hierrel serve`` engine of the Blender session (``engine.py``, the Python package's
+client), the generation requests the operators send, the defaults read from the
+request schema, where new rooms go, a press as a cancellable job (generate, then
+export the rooms as .glb), and the floor-plan outline of a mesh.
 
 Blender's coordinates are Z-up; hierrel scenes (and glTF) are Y-up:
 scene (x, y, z) = Blender (x, z, −y).
@@ -9,46 +10,90 @@ scene (x, y, z) = Blender (x, z, −y).
 
 from __future__ import annotations
 
+import importlib.util
 import json
-import os
 import shutil
-import subprocess
+import sys
 import tempfile
-from dataclasses import dataclass, field
+import threading
 from pathlib import Path
-from typing import Optional
+from typing import Callable, Optional, Sequence
 
-from .names import file_stem
+HERE = Path(__file__).resolve().parent
+# The source tree's copies of the files the zip carries beside this one
+# (scripts/build_addon.py puts them there).
+_TREE_ENGINE = HERE.parent / "rust" / "hierrel-py" / "python" / "hierrel" / "engine.py"
+_TREE_SCHEMA = HERE.parent / "docs" / "schema" / "request.schema.json"
 
-# The settle step's report beside the generated rooms (hierrel_scene::io::SETTLE_REPORT_FILE).
-SETTLE_REPORT = "settle.json"
 
+def _load_engine():
+    """``engine.py``: beside this file in the built zip, else the Python package's in
+    the source tree (the add-on run from a checkout)."""
+    try:
+        from . import engine  # type: ignore[attr-defined]
+
+        return engine
+    except ImportError:
+        if not _TREE_ENGINE.is_file():
+            raise ImportError(
+                f"engine.py is missing beside {HERE} and at {_TREE_ENGINE}: build the add-on with "
+                "scripts/build_addon.py"
+            ) from None
+        name = f"{__package__}.engine" if __package__ else "hierrel_addon_engine"
+        spec = importlib.util.spec_from_file_location(name, _TREE_ENGINE)
+        assert spec is not None and spec.loader is not None
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules[name] = mod
+        spec.loader.exec_module(mod)
+        return mod
+
+
+engine = _load_engine()
+EngineError = engine.EngineError
+REQUEST_TIMEOUT: float = engine.REQUEST_TIMEOUT
 
 class BackendError(RuntimeError):
     """A problem reported to the Blender user."""
 
 
-def find_binary(preference: str = "") -> Path:
-    """The worker: the add-on preference, ``$HIERREL_BIN``, ``target/release/hierrel``
-    of the source tree holding this add-on, or ``hierrel`` on ``PATH``."""
-    for cand in (preference, os.environ.get("HIERREL_BIN", "")):
-        if cand:
-            p = Path(bpy_abspath(cand))
-            if p.is_file() and os.access(p, os.X_OK):
-                return p
-            raise BackendError(f"hierrel worker not found or not executable: {p}")
-    here = Path(__file__).resolve()
-    for parent in here.parents:
-        p = parent / "target" / "release" / "hierrel"
+# The request schema: the defaults of the sidebar ---------------------------------
+
+
+def _schema_path() -> Path:
+    for p in (HERE / "request.schema.json", _TREE_SCHEMA):
         if p.is_file():
             return p
-    found = shutil.which("hierrel")
-    if found:
-        return Path(found)
-    raise BackendError(
-        "hierrel worker not found: set its path in the add-on preferences (Edit > Preferences > Add-ons > HierRel)"
-        " or build it with `make build`"
+    raise ImportError(
+        f"request.schema.json is missing beside {HERE} and at {_TREE_SCHEMA}: build the add-on with "
+        "scripts/build_addon.py"
     )
+
+
+SCHEMA: dict = json.loads(_schema_path().read_text(encoding="utf-8"))
+
+
+def schema_field(name: str) -> dict:
+    """The schema of request field `name` (``properties.<name>``)."""
+    return SCHEMA["properties"][name]
+
+
+def schema_default(name: str):
+    """The engine's default of request field `name`, as its schema states it."""
+    return schema_field(name)["default"]
+
+
+def sampler_items() -> list[tuple[str, str, str]]:
+    """The samplers of the schema as Blender enum items (identifier, name, description)."""
+    ref = schema_field("sampler")["$ref"].rsplit("/", 1)[-1]
+    return [(v["const"], v["const"].upper(), v.get("description", "")) for v in SCHEMA["$defs"][ref]["oneOf"]]
+
+
+# The session's engine ---------------------------------------------------------
+
+_ENGINE = None
+_ENGINE_LOCK = threading.Lock()
+#: Temporary folders of jobs still running (removed by `cleanup_all` at the latest).
+_WORKDIRS: set[Path] = set()
 
 
 def bpy_abspath(p: str) -> str:
@@ -61,9 +106,259 @@ def bpy_abspath(p: str) -> str:
         return p
 
 
+def find_binary(preference: str = "") -> Path:
+    """The engine executable (``engine.find_binary``: the preference, ``$HIERREL_BIN``,
+    an installed ``hierrel`` package's, the source tree's, ``PATH``); raises
+    BackendError, naming what was tried, when there is none."""
+    try:
+        return engine.find_binary(bpy_abspath(preference) if preference else "", "the add-on preference")
+    except EngineError as e:
+        raise BackendError(
+            f"{e}. Set its path in the add-on preferences (Edit > Preferences > Add-ons > HierRel)"
+        ) from None
+
+
+def get_engine(preference: str = ""):
+    """The session's one engine for the executable `preference` finds; a different
+    executable (the preference changed) closes the old engine first."""
+    global _ENGINE
+    binary = find_binary(preference)
+    with _ENGINE_LOCK:
+        if _ENGINE is not None and _ENGINE.binary != binary:
+            _ENGINE.close()
+            _ENGINE = None
+        if _ENGINE is None:
+            _ENGINE = engine.Engine(binary=binary)
+        return _ENGINE
+
+
+def current_engine():
+    """The session's engine, if one was made (it may not be running)."""
+    return _ENGINE
+
+
+def stop_engine() -> None:
+    """Stops the session's engine (unregister, Blender quitting) and removes the
+    temporary folders of jobs still running."""
+    global _ENGINE
+    with _ENGINE_LOCK:
+        e, _ENGINE = _ENGINE, None
+    if e is not None:
+        e.close(timeout=3.0)
+    cleanup_all()
+
+
+def cleanup_all() -> None:
+    for d in list(_WORKDIRS):
+        shutil.rmtree(d, ignore_errors=True)
+        _WORKDIRS.discard(d)
+
+
+def engine_status(preference: str = "") -> dict:
+    """What the preferences show after *Check*: ``found``, ``path``, ``version``,
+    ``protocol`` or ``error`` (the engine is started to answer ``version``)."""
+    try:
+        e = get_engine(preference)
+        v = e.version()
+        return {"found": True, "path": str(e.binary), "version": v.get("version"), "protocol": v.get("protocol")}
+    except BackendError as err:
+        return {"found": False, "error": str(err)}
+    except EngineError as err:
+        return {"found": True, "path": str(_ENGINE.binary) if _ENGINE else "", "error": str(err)}
+
+
+# Requests -----------------------------------------------------------------------
+
+
+def model_spec(model: str) -> str:
+    """A model as the engine is sent it: a folder (Blender `//` paths resolved, made
+    absolute: the engine's working directory is not Blender's file's) or a name."""
+    m = model.strip()
+    if not m:
+        return ""
+    p = Path(bpy_abspath(m)).expanduser()
+    return str(p.resolve()) if p.is_dir() else m
+
+
+def floor_spec(doc: dict) -> dict:
+    """A room's floor plan and doors as a request's ``floors`` entry."""
+    return {"floor": doc["floor"], "doors": doc.get("doors", [])}
+
+
+def recipe_request(recipe: dict, doc: dict) -> dict:
+    """The model part of a request for an edit of a stored room: the room's own model
+    (or room type), never the sidebar's."""
+    req = recipe.get("request", {})
+    if req.get("model"):
+        return {"model": req["model"]}
+    return {"room": req.get("room") or doc["room_type"]}
+
+
+def next_seed_request(recipe: dict) -> tuple[dict, int]:
+    """The request that regenerates a stored room with the next seed, and the index of
+    the room in its answer: the stored request (model, floors, given objects, sampler,
+    guidance) with seed + 1, enough rooms to reach the room's index."""
+    req = dict(recipe["request"])
+    index = int(recipe.get("index", 0))
+    req["seed"] = int(req.get("seed", schema_default("seed"))) + 1
+    req["count"] = index + 1
+    return req, index
+
+
+def scene_doc(doc: dict) -> dict:
+    """A room document as a `hierrel.scene` document (the add-on's own keys removed)."""
+    out = {k: v for k, v in doc.items() if k != "floor_conditioned"}
+    out.update(format="hierrel.scene", version=1)
+    return out
+
+
 def to_scene(x: float, y: float, z: float) -> tuple[float, float, float]:
     """Blender (Z-up) → scene (Y-up)."""
     return (x, z, -y)
+
+
+# Placement ------------------------------------------------------------------------
+
+#: The least distance between the floors of two HierRel rooms, metres.
+ROOM_GAP = 1.0
+# A little more than the gap, so float32 object locations never come out below it.
+_GAP_MARGIN = 0.01
+
+Box = tuple[float, float, float, float]  # min x, min y, max x, max y (Blender, metres)
+
+
+def floor_box(doc: dict) -> Box:
+    """The room's floor bounding box in Blender x/y relative to its centre."""
+    pts = [p for poly in doc["floor"]["polygons"] for p in poly]
+    xs = [p[0] for p in pts]
+    ys = [-p[1] for p in pts]  # Blender y = −scene z
+    return (min(xs), min(ys), max(xs), max(ys))
+
+
+def _too_close(a: Box, b: Box, gap: float) -> bool:
+    return a[0] < b[2] + gap and b[0] < a[2] + gap and a[1] < b[3] + gap and b[1] < a[3] + gap
+
+
+def place(box: Box, preferred: tuple[float, float], taken: Sequence[Box], gap: float = ROOM_GAP) -> tuple[float, float]:
+    """Where a room with floor box `box` (relative to its centre) goes: at
+    `preferred` when that is at least `gap` from every box in `taken` (world boxes),
+    else moved along +x past the rooms in the way."""
+    x, y = preferred
+    for _ in range(len(taken) + 1):
+        world = (x + box[0], y + box[1], x + box[2], y + box[3])
+        hits = [b for b in taken if _too_close(world, b, gap)]
+        if not hits:
+            return (x, y)
+        x = max(b[2] for b in hits) + gap + _GAP_MARGIN - box[0]
+    return (x, y)
+
+
+def shifted(box: Box, at: tuple[float, float]) -> Box:
+    return (box[0] + at[0], box[1] + at[1], box[2] + at[0], box[3] + at[1])
+
+
+# A press as a job -------------------------------------------------------------------
+
+
+class Job:
+    """One press: a ``generate`` message to the engine, then an ``export`` of the rooms
+    `export_rooms` makes of its answer (default: the generated rooms) into a temporary
+    folder, advanced by :meth:`poll` from a timer (or :meth:`wait`) and cancellable.
+    The folder is removed by :meth:`cleanup` (every path calls it)."""
+
+    def __init__(self, eng, request: dict, library: str = "",
+                 export_rooms: Optional[Callable[[list[dict]], list[dict]]] = None,
+                 timeout: float = REQUEST_TIMEOUT):
+        self.engine = eng
+        self.request = request
+        self.library = library
+        self.export_rooms = export_rooms or (lambda rooms: rooms)
+        self.timeout = timeout
+        self.stage = "generate"
+        self.handle = None
+        self.error = ""
+        self.rooms: list[dict] = []
+        self.settle: Optional[dict] = None
+        self.exported: list[dict] = []
+        self.files: list[Path] = []
+        self.workdir: Optional[Path] = None
+
+    @property
+    def progress(self) -> Optional[tuple[int, int]]:
+        """``(done, total)`` rooms of the generate stage, when the engine said."""
+        return self.handle.progress if self.handle is not None and self.stage == "generate" else None
+
+    def start(self) -> None:
+        self.handle = self.engine.submit({"op": "generate", "request": self.request}, timeout=self.timeout)
+
+    def _fail(self, message: str) -> str:
+        self.error = message
+        self.stage = "failed"
+        self.cleanup()
+        return "failed"
+
+    def poll(self, wait: float = 0.0) -> str:
+        """Advances the job; returns 'running', 'done' or 'failed' (see ``error``)."""
+        if self.stage in ("done", "failed"):
+            return self.stage
+        try:
+            if self.handle is None:
+                self.start()
+                return "running"
+            r = self.engine.poll(self.handle, wait=wait)
+            if r is None:
+                return "running"
+            if self.stage == "generate":
+                self.rooms = list(r.get("rooms") or [])
+                self.settle = r.get("settle")
+                if not self.rooms:
+                    return self._fail("the engine answered the request with no rooms")
+                self.exported = [scene_doc(d) for d in self.export_rooms(self.rooms)]
+                self.workdir = Path(tempfile.mkdtemp(prefix="hierrel-blender-"))
+                _WORKDIRS.add(self.workdir)
+                msg = engine.export_message(self.exported, self.workdir, bpy_abspath(self.library) if self.library else None)
+                self.stage = "export"
+                self.handle = self.engine.submit(msg, timeout=self.timeout)
+                return "running"
+            self.files = [Path(p) for p in r.get("files") or []]
+            if len(self.files) != len(self.exported) or not all(p.is_file() for p in self.files):
+                return self._fail(f"the engine's export wrote {len(self.files)} file(s) for {len(self.exported)} room(s)")
+            self.stage = "done"
+            return "done"
+        except (EngineError, BackendError, OSError) as e:
+            return self._fail(str(e))
+        except (KeyError, TypeError, ValueError) as e:
+            return self._fail(f"unexpected answer from the engine: {e!r}")
+
+    def wait(self) -> None:
+        """Runs the job to its end (scripts and tests); raises BackendError on failure."""
+        while True:
+            st = self.poll(wait=0.2)
+            if st == "done":
+                return
+            if st == "failed":
+                raise BackendError(self.error)
+
+    def cancel(self) -> None:
+        """Stops the job: the engine is killed (the next press starts a new one)."""
+        if self.stage not in ("done", "failed"):
+            self.engine.kill()
+            self.stage = "failed"
+            self.error = "cancelled"
+        self.cleanup()
+
+    def cleanup(self) -> None:
+        if self.workdir is not None:
+            shutil.rmtree(self.workdir, ignore_errors=True)
+            _WORKDIRS.discard(self.workdir)
+            self.workdir = None
+
+    def results(self) -> list[tuple[dict, Path]]:
+        """The exported rooms with their .glb files, in order."""
+        return list(zip(self.exported, self.files))
+
+
+# The floor outline of a mesh ---------------------------------------------------------
 
 
 def outline(verts: list[tuple[float, float]], faces: list[list[int]]) -> list[tuple[float, float]]:
@@ -109,119 +404,3 @@ def outline(verts: list[tuple[float, float]], faces: list[list[int]]) -> list[tu
         raise BackendError("the selected mesh's outline has fewer than 3 corners")
     return out
 
-
-def floor_scene(room: str, polygon: list[tuple[float, float]], objects: Optional[list] = None, sid: str = "blender") -> dict:
-    """A scene document holding a floor polygon (scene x/z metres) and objects."""
-    return {
-        "format": "hierrel.scene",
-        "version": 1,
-        "id": sid,
-        "room_type": room,
-        "floor": {"polygons": [[[float(x), float(z)] for x, z in polygon]]},
-        "objects": objects or [],
-    }
-
-
-def scene_doc(doc: dict) -> dict:
-    """A room document as a `hierrel.scene` file (the add-on's own keys removed)."""
-    out = {k: v for k, v in doc.items() if k != "floor_conditioned"}
-    out.update(format="hierrel.scene", version=1)
-    return out
-
-
-@dataclass
-class Job:
-    """One worker run: ``hierrel generate`` (and ``hierrel export`` of its rooms) in a
-    temporary folder, polled from a timer and cancellable."""
-
-    binary: Path
-    generate_args: list
-    library: str = ""
-    workdir: Path = field(default_factory=lambda: Path(tempfile.mkdtemp(prefix="hierrel-blender-")))
-    proc: Optional[subprocess.Popen] = None
-    stage: str = "generate"
-    error: str = ""
-
-    @property
-    def out(self) -> Path:
-        return self.workdir / "rooms"
-
-    @property
-    def glb(self) -> Path:
-        return self.workdir / "glb"
-
-    def write_input(self, name: str, doc: dict) -> Path:
-        p = self.workdir / f"{name}.json"
-        p.write_text(json.dumps(doc))
-        return p
-
-    def _spawn(self, args: list) -> None:
-        self.proc = subprocess.Popen(
-            [str(self.binary), *map(str, args)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
-        )
-
-    def start(self) -> None:
-        self._spawn(["generate", *self.generate_args, "--no-render", "--out", self.out])
-
-    def poll(self) -> str:
-        """Advances the job; returns 'running', 'done' or 'failed' (see ``error``)."""
-        if self.proc is None:
-            self.start()
-            return "running"
-        rc = self.proc.poll()
-        if rc is None:
-            return "running"
-        _, err = self.proc.communicate()
-        if rc != 0:
-            self.error = (err or "").strip().removeprefix("error: ") or f"hierrel {self.stage} exited with {rc}"
-            return "failed"
-        if self.stage == "generate":
-            self.stage = "export"
-            args = ["export", self.out, "--all", "--out", self.glb]
-            if self.library:
-                args += ["--library", bpy_abspath(self.library)]
-            self._spawn(args)
-            return "running"
-        return "done"
-
-    def wait(self, timeout: float = 600.0) -> None:
-        """Runs the job to its end (scripts and tests); raises BackendError on failure."""
-        import time
-
-        t0 = time.time()
-        while True:
-            st = self.poll()
-            if st == "done":
-                return
-            if st == "failed":
-                raise BackendError(self.error)
-            if time.time() - t0 > timeout:
-                self.cancel()
-                raise BackendError(f"the hierrel worker did not finish within {timeout:.0f} s")
-            time.sleep(0.02)
-
-    def cancel(self) -> None:
-        if self.proc is not None and self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-
-    def rooms(self) -> list[tuple[dict, Path]]:
-        """The generated scenes with their .glb files, in order."""
-        out = []
-        for f in sorted(self.out.glob("*.json")):
-            if f.name == SETTLE_REPORT:
-                continue
-            doc = json.loads(f.read_text())
-            out.append((doc, self.glb / f"{file_stem(doc['id'])}.glb"))
-        return out
-
-    def settle_report(self) -> Optional[dict]:
-        """The settle step's report (settle.json), when the step ran."""
-        f = self.out / SETTLE_REPORT
-        return json.loads(f.read_text()) if f.is_file() else None
-
-    def cleanup(self) -> None:
-        shutil.rmtree(self.workdir, ignore_errors=True)

@@ -1,20 +1,29 @@
-"""The HierRel operators: Generate room, Rearrange, Complete.
+"""The HierRel operators: Generate Room, Rearrange, Complete, Next Seed, and Check
+(the engine, from the preferences).
 
-`invoke` (a button press) runs the worker as a modal operator with a timer: the UI
-stays responsive, the status bar shows the stage and Esc cancels. `execute`
+Every press goes to the session's one engine (``hierrel serve``, started on the
+first press and kept: ``backend.get_engine``) as a generate message and then an
+export of the rooms to .glb. `invoke` (a button press) runs it as a modal operator
+with a timer: the UI stays responsive, the status bar shows the progress and Esc
+cancels (the engine is killed; the next press starts a new one). `execute`
 (scripts, tests, render farms) runs the same job to its end. Either way the result
-is one undo step."""
+is one undo step.
+
+Rearrange, Complete and Next Seed take the model and room type from the selected
+room's stored request (build.RECIPE_PROP), never from the sidebar; the sidebar gives
+the sampler, seed and guidance of a Rearrange or Complete."""
 
 from __future__ import annotations
 
 import json
-from pathlib import Path
+from typing import Optional
 
 import bpy
 
 from . import backend, build
 
-JOB_TIMEOUT = 600.0
+#: The last *Check* of the engine (preferences): see backend.engine_status.
+ENGINE_STATUS: dict = {}
 
 
 def prefs(context):
@@ -22,21 +31,31 @@ def prefs(context):
     return addon.preferences if addon else None
 
 
-def _common_args(settings, model: str, count: int, seed: int) -> list:
-    args = ["--count", count, "--seed", seed, "--sampler", settings.sampler, "--steps", settings.steps]
-    args += ["--eta", 1.0 if settings.sampler == "ddim" else 0.0]
-    if settings.physical:
-        w = settings.guidance_weight
-        args += ["--guidance", "all", "--collision-weight", w, "--floor-weight", w, "--door-weight", w]
-    else:
-        args += ["--guidance", "none"]
-    return args + (["--model", model] if model else ["--room", settings.room_type])
+def _pref(context, name: str) -> str:
+    p = prefs(context)
+    return getattr(p, name) if p else ""
 
 
-def _model(settings, floor: bool) -> str:
-    if settings.model.strip():
-        return settings.model.strip()
-    return f"{settings.room_type}-{'floor' if floor else 'uncond'}"
+def sidebar_request(settings, count: int, seed: int) -> dict:
+    """The sampling part of a request from the sidebar: count, seed, sampler (with
+    its steps for DDIM) and guidance; the weight only when the user set it (else the
+    model card's)."""
+    req: dict = {"count": int(count), "seed": int(seed), "sampler": settings.sampler}
+    if settings.sampler == "ddim":
+        req["steps"] = int(settings.steps)
+    g: dict = {"mode": "all" if settings.physical else "none"}
+    if settings.physical and settings.is_property_set("guidance_weight"):
+        w = float(settings.guidance_weight)
+        g.update(collision_weight=w, floor_weight=w, door_weight=w)
+    req["guidance"] = g
+    return req
+
+
+def sidebar_model(settings) -> dict:
+    """The sidebar's model (a folder or a shipped name) or, without one, its room type
+    (the engine then picks `<room>-uncond`, or `<room>-floor` with a floor)."""
+    m = backend.model_spec(settings.model)
+    return {"model": m} if m else {"room": settings.room_type}
 
 
 def _mesh_floor(obj) -> tuple[list, tuple[float, float]]:
@@ -55,66 +74,79 @@ class _JobOperator:
     """Shared modal/exec machinery; subclasses build the job and apply its result."""
 
     _timer = None
-    _job = None
+    _job: Optional[backend.Job] = None
 
-    def make_job(self, context):
+    def make_job(self, context, library: str) -> backend.Job:
+        """The press's job (its engine is set by _prepare, once the request is made)."""
         raise NotImplementedError
 
-    def apply(self, context, job) -> None:
+    def apply(self, context, job: backend.Job) -> None:
         raise NotImplementedError
 
-    def _prepare(self, context):
-        p = prefs(context)
+    def _prepare(self, context) -> Optional[backend.Job]:
         try:
-            binary = backend.find_binary(p.worker_path if p else "")
-            return self.make_job(context, binary, p.library_path if p else "")
+            job = self.make_job(context, _pref(context, "library_path"))
+            job.engine = backend.get_engine(_pref(context, "engine_path"))
+            return job
         except backend.BackendError as e:
-            self.report({"ERROR"}, str(e))
+            self.report({"ERROR"}, f"HierRel: {e}")
             return None
 
-    def _finish(self, context, job):
+    def _finish(self, context, job: backend.Job):
         try:
             self.apply(context, job)
-        except (backend.BackendError, OSError, RuntimeError, KeyError, ValueError) as e:
+        except (backend.BackendError, OSError, RuntimeError, KeyError, ValueError, IndexError) as e:
             self.report({"ERROR"}, f"HierRel: {e}")
             return {"CANCELLED"}
         finally:
             job.cleanup()
         return {"FINISHED"}
 
+    def _failed(self, job: backend.Job):
+        job.cleanup()
+        self.report({"ERROR"}, f"HierRel engine: {job.error}")
+        return {"CANCELLED"}
+
     def execute(self, context):
         job = self._prepare(context)
         if job is None:
             return {"CANCELLED"}
         try:
-            job.wait(JOB_TIMEOUT)
-        except backend.BackendError as e:
-            self.report({"ERROR"}, f"HierRel worker: {e}")
-            job.cleanup()
-            return {"CANCELLED"}
+            job.wait()
+        except backend.BackendError:
+            return self._failed(job)
         return self._finish(context, job)
 
     def invoke(self, context, event):
         self._job = self._prepare(context)
         if self._job is None:
             return {"CANCELLED"}
+        if self._job.poll() == "failed":
+            return self._failed(self._job)
         wm = context.window_manager
         self._timer = wm.event_timer_add(0.1, window=context.window)
         wm.modal_handler_add(self)
-        wm.progress_begin(0, 2)
+        wm.progress_begin(0, 100)
         context.workspace.status_text_set("HierRel: generating… (Esc cancels)")
         return {"RUNNING_MODAL"}
 
     def _end(self, context):
         wm = context.window_manager
-        wm.event_timer_remove(self._timer)
+        if self._timer is not None:
+            wm.event_timer_remove(self._timer)
+            self._timer = None
         wm.progress_end()
         context.workspace.status_text_set(None)
+
+    def cancel(self, context):
+        """Blender ends the modal operator (a file is loaded, the window closes)."""
+        if self._job is not None:
+            self._job.cancel()
+        self._end(context)
 
     def modal(self, context, event):
         if event.type == "ESC":
             self._job.cancel()
-            self._job.cleanup()
             self._end(context)
             self.report({"WARNING"}, "HierRel: cancelled")
             return {"CANCELLED"}
@@ -122,61 +154,64 @@ class _JobOperator:
             return {"PASS_THROUGH"}
         state = self._job.poll()
         if state == "running":
-            context.window_manager.progress_update(0 if self._job.stage == "generate" else 1)
-            context.workspace.status_text_set(f"HierRel: {self._job.stage}… (Esc cancels)")
+            prog = self._job.progress
+            if prog is not None and prog[1] > 0:
+                context.window_manager.progress_update(int(90 * prog[0] / prog[1]))
+                text = f"HierRel: generating {prog[0]}/{prog[1]} rooms… (Esc cancels)"
+            else:
+                text = f"HierRel: {'exporting' if self._job.stage == 'export' else 'generating'}… (Esc cancels)"
+            context.workspace.status_text_set(text)
             return {"RUNNING_MODAL"}
         self._end(context)
         if state == "failed":
-            self.report({"ERROR"}, f"HierRel worker: {self._job.error}")
-            self._job.cleanup()
-            return {"CANCELLED"}
+            return self._failed(self._job)
         return self._finish(context, self._job)
 
 
 class HIERREL_OT_generate(_JobOperator, bpy.types.Operator):
-    """Generate furnished rooms; with a mesh selected, its footprint is the floor plan"""
+    """Generate furnished rooms beside the others; with a mesh selected, its footprint is the floor plan"""
 
     bl_idname = "hierrel.generate"
     bl_label = "Generate Room"
     bl_options = {"REGISTER", "UNDO"}
 
-    def make_job(self, context, binary, library):
+    def make_job(self, context, library):
         s = context.scene.hierrel
         obj = context.active_object
         floor = obj is not None and obj.type == "MESH" and obj.select_get() and build.room_of(obj) is None
-        job = backend.Job(binary=binary, generate_args=[], library=library)
-        self._centre, self._floor = (0.0, 0.0), floor
-        args = _common_args(s, _model(s, floor), s.candidates, s.seed)
+        req = {**sidebar_model(s), **sidebar_request(s, s.candidates, s.seed)}
+        self._preferred = (0.0, 0.0)
         if floor:
-            poly, self._centre = _mesh_floor(obj)
-            args += ["--floor", job.write_input("floor", backend.floor_scene(s.room_type, poly))]
-        job.generate_args = args
-        return job
+            poly, self._preferred = _mesh_floor(obj)
+            req["floors"] = [{"floor": {"polygons": [[[float(x), float(z)] for x, z in poly]]}, "doors": []}]
+        return backend.Job(None, req, library)
 
     def apply(self, context, job):
-        x = self._centre[0]
+        # Every room goes beside the rooms already there (and the candidates beside
+        # each other): at least backend.ROOM_GAP between floor boxes.
+        taken = [build.room_box(c) for c in build.rooms()]
         made = []
-        for doc, glb in job.rooms():
-            doc["floor_conditioned"] = self._floor
-            xs = [p[0] for p in doc["floor"]["polygons"][0]]
-            width = max(xs) - min(xs)
-            made.append(build.room_collection(doc, glb, (x, self._centre[1])))
-            x += width + 1.0
-        self.report({"INFO"}, f"HierRel: {len(made)} room(s) generated{_settle_note(job)}")
+        for i, (doc, glb) in enumerate(job.results()):
+            box = backend.floor_box(doc)
+            at = backend.place(box, self._preferred, taken)
+            made.append(build.room_collection(doc, glb, at, {"request": job.request, "index": i}))
+            taken.append(backend.shifted(box, at))
+        self.report({"INFO"}, f"HierRel: {len(made)} room(s) generated{_settle_note(job.settle)}")
 
 
-def _settle_note(job) -> str:
+def _settle_note(report: Optional[dict]) -> str:
     """How far the settle step moved the furniture, for the status report."""
-    r = job.settle_report()
-    if not r:
+    if not report:
         return ""
-    note = f"; settle moved furniture {r['mean_moved_m'] * 100:.0f} cm on average (at most {r['max_moved_m'] * 100:.0f} cm)"
-    if r["unresolved_rooms"]:
-        note += f", {r['unresolved_rooms']} room(s) still with a conflict"
+    note = f"; settle moved furniture {report['mean_moved_m'] * 100:.0f} cm on average (at most {report['max_moved_m'] * 100:.0f} cm)"
+    if report.get("unresolved_rooms"):
+        note += f", {report['unresolved_rooms']} room(s) still with a conflict"
     return note
 
 
 def _selected_room(context):
+    """The one room whose furniture is selected: its collection, document and the
+    selected furniture (by index)."""
     objs = [o for o in context.selected_objects if build.object_index(o) is not None]
     if not objs:
         raise backend.BackendError("select furniture objects of a HierRel room")
@@ -187,80 +222,136 @@ def _selected_room(context):
     return col, json.loads(col[build.ROOM_PROP]), sorted(objs, key=build.object_index)
 
 
-class _EditOperator(_JobOperator):
-    keep_all: bool = False
-
-    def make_job(self, context, binary, library):
-        s = context.scene.hierrel
-        col, doc, objs = _selected_room(context)
-        self._col, self._objs = col, objs
-        given = [doc["objects"][build.object_index(o)] for o in objs]
-        job = backend.Job(binary=binary, generate_args=[], library=library)
-        sub = backend.scene_doc(dict(doc, objects=given))
-        flag = "--keep" if self.keep_all else "--objects"
-        model = _model(s, floor=doc.get("floor_conditioned", False))
-        args = _common_args(s, model, 1, s.seed) + [flag, job.write_input("given", sub)]
-        if doc.get("floor_conditioned"):
-            args += ["--floor", job.write_input("floor", sub)]
-        job.generate_args = args
-        return job
+def _selected_collection(context):
+    """The one room any selected (or the active) object belongs to."""
+    objs = list(context.selected_objects)
+    if context.active_object is not None and context.active_object not in objs:
+        objs.append(context.active_object)
+    rooms = {build.room_of(o) for o in objs} - {None}
+    if len(rooms) != 1:
+        raise backend.BackendError("select an object of one HierRel room")
+    return rooms.pop()
 
 
-class HIERREL_OT_rearrange(_EditOperator, bpy.types.Operator):
+def _edit_request(context, col, doc: dict, task: str, given: list) -> dict:
+    """A rearrange / complete request for room `col`: its own model (or room type)
+    and floor, the sidebar's sampling settings, the given objects."""
+    s = context.scene.hierrel
+    rec = build.recipe(col)
+    req = {**backend.recipe_request(rec, doc), **sidebar_request(s, 1, s.seed), "task": task, "objects": given}
+    if "floors" in rec.get("request", {}) or doc.get("floor_conditioned"):
+        req["floors"] = [backend.floor_spec(doc)]
+    return req
+
+
+def merged(doc: dict, indices: list[int], objects: list[dict]) -> dict:
+    """`doc` with the objects at `indices` replaced by `objects` (a rearrangement)."""
+    room = json.loads(json.dumps(doc))
+    for i, o in zip(indices, objects):
+        room["objects"][i] = o
+    return room
+
+
+class HIERREL_OT_rearrange(_JobOperator, bpy.types.Operator):
     """Re-place the selected furniture (classes, sizes and shapes kept)"""
 
     bl_idname = "hierrel.rearrange"
     bl_label = "Rearrange"
     bl_options = {"REGISTER", "UNDO"}
 
-    def apply(self, context, job):
-        ((doc, _glb),) = job.rooms()
-        room = json.loads(self._col[build.ROOM_PROP])
-        idx = [build.object_index(o) for o in self._objs]
+    def make_job(self, context, library):
+        col, doc, objs = _selected_room(context)
+        self._col, self._objs = col, objs
+        self._idx = [build.object_index(o) for o in objs]
+        req = _edit_request(context, col, doc, "rearrange", [doc["objects"][i] for i in self._idx])
         # The room keeps its other objects; the selected ones take the new placements.
-        for i, o in zip(idx, doc["objects"]):
-            room["objects"][i] = o
-        glb = _reexport(job, room)
-        kept = build.replace_objects(self._col, room, glb, {i: i for i in idx}, self._objs)
+        return backend.Job(None, req, library, export_rooms=lambda rooms: [merged(doc, self._idx, rooms[0]["objects"])])
+
+    def apply(self, context, job):
+        ((room, glb),) = job.results()
+        recipe = {"request": job.request, "index": 0, "merge": self._idx}
+        kept = build.replace_objects(self._col, room, glb, {i: i for i in self._idx}, self._objs, recipe)
         self.report({"INFO"}, f"HierRel: {len(kept)} object(s) rearranged")
 
 
-class HIERREL_OT_complete(_EditOperator, bpy.types.Operator):
+class HIERREL_OT_complete(_JobOperator, bpy.types.Operator):
     """Keep the selected furniture and add the rest of the room"""
 
     bl_idname = "hierrel.complete"
     bl_label = "Complete"
     bl_options = {"REGISTER", "UNDO"}
-    keep_all = True
+
+    def make_job(self, context, library):
+        col, doc, objs = _selected_room(context)
+        self._col, self._objs = col, objs
+        req = _edit_request(context, col, doc, "complete", [doc["objects"][build.object_index(o)] for o in objs])
+        # The completed room: the room's floor and id, the kept objects then the added ones.
+        return backend.Job(None, req, library, export_rooms=lambda rooms: [dict(doc, objects=rooms[0]["objects"])])
 
     def apply(self, context, job):
-        ((doc, glb),) = job.rooms()
-        room = json.loads(self._col[build.ROOM_PROP])
+        ((room, glb),) = job.results()
         n = len(self._objs)
-        # The completed room: the kept objects (now indices 0..n) and the added ones;
-        # the unselected furniture it had is replaced.
+        # The kept objects are now indices 0..n and the added ones follow; the
+        # unselected furniture the room had is replaced.
         others = [o for o in self._col.objects if build.object_index(o) is not None and o not in self._objs]
         for k, o in enumerate(self._objs):
             o[build.INDEX_PROP] = k
-        added = range(n, len(doc["objects"]))
-        room = dict(room, objects=doc["objects"])
-        build.replace_objects(self._col, room, glb, {i: i for i in added}, others)
+        added = range(n, len(room["objects"]))
+        build.replace_objects(self._col, room, glb, {i: i for i in added}, others, {"request": job.request, "index": 0})
         self.report({"INFO"}, f"HierRel: {len(added)} object(s) added")
 
 
-def _reexport(job, doc) -> Path:
-    """Exports `doc` to .glb with the job's worker; returns the path."""
-    import subprocess
+class HIERREL_OT_next_seed(_JobOperator, bpy.types.Operator):
+    """Regenerate the selected room in place with the next seed (same model, floor and given objects)"""
 
-    p = job.write_input("edited", backend.scene_doc(doc))
-    out = job.workdir / "edited.glb"
-    args = [str(job.binary), "export", str(p), "--out", str(out)]
-    if job.library:
-        args += ["--library", backend.bpy_abspath(job.library)]
-    r = subprocess.run(args, capture_output=True, text=True)
-    if r.returncode != 0:
-        raise backend.BackendError(r.stderr.strip().removeprefix("error: "))
-    return out
+    bl_idname = "hierrel.next_seed"
+    bl_label = "Next Seed"
+    bl_options = {"REGISTER", "UNDO"}
+
+    def make_job(self, context, library):
+        col = _selected_collection(context)
+        rec = build.recipe(col)
+        if not rec.get("request"):
+            raise backend.BackendError(f"{col.name} has no stored request (made by an older HierRel): generate it again")
+        doc = json.loads(col[build.ROOM_PROP])
+        req, index = backend.next_seed_request(rec)
+        self._col, self._recipe = col, {"request": req, "index": index}
+        merge = rec.get("merge")
+        if merge is not None:
+            # A rearranged room: the same objects re-placed, the others stay.
+            self._recipe["merge"] = merge
+            export = lambda rooms: [merged(doc, merge, rooms[index]["objects"])]  # noqa: E731
+        elif req.get("task") == "complete":
+            export = lambda rooms: [dict(doc, objects=rooms[index]["objects"])]  # noqa: E731
+        else:
+            export = lambda rooms: [rooms[index]]  # noqa: E731
+        return backend.Job(None, req, library, export_rooms=export)
+
+    def apply(self, context, job):
+        ((room, glb),) = job.results()
+        new = build.replace_room(self._col, room, glb, self._recipe)
+        self.report({"INFO"}, f"HierRel: {self._col.name} regenerated with seed {self._recipe['request']['seed']}"
+                              f" ({len(new)} objects){_settle_note(job.settle)}")
 
 
-CLASSES = (HIERREL_OT_generate, HIERREL_OT_rearrange, HIERREL_OT_complete)
+class HIERREL_OT_check_engine(bpy.types.Operator):
+    """Find the hierrel engine and ask it its version"""
+
+    bl_idname = "hierrel.check_engine"
+    bl_label = "Check"
+    bl_options = {"REGISTER"}
+
+    def execute(self, context):
+        pref = _pref(context, "engine_path")
+        status = backend.engine_status(pref)
+        ENGINE_STATUS.clear()
+        ENGINE_STATUS.update(status, preference=pref)
+        if "error" in status:
+            self.report({"ERROR"}, f"HierRel: {status['error']}")
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"HierRel engine {status['version']} (protocol {status['protocol']}): {status['path']}")
+        return {"FINISHED"}
+
+
+CLASSES = (HIERREL_OT_generate, HIERREL_OT_rearrange, HIERREL_OT_complete, HIERREL_OT_next_seed,
+           HIERREL_OT_check_engine)

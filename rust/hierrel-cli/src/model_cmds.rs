@@ -241,6 +241,10 @@ pub enum ModelCmd {
         /// Keep float32 weights.
         #[arg(long)]
         full: bool,
+        /// The packed model's name (its card's `name`, which prefixes the ids of the
+        /// rooms it generates) [default: the run's name].
+        #[arg(long)]
+        name: Option<String>,
     },
     /// Quality against compute for training runs: each run's scored snapshots
     /// (`<run>/eval/step-NNNNNNN/s<seed>/metrics.json`, from examples/study.sh) against
@@ -397,8 +401,11 @@ impl RequestOrigin {
 /// its card or weights changed on disk (size or modification time).
 pub struct ModelCache {
     device: tch::Device,
-    models: std::collections::HashMap<PathBuf, (Vec<(u64, Option<std::time::SystemTime>)>, LayoutModel)>,
+    models: std::collections::HashMap<PathBuf, (FolderStamp, LayoutModel)>,
 }
+
+/// The size and modification time of each file of a model folder, in name order.
+type FolderStamp = Vec<(u64, Option<std::time::SystemTime>)>;
 
 impl ModelCache {
     pub fn new(device: tch::Device) -> Self {
@@ -406,7 +413,7 @@ impl ModelCache {
     }
 
     /// The size and modification time of every file of a model folder.
-    fn stamp(dir: &Path) -> Vec<(u64, Option<std::time::SystemTime>)> {
+    fn stamp(dir: &Path) -> FolderStamp {
         let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
             .map(|it| it.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.is_file()).collect())
             .unwrap_or_default();
@@ -608,8 +615,14 @@ pub fn model_cmd(c: ModelCmd) -> Result<()> {
             println!("  features: {:?}", c.feature_source);
         }
         ModelCmd::Curves { runs, out } => crate::curves::curves(&runs, &out)?,
-        ModelCmd::Pack { run, out, full } => {
-            let m = LayoutModel::load(&run, tch::Device::Cpu)?;
+        ModelCmd::Pack { run, out, full, name } => {
+            let mut m = LayoutModel::load(&run, tch::Device::Cpu)?;
+            if let Some(n) = name {
+                if n.trim().is_empty() {
+                    bail!("--name: expected a model name, found an empty one");
+                }
+                m.card.name = n;
+            }
             m.save(&out, !full)?;
             for f in [CONFIG_FILE, LOG_FILE, CURVE_FILE] {
                 let src = run.join(f);

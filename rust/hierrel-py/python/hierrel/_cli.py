@@ -17,28 +17,16 @@ import sys
 from pathlib import Path
 from typing import Optional, Sequence
 
-_EXE = "hierrel.exe" if os.name == "nt" else "hierrel"
-
-
-def bundled_binary() -> Path:
-    """Where the wheel puts the engine: ``<package dir>/bin/hierrel``."""
-    return Path(__file__).resolve().parent / "bin" / _EXE
-
-
-def _executable(p: Path) -> bool:
-    return p.is_file() and os.access(p, os.X_OK)
+from .engine import bundled_binary, tree_binary
 
 
 def engine_binary() -> Optional[Path]:
-    """The bundled engine, else a source tree's ``target/release/hierrel``; None if neither."""
+    """The bundled engine, else a source tree's ``target/release/hierrel``; None if
+    neither (the lookups are :mod:`hierrel.engine`'s, the one binary finder)."""
     p = bundled_binary()
-    if _executable(p):
+    if p.is_file() and os.access(p, os.X_OK):
         return p
-    for parent in Path(__file__).resolve().parents:
-        p = parent / "target" / "release" / _EXE
-        if _executable(p):
-            return p
-    return None
+    return tree_binary()
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

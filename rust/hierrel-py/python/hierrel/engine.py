@@ -59,7 +59,7 @@ def _package_dirs() -> list[Path]:
     """Folders that may hold a bundled ``bin/hierrel``: this file's folder (the
     installed ``hierrel`` package, or the add-on this file was copied into) and the
     ``hierrel`` package importable here (found without importing it)."""
-    dirs = [Path(__file__).resolve().parent]
+    dirs = [bundled_binary().parent.parent]
     try:
         spec = importlib.util.find_spec("hierrel")
     except (ImportError, ValueError):
@@ -69,6 +69,20 @@ def _package_dirs() -> list[Path]:
         if d not in dirs:
             dirs.append(d)
     return dirs
+
+
+def bundled_binary() -> Path:
+    """Where the wheel puts the engine: ``bin/hierrel`` beside this file."""
+    return Path(__file__).resolve().parent / "bin" / _EXE
+
+
+def tree_binary() -> Optional[Path]:
+    """``target/release/hierrel`` of the nearest source tree above this file, if built."""
+    for parent in Path(__file__).resolve().parents:
+        p = parent / "target" / "release" / _EXE
+        if _executable(p):
+            return p
+    return None
 
 
 def find_binary(preference: Union[str, os.PathLike, None] = "", preference_name: str = "the given path") -> Path:
@@ -97,10 +111,9 @@ def find_binary(preference: Union[str, os.PathLike, None] = "", preference_name:
         if _executable(p):
             return p
         tried.append(str(p))
-    for parent in Path(__file__).resolve().parents:
-        p = parent / "target" / "release" / _EXE
-        if _executable(p):
-            return p
+    p = tree_binary()
+    if p is not None:
+        return p
     tried.append("target/release/hierrel of a source tree above " + str(Path(__file__).resolve().parent))
     found = shutil.which("hierrel")
     if found:

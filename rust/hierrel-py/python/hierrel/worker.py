@@ -23,6 +23,7 @@ from ._hierrel import HierrelError, Scene, save_scenes
 from .engine import REQUEST_TIMEOUT, Engine, EngineError, find_binary
 
 _ENGINE: Optional[Engine] = None
+_ENGINE_PID = 0  # the process that made _ENGINE (a forked child makes its own)
 _ENGINE_LOCK = threading.Lock()
 
 
@@ -38,11 +39,13 @@ def binary() -> Path:
 def default_engine() -> Engine:
     """The process's engine (``hierrel serve``), which :func:`generate` uses; it
     starts on the first request and is closed at exit."""
-    global _ENGINE
+    global _ENGINE, _ENGINE_PID
     with _ENGINE_LOCK:
-        if _ENGINE is None:
-            _ENGINE = Engine()
-            atexit.register(_close_engine)
+        if _ENGINE is None or _ENGINE_PID != os.getpid():
+            if _ENGINE is None:
+                atexit.register(_close_engine)
+            # A forked child never talks to its parent's engine: it starts its own.
+            _ENGINE, _ENGINE_PID = Engine(), os.getpid()
         return _ENGINE
 
 
@@ -50,7 +53,7 @@ def _close_engine() -> None:
     global _ENGINE
     with _ENGINE_LOCK:
         e, _ENGINE = _ENGINE, None
-    if e is not None:
+    if e is not None and _ENGINE_PID == os.getpid():
         e.close()
 
 
@@ -83,10 +86,10 @@ def generate(
     default ``<room>-uncond`` or ``<room>-floor`` with ``floor``).
 
     The arguments become one generation request (``docs/schema/request.schema.json``)
-    sent to the process's engine (``hierrel serve``, see :func:`default_engine`); an argument
-    left at ``None`` takes the engine's default (1 room, seed 0, DDIM-50 with η 1), so
-    no default is repeated here. The rooms come back in the answer (no files are
-    written) unless ``out`` is given.
+    sent to the process's engine (``hierrel serve``, see :func:`default_engine`); an
+    argument left at ``None`` takes the engine's default (1 room, seed 0, DDIM-50 with
+    η 1), so no default is repeated here. The rooms come back in the answer (no files
+    are written) unless ``out`` is given.
 
     ``floor``: take the floor plan of this scene (floor-conditioned models);
     ``rearrange``: re-place this scene's objects; ``complete``: keep this scene's
