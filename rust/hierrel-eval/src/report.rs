@@ -56,8 +56,10 @@ impl Default for EvalOptions {
 pub struct PairRow {
     pub a: String,
     pub b: String,
-    pub expected_reference: f64,
-    pub expected_generated: f64,
+    /// The KDE expectation of the pair's distance; `None` (null) where that side has
+    /// no instance of the pair (NaN would be written as null and not read back).
+    pub expected_reference: Option<f64>,
+    pub expected_generated: Option<f64>,
 }
 
 /// Seconds per stage.
@@ -206,8 +208,8 @@ pub fn evaluate(
             .map(|p| PairRow {
                 a: p.pair.0.clone(),
                 b: p.pair.1.clone(),
-                expected_reference: p.expected_reference,
-                expected_generated: p.expected_generated,
+                expected_reference: p.expected_reference.is_finite().then_some(p.expected_reference),
+                expected_generated: p.expected_generated.is_finite().then_some(p.expected_generated),
             })
             .collect(),
         wall: opts.floor_conditioned.then(|| metrics::wall_adherence(generated, reference)),
@@ -273,12 +275,12 @@ pub fn markdown(r: &EvalReport) -> String {
     s += "| pair | E[d] reference | E[d] generated | abs diff |\n|---|---:|---:|---:|\n";
     for p in &r.pairs {
         s += &format!(
-            "| {} – {} | {:.3} | {} | {} |\n",
+            "| {} – {} | {} | {} | {} |\n",
             p.a,
             p.b,
-            p.expected_reference,
-            fmt(Some(p.expected_generated), 3),
-            fmt(Some((p.expected_generated - p.expected_reference).abs()), 3)
+            fmt(p.expected_reference, 3),
+            fmt(p.expected_generated, 3),
+            fmt(p.expected_generated.zip(p.expected_reference).map(|(g, r)| (g - r).abs()), 3)
         );
     }
     s += "\n## What a designer checks\n\n";
@@ -462,4 +464,25 @@ pub fn write_side_by_side(
         png(&contact_sheet(&views, 8, 2400), &dir.join("side_by_side.png"))?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::PairRow;
+
+    /// A pair that the generated rooms never hold has no expectation: it is written as
+    /// null and must read back (NaN in an f64 field made metrics.json unreadable).
+    #[test]
+    fn a_pair_missing_from_one_side_reads_back() {
+        let row = PairRow {
+            a: "double_bed".into(),
+            b: "nightstand".into(),
+            expected_reference: Some(0.63),
+            expected_generated: None,
+        };
+        let text = serde_json::to_string(&row).expect("serialises");
+        assert!(text.contains("\"expected_generated\":null"), "{text}");
+        let back: PairRow = serde_json::from_str(&text).expect("reads back");
+        assert_eq!(back, row);
+    }
 }
