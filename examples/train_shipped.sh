@@ -2,9 +2,10 @@
 # Trains the shipped models (or the ones named) from examples/configs/ and packs each
 # into assets/models/<name> (float16 weights, card, config, log, loss curve).
 # Resumable: a killed run continues from its last checkpoint when this is rerun.
-# Order matters: <room>-uncond[-baseline] continue from the stage-1 run
-# out/train/<room>-pretrain (trained here, not shipped), and the floor-conditioned
-# models warm-start from the packed unconditional ones.
+# Order matters: a <room>-uncond[-baseline] config with `init_from` continues from the
+# stage-1 run out/train/<room>-pretrain (trained here, not shipped; the version-3 bedroom
+# pair trains from scratch and needs none), and the floor-conditioned models warm-start
+# from the packed unconditional ones.
 #   examples/train_shipped.sh                      # all twelve, in dependency order
 #   examples/train_shipped.sh bedroom-uncond ...   # some
 set -euo pipefail
@@ -24,11 +25,11 @@ for name in "${names[@]}"; do
     *-uncond|*-uncond-baseline)
       pre=${name%-uncond*}-pretrain
       # Once per invocation: the triplet model and its baseline share stage 1.
-      if [ -z "${pretrained[$pre]:-}" ]; then
+      if [ -z "${pretrained[$pre]:-}" ] && grep -q '^init_from' "examples/configs/$name.toml"; then
         "$bin" train --config "examples/configs/$pre.toml" --out "out/train/$pre" --resume
         pretrained[$pre]=1
       fi ;;
   esac
   "$bin" train --config "examples/configs/$name.toml" --out "out/train/$name" --resume
-  "$bin" model pack "out/train/$name" --out "assets/models/$name"
+  "$bin" model pack "out/train/$name" --out "assets/models/$name" --name "$name"
 done
