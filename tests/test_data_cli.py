@@ -1,7 +1,11 @@
 """End-to-end tests of the data commands against numpy, the reference reader and
 writer of the ATISS/DiffuScene files."""
 
+import csv
 import json
+import os
+import urllib.parse
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -39,7 +43,7 @@ def test_numpy_reads_our_boxes_npz(hierrel, bedrooms, tmp_path):
     assert stats["class_labels"][-2:] == ["start", "end"]
     s = load_set(bedrooms)
     room = s["scenes"][3]
-    z = np.load(out / room["id"] / "boxes.npz")
+    z = np.load(out / f"hierrel_{room['id']}" / "boxes.npz")  # synthetic ids: <json_path>_<scene_id>
     n = len(room["objects"])
     assert z["class_labels"].shape == (n, 23)
     assert z["translations"].shape == (n, 3) and z["translations"].dtype == np.float32
@@ -155,3 +159,322 @@ def test_venv_has_torch_and_bpy():
     import bpy
 
     assert bpy.app.version[0] == 5
+
+
+# ---------------------------------------------------------------------------
+# The export as ATISS's and DiffuScene's loaders read it. Written from the format
+# (CachedThreedFront, _parse_train_stats, CSVSplitsBuilder, the Scale* encodings),
+# not from their code: csv rows `scene_id,split`; room folders kept when
+# `name.split("_")[1]` is a listed id; bounds as (min, max) arrays and the feature
+# bounds as (std, min, max) with [1] the min and [2] the max.
+
+FRONT_ID = "0003d406-5f27-4bbf-94cd-1cff7c310ba1_MasterBedroom-2679"
+ODD_IDS = ["bedroom-synth_0_00012", "a_b", "../x", "hierrel_y"]
+
+
+def featured_set(bedrooms, tmp_path):
+    """The bedroom set with seeded 32-d features and ids of every kind."""
+    s = load_set(bedrooms)
+    rng = np.random.default_rng(5)
+    for r in s["scenes"]:
+        for o in r["objects"]:
+            o["feature"] = [float(np.float32(v)) for v in rng.normal(0.0, 0.7, 32)]
+    for r, new in zip(s["scenes"], [FRONT_ID] + ODD_IDS):
+        r["id"] = new
+    s["feature_source"] = {"kind": "external"}
+    for r in s["scenes"]:
+        r["feature_source"] = {"kind": "external"}
+    d = tmp_path / "set"
+    d.mkdir()
+    (d / "scenes.json").write_text(json.dumps(s))
+    return d, s
+
+
+def load_splits(path, keep):
+    with open(path, newline="") as f:
+        data = np.array([row for row in csv.reader(f)])  # a ragged row would fail here
+    assert data.ndim == 2 and data.shape[1] == 2
+    return [r[0] for r in data if r[1] in keep]
+
+
+def parse_train_stats(path):
+    stats = json.loads(Path(path).read_text())
+    t, z, a = stats["bounds_translations"], stats["bounds_sizes"], stats["bounds_angles"]
+    f = stats["bounds_objfeats_32"]
+    bounds = {
+        "translations": (np.array(t[:3]), np.array(t[3:])),
+        "sizes": (np.array(z[:3]), np.array(z[3:])),
+        "angles": (np.array(a[0]), np.array(a[1])),
+        "objfeats_32": (np.array([f[0]]), np.array([f[1]]), np.array([f[2]])),
+    }
+    for k in ["class_labels", "object_types", "class_frequencies", "class_order", "count_furniture"]:
+        assert k in stats, k
+    return stats, bounds
+
+
+def unescape(key):
+    """Inverse of the export's key escaping (every byte outside [A-Za-z0-9-] as %XX)."""
+    return urllib.parse.unquote(key)
+
+
+def cached_tags(base, scene_ids):
+    return sorted(oi for oi in os.listdir(base) if oi.split("_")[1] in scene_ids)
+
+
+def scale(x, lo, hi):
+    x = np.clip(x.astype(np.float32), lo, hi)
+    return 2 * (x - lo) / (hi - lo) - 1
+
+
+def test_diffuscene_loader_reads_our_export(hierrel, bedrooms, tmp_path):
+    d, s = featured_set(bedrooms, tmp_path)
+    out = tmp_path / "atiss"
+    hierrel("data", "export-atiss", d, "--out", out)
+    stats, bounds = parse_train_stats(out / "dataset_stats.txt")
+    assert stats["class_labels"] == BEDROOM_CLASSES + ["start", "end"]
+    assert stats["object_types"] == BEDROOM_CLASSES
+    assert "bounds_objfeats" not in stats  # 32-d features only
+    train_rooms = [r for r in s["scenes"] if r["split"] != "test"]
+    counts = Counter(o["class"] for r in train_rooms for o in r["objects"])
+    cf = stats["count_furniture"]
+    assert list(cf.values()) == sorted(cf.values(), reverse=True)
+    assert {k: v for k, v in cf.items() if v} == dict(counts)
+    assert [stats["class_order"][k] for k in cf] == list(range(len(cf)))
+    assert abs(sum(stats["class_frequencies"].values()) - 1) < 1e-9
+
+    # Split membership exactly as CachedThreedFront finds its rooms.
+    splits = out / "dataset_splits.csv"
+    train_ids = load_splits(splits, ["train", "val"])
+    test_ids = load_splits(splits, ["test"])
+    train_tags, test_tags = cached_tags(out, train_ids), cached_tags(out, test_ids)
+    assert len(train_tags) == len(train_rooms) == 32 and len(test_tags) == 8
+    rooms = sorted(p.name for p in out.iterdir() if p.is_dir())
+    assert sorted(train_tags + test_tags) == rooms
+    assert FRONT_ID in rooms, "a 3D-FRONT id is its own folder, as ATISS names it"
+
+    by_id = {r["id"]: r for r in s["scenes"]}
+    feats_train = []
+    for tag in train_tags + test_tags:
+        z = np.load(out / tag / "boxes.npz")
+        for k in ["scene_id", "scene_uid", "scene_type", "json_path"]:
+            assert z[k].shape == () and z[k].dtype.kind == "U", k
+        assert str(z["scene_uid"]) == tag == f"{z['json_path']}_{z['scene_id']}"
+        assert tag.split("_")[1] == str(z["scene_id"])
+        assert str(z["scene_type"]) == "bedroom"
+        room = next(r for r in s["scenes"] if r["id"] in (tag, unescape(str(z["scene_id"]))))
+        n = len(room["objects"])
+        assert z["uids"].shape == (n,) and z["uids"].dtype.kind == "U"
+        assert z["jids"].shape == (n,) and z["jids"].dtype.kind == "U"
+        assert z["room_layout"].shape == (256, 256, 1) and z["room_layout"].dtype == np.uint8
+        lay = np.asarray(Image.fromarray(z["room_layout"][:, :, 0]).resize((64, 64), resample=Image.BILINEAR))
+        assert lay.astype(np.float32).max() / 255 == 1.0
+        v, f, c = z["floor_plan_vertices"], z["floor_plan_faces"], z["floor_plan_centroid"]
+        assert v.ndim == 2 and v.shape[1] == 3 and v.dtype == np.float64
+        assert f.ndim == 2 and f.shape[1] == 3 and f.dtype == np.int64 and f.max() < len(v)
+        assert c.shape == (3,) and c.dtype == np.float64
+        cl = z["class_labels"]
+        assert cl.shape == (n, 23) and cl.dtype == np.float32
+        assert (cl.sum(1) == 1).all() and (cl[:, -2:] == 0).all()
+        assert [stats["class_labels"][i] for i in cl.argmax(1)] == [o["class"] for o in room["objects"]]
+        # DiffuScene's diffusion encoding drops "start" and keeps "end".
+        assert np.concatenate([cl[:, :-2], cl[:, -1:]], axis=-1).shape == (n, 22)
+        for k, w in [("translations", 3), ("sizes", 3), ("angles", 1), ("objfeats_32", 32)]:
+            assert z[k].shape == (n, w) and z[k].dtype == np.float32, k
+        np.testing.assert_array_equal(z["objfeats_32"], np.array([o["feature"] for o in room["objects"]], np.float32))
+        if tag in train_tags:
+            for k in ["translations", "sizes"]:
+                lo, hi = bounds[k]
+                assert (z[k] >= lo - 1e-6).all() and (z[k] <= hi + 1e-6).all(), k
+                assert np.isfinite(scale(z[k], lo, hi)).all()
+            lo, hi = bounds["angles"]
+            assert (z["angles"] >= lo - 1e-6).all() and (z["angles"] <= hi + 1e-6).all()
+            feats_train.append(z["objfeats_32"])
+    # The feature bounds: [0] std, [1] min, [2] max of the train + val features.
+    ft = np.concatenate(feats_train)
+    std, lo, hi = (b.item() for b in bounds["objfeats_32"])
+    assert abs(std - ft.flatten().std()) < 1e-5
+    assert abs(lo - ft.min()) < 1e-6 and abs(hi - ft.max()) < 1e-6
+    x = scale(ft, bounds["objfeats_32"][1], bounds["objfeats_32"][2])
+    assert x.min() == -1 and x.max() == 1
+    assert len(by_id) == 40
+
+
+def as_f32(x):
+    """Every number as the f32 that hierrel stores (JSON text of one f32 may differ)."""
+    if isinstance(x, dict):
+        return {k: as_f32(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [as_f32(v) for v in x]
+    if isinstance(x, float):
+        return float(np.float32(x))
+    return x
+
+
+def test_export_import_keeps_every_object_and_field(hierrel, bedrooms, tmp_path):
+    d, s = featured_set(bedrooms, tmp_path)
+    s["scenes"][5]["ceiling_height"] = 3.25
+    s["scenes"][6]["split"] = "val"
+    s["scenes"][7]["objects"][0]["model_id"] = "7e101ef3-7722-4af8-90d5-7c562834fabd"
+    (d / "scenes.json").write_text(json.dumps(s))
+    out = tmp_path / "atiss"
+    hierrel("data", "export-atiss", d, "--out", out)
+    p = hierrel("data", "import-atiss", out, "--room", "bedroom", "--out", tmp_path / "back")
+    assert "40 rooms kept, 0 skipped" in p.stdout, p.stdout
+    back = load_set(tmp_path / "back")
+    assert back["feature_source"] == {"kind": "external"}
+    assert len(back["scenes"]) == len(s["scenes"])
+    want = {r["id"]: r for r in s["scenes"]}
+    for r in back["scenes"]:
+        assert as_f32(r) == as_f32(want[r["id"]]), r["id"]
+    assert any(r["doors"] for r in back["scenes"])
+    # Exporting again into the same folder is allowed; a folder with other files is not.
+    hierrel("data", "export-atiss", d, "--out", out)
+    (out / "notes.txt").write_text("mine")
+    p = hierrel("data", "export-atiss", d, "--out", out, check=False)
+    assert p.returncode == 1 and "notes.txt" in p.stderr
+    # Another split CSV decides which rooms exist and where (ATISS: rooms it does not
+    # list are never loaded).
+    rows = (out / "dataset_splits.csv").read_text().splitlines()
+    other = tmp_path / "other.csv"
+    other.write_text("\n".join([rows[0].split(",")[0] + ",test"] + rows[2:]) + "\n")
+    p = hierrel("data", "import-atiss", out, "--splits", other, "--room", "bedroom", "--out", tmp_path / "b2")
+    assert "39 rooms kept, 1 skipped" in p.stdout and "split" in p.stderr
+    b2 = {r["id"]: r for r in load_set(tmp_path / "b2")["scenes"]}
+    assert b2[s["scenes"][0]["id"]]["split"] == "test"
+
+
+# ---------------------------------------------------------------------------
+# `data import-front` on 3D-FRONT / 3D-FUTURE fixtures in their real shapes: which
+# rooms ATISS's rules keep, which they drop and why (issue 17, import-front items).
+
+FUTURE_MODELS = {
+    "bed": ("King-size Bed", (2.0, 1.0, 2.2)),
+    "ns": ("Nightstand", (0.5, 0.5, 0.4)),
+    "wd": ("Wardrobe", (1.8, 2.2, 0.6)),
+    "lamp": ("Floor Lamp", (0.4, 1.6, 0.4)),
+    "kbed": ("Kids Bed", (1.0, 0.8, 2.0)),
+    "noobj": ("Wardrobe", (1.0, 2.0, 0.6)),
+}
+
+
+def write_future(d):
+    """A 3D-FUTURE folder: model_info.json and <model_id>/raw_model.obj (naming a
+    model.mtl that is absent, CRLF ends, runs of spaces, as real files have)."""
+    info = []
+    for jid, (cat, (x, y, z)) in FUTURE_MODELS.items():
+        (d / jid).mkdir(parents=True)
+        info.append({"model_id": jid, "super-category": None, "category": cat, "style": None, "theme": None, "material": None})
+        if jid == "noobj":
+            continue
+        lines = ["# 3D-FUTURE", "mtllib model.mtl"]
+        for a, b, c in [(-x / 2, 0, -z / 2), (x / 2, 0, -z / 2), (x / 2, y, -z / 2), (-x / 2, y, z / 2), (x / 2, y, z / 2)]:
+            lines.append(f"v  {a:.6e}  {b:.6e} {c:.6e}")
+        lines += ["vt 0 0", "usemtl m", "f 1/1/1 2/1/1 3/1/1", "f 3/1/1 4/1/1 5/1/1"]
+        (d / jid / "raw_model.obj").write_bytes(("\r\n".join(lines) + "\r\n").encode())
+    (d / "model_info.json").write_text(json.dumps(info))
+
+
+def child(ref, k, pos, scale=(1, 1, 1)):
+    return {"ref": ref, "instanceid": f"furniture/{k}", "pos": list(pos), "rot": [0, 0, 0, 1], "scale": list(scale)}
+
+
+def front_room(kind, inst, children):
+    floor = {"ref": "floor", "instanceid": "mesh/0", "pos": [0, 0, 0], "rot": [0, 0, 0, 1], "scale": [1, 1, 1]}
+    return {"type": kind, "instanceid": inst, "size": 16.0, "pos": [0, 0, 0], "rot": [0, 0, 0, 1], "scale": [1, 1, 1], "children": [floor] + children}
+
+
+def bedroom(extra=()):
+    return [child("f-bed", 0, (1.5, 0, 2)), child("f-ns", 1, (0.3, 0, 0.5)), child("f-wd", 2, (2, 0, 3.6))] + list(extra)
+
+
+def write_house(d, name, rooms):
+    furniture = [{"uid": f"f-{j}", "jid": j, "aid": [], "title": "", "valid": True} for j in FUTURE_MODELS]
+    floor = {"uid": "floor", "jid": "", "type": "Floor", "xyz": [0, 0, 0, 4, 0, 0, 4, 0, 4, 0, 0, 4],
+             "normal": [0, 1, 0] * 4, "uv": [0, 0, 1, 0, 1, 1, 0, 1], "faces": [0, 2, 1, 0, 3, 2], "material": "m"}
+    doc = {"uid": "house-uid", "jobid": "j", "furniture": furniture, "mesh": [floor], "material": [],
+           "scene": {"ref": "-1", "pos": [0, 0, 0], "rot": [0, 0, 0, 1], "scale": [1, 1, 1], "room": rooms}}
+    d.mkdir(parents=True, exist_ok=True)
+    (d / name).write_text(json.dumps(doc))
+
+
+def front_fixture(tmp_path):
+    scenes, future = tmp_path / "3D-FRONT", tmp_path / "3D-FUTURE-model"
+    write_future(future)
+    write_house(scenes, "a.json", [
+        front_room("MasterBedroom", "MasterBedroom-1", bedroom()),
+        front_room("Bedroom", "Bedroom-2", bedroom([child("f-lamp", 3, (1, 0, 1))])),             # unmapped
+        front_room("Bedroom", "Bedroom-3", bedroom([{"ref": "f-ns", "pos": [1, 0], "rot": [0, 0, 0, 1], "scale": [1, 1, 1]}])),  # malformed
+        front_room("SecondBedroom", "SecondBedroom-4", bedroom([child("f-noobj", 3, (1, 0, 1))])),  # no raw_model.obj
+        front_room("Bedroom", "Bedroom-5", bedroom([child("f-wd", 3, (1, 1.9, 1))])),               # top at 4.1 m
+        front_room("KidsRoom", "KidsRoom-6", [child("f-kbed", 0, (1, 0, 2)), child("f-ns", 1, (0.3, 0, 0.5)), child("f-wd", 2, (2, 0, 3.6))]),
+        front_room("Bedroom", "Bedroom-7", [child("f-kbed", 0, (1, 0, 2)), child("f-ns", 1, (0.3, 0, 0.5)), child("f-wd", 2, (2, 0, 3.6))]),
+    ])
+    write_house(scenes, "b.json", [front_room("MasterBedroom", "MasterBedroom-1", bedroom())])          # duplicate
+    return scenes, future
+
+
+def test_import_front_keeps_atiss_rooms_and_counts_reasons(hierrel, tmp_path):
+    scenes, future = front_fixture(tmp_path)
+    out = tmp_path / "out"
+    p = hierrel("data", "import-front", "--scenes", scenes, "--future", future, "--room", "bedroom", "--out", out)
+    assert "2 scene files, 7 bedroom rooms seen: 2 kept, 5 rejected" in p.stdout, p.stdout
+    assert "rejected by reason: malformed 1, duplicate 1, unmapped_category 1, missing_model 1, height 1" in p.stdout, p.stdout
+    s = load_set(out)
+    assert sorted(r["id"] for r in s["scenes"]) == ["a_Bedroom-7", "a_MasterBedroom-1"]
+    # Without --splits the split is drawn by --test-fraction, as before.
+    assert all(r["split"] in ("train", "test") for r in s["scenes"])
+    # The malformed entry names the file, the room and the field; the house's other rooms are kept.
+    line = next(l for l in p.stderr.splitlines() if "a_Bedroom-3" in l)
+    assert "a.json" in line and "malformed" in line and "scene.room[2].children[4].pos" in line, line
+    assert any("b_MasterBedroom-1" in l and "duplicate" in l and "a.json" in l for l in p.stderr.splitlines()), p.stderr
+    assert any("noobj" in l and "raw_model.obj" in l for l in p.stderr.splitlines()), p.stderr
+    assert "KidsRoom-6" not in p.stderr
+
+
+def test_import_front_with_the_atiss_lists(hierrel, tmp_path):
+    scenes, future = front_fixture(tmp_path)
+    (tmp_path / "splits.csv").write_text("MasterBedroom-1,val\nBedroom-7,test\nBedroom-9,train\n")
+    (tmp_path / "invalid.txt").write_text("Bedroom-2\n")
+    (tmp_path / "black.txt").write_text("kbed\n")
+    out = tmp_path / "out"
+    p = hierrel("data", "import-front", "--scenes", scenes, "--future", future, "--room", "bedroom", "--out", out,
+                "--splits", tmp_path / "splits.csv")
+    s = load_set(out)
+    assert {r["id"]: r["split"] for r in s["scenes"]} == {"a_MasterBedroom-1": "val", "a_Bedroom-7": "test"}
+    assert "splits (from the split file): val 1, test 1" in p.stdout, p.stdout
+    # Rooms that fail no filter but are not listed are dropped; listed rooms are
+    # filtered as before (Bedroom-2 stays unmapped).
+    p = hierrel("data", "import-front", "--scenes", scenes, "--future", future, "--room", "bedroom", "--out", out,
+                "--invalid-rooms", tmp_path / "invalid.txt", "--blacklist", tmp_path / "black.txt")
+    s = load_set(out)
+    assert [r["id"] for r in s["scenes"]] == ["a_MasterBedroom-1"]
+    assert "blacklisted 1" in p.stdout and "unmapped_category 1" in p.stdout, p.stdout
+    # A room in two splits is refused, naming the file and the lines.
+    (tmp_path / "splits.csv").write_text("MasterBedroom-1,train\nMasterBedroom-1,test\n")
+    p = hierrel("data", "import-front", "--scenes", scenes, "--future", future, "--room", "bedroom", "--out", out,
+                "--splits", tmp_path / "splits.csv", check=False)
+    assert p.returncode == 1 and "splits.csv" in p.stderr and "line 2" in p.stderr, p.stderr
+
+
+def test_import_front_box_cache_rereads_only_what_changed(hierrel, tmp_path):
+    scenes, future = front_fixture(tmp_path)
+    args = ("data", "import-front", "--scenes", scenes, "--future", future, "--room", "bedroom", "--out", tmp_path / "out")
+    p = hierrel(*args)
+    assert "3D-FUTURE boxes: 4 read, 0 from the cache" in p.stdout, p.stdout
+    assert (future / ".hierrel-box-cache.json").is_file()
+    first = load_set(tmp_path / "out")
+    p = hierrel(*args)
+    assert "3D-FUTURE boxes: 0 read, 4 from the cache" in p.stdout, p.stdout
+    assert load_set(tmp_path / "out") == first
+    # A changed OBJ is read again; a corrupt cache is ignored and rebuilt.
+    obj = future / "wd" / "raw_model.obj"
+    obj.write_bytes(obj.read_bytes().replace(b"2.200000e+00", b"2.400000e+00"))
+    os.utime(obj, (1_000_000, 1_000_000))
+    p = hierrel(*args)
+    assert "3D-FUTURE boxes: 1 read, 3 from the cache" in p.stdout, p.stdout
+    wd = [o for o in load_set(tmp_path / "out")["scenes"][0]["objects"] if o["class"] == "wardrobe"][0]
+    assert abs(wd["size"][1] - 1.2) < 1e-6
+    (future / ".hierrel-box-cache.json").write_text('{"format": "hierrel.box_cache", "version": 1, "models": {"wd": {"size": 1')
+    p = hierrel(*args)
+    assert "4 read, 0 from the cache" in p.stdout and "box cache ignored" in p.stderr, p.stdout + p.stderr
+    json.loads((future / ".hierrel-box-cache.json").read_text())

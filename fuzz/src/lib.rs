@@ -72,12 +72,16 @@ pub fn triplets(data: &[u8]) {
     }
 }
 
-/// 3D-FUTURE `raw_model.obj`: a parsed mesh's faces index its vertices.
+/// 3D-FUTURE `raw_model.obj`: a parsed mesh's faces index its vertices; the
+/// importer's box reader gives finite, ordered bounds.
 pub fn obj(data: &[u8]) {
     let text = String::from_utf8_lossy(data);
     if let Ok(m) = hierrel_mesh::library::parse_obj(&text, Path::new("raw_model.obj")) {
         let n = m.positions.len() as u32;
         assert!(m.indices.iter().all(|i| *i < n), "face index past the vertices");
+    }
+    if let Ok((lo, hi)) = hierrel_data::future::parse_obj_bounds(&text, Path::new("raw_model.obj")) {
+        assert!((0..3).all(|k| lo[k].is_finite() && hi[k].is_finite() && lo[k] <= hi[k]), "bounds {lo:?} {hi:?}");
     }
 }
 

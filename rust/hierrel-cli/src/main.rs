@@ -229,24 +229,44 @@ enum DataCmd {
         #[arg(long)]
         out: Option<PathBuf>,
     },
-    /// Import 3D-FRONT scenes with their 3D-FUTURE models (ATISS filters).
+    /// Import 3D-FRONT scenes with their 3D-FUTURE models, keeping ATISS's room set
+    /// (its filters, deduplication by instanceid, ids `<house file stem>_<instanceid>`).
+    /// See docs/data.md for the rules.
     ImportFront {
-        /// Folder of 3D-FRONT scene JSON files.
+        /// Folder of 3D-FRONT house JSON files.
         #[arg(long)]
         scenes: PathBuf,
-        /// 3D-FUTURE folder with model_info.json and one folder per model.
+        /// 3D-FUTURE folder with model_info.json and one folder per model (its OBJ
+        /// boxes are cached there in .hierrel-box-cache.json, or in ~/.cache/hierrel).
         #[arg(long)]
         future: PathBuf,
+        /// ATISS/DiffuScene split CSV (`<instanceid>,<train|val|test>`): only the
+        /// rooms it lists are kept, each in its split (--test-fraction and --seed are
+        /// then not used).
+        #[arg(long)]
+        splits: Option<PathBuf>,
+        /// ATISS's invalid_threed_front_rooms.txt: room instanceids to drop.
+        #[arg(long)]
+        invalid_rooms: Option<PathBuf>,
+        /// ATISS's black_list.txt: 3D-FUTURE model ids; a room using one is dropped.
+        #[arg(long)]
+        blacklist: Option<PathBuf>,
         #[command(flatten)]
         target: ImportTarget,
     },
     /// Read an ATISS/DiffuScene preprocessed folder (room folders with boxes.npz).
+    /// The splits come from the split CSV (--splits, else DIR/dataset_splits.csv
+    /// when present; rooms it does not list are skipped), else from --test-fraction.
     ImportAtiss {
         dir: PathBuf,
+        /// ATISS/DiffuScene split CSV (`room id,split` rows).
+        #[arg(long)]
+        splits: Option<PathBuf>,
         #[command(flatten)]
         target: ImportTarget,
     },
-    /// Write a data set in the ATISS/DiffuScene layout (boxes.npz + dataset_stats.txt).
+    /// Write a data set in the ATISS/DiffuScene layout (boxes.npz + dataset_stats.txt
+    /// + dataset_splits.csv) into an empty folder (or one holding an earlier export).
     ExportAtiss {
         dir: PathBuf,
         #[arg(long)]
@@ -523,16 +543,46 @@ fn run(cli: Cli) -> Result<()> {
                 sio::atomic_write(&o, text.as_bytes())?;
             }
         }
-        Cmd::Data(DataCmd::ImportFront { scenes, future, target }) => {
+        Cmd::Data(DataCmd::ImportFront { scenes, future, splits, invalid_rooms, blacklist, target }) => {
+            use hierrel_data::front;
             check_fraction(target.test_fraction)?;
-            let (mut set, report) = hierrel_data::front::import(&scenes, &future, target.room)?;
+            let opts = front::ImportOptions {
+                splits: splits.as_deref().map(front::read_splits).transpose()?,
+                invalid_rooms: invalid_rooms.as_deref().map(front::read_id_list).transpose()?,
+                blacklist: blacklist.as_deref().map(front::read_id_list).transpose()?,
+            };
+            if let (Some(t), Some(p)) = (&opts.splits, &splits) {
+                if t.ignored_lines > 0 {
+                    eprintln!("{}: {} lines without a train, val or test split ignored", p.display(), t.ignored_lines);
+                }
+            }
+            let (mut set, report) = front::import_with(&scenes, &future, target.room, &opts)?;
             for (f, e) in &report.bad_files {
                 eprintln!("skipped {}: {e}", f.display());
             }
-            for r in &report.rejected {
-                eprintln!("rejected room {} ({}): {}", r.room, r.file.display(), r.reason);
+            for w in &report.warnings {
+                eprintln!("warning: {w}");
             }
-            let path = target.save(&mut set)?;
+            for r in &report.rejected {
+                eprintln!("rejected room {} ({}): {}: {}", r.room, r.file.display(), r.kind, r.reason);
+            }
+            let over = set.scenes.iter().filter(|s| s.objects.len() > target.room.max_objects()).count();
+            if over > 0 {
+                eprintln!(
+                    "note: {over} kept {} rooms hold more objects than the {} slots of its layout (ATISS keeps up to {})",
+                    target.room,
+                    target.room.max_objects(),
+                    front::max_objects(target.room)
+                );
+            }
+            // A split CSV gave every kept room its split: keep them.
+            let path = if opts.splits.is_some() && !set.scenes.is_empty() {
+                let path = target.out.join(sio::SCENE_SET_FILE);
+                sio::save_scene_set(&path, &set)?;
+                path
+            } else {
+                target.save(&mut set)?
+            };
             println!(
                 "{} scene files, {} {} rooms seen: {} kept, {} rejected; {} objects skipped, {} bad files -> {}",
                 report.files,
@@ -544,14 +594,41 @@ fn run(cli: Cli) -> Result<()> {
                 report.bad_files.len(),
                 path.display()
             );
+            let counts: Vec<String> = report.counts().iter().map(|(k, n)| format!("{k} {n}")).collect();
+            println!("rejected by reason: {}", if counts.is_empty() { "none".into() } else { counts.join(", ") });
+            let per_split: Vec<String> = [
+                (hierrel_scene::Split::Train, "train"),
+                (hierrel_scene::Split::Val, "val"),
+                (hierrel_scene::Split::Test, "test"),
+            ]
+            .iter()
+            .map(|(k, name)| (name, set.scenes.iter().filter(|s| s.split == Some(*k)).count()))
+            .filter(|(_, n)| *n > 0)
+            .map(|(name, n)| format!("{name} {n}"))
+            .collect();
+            println!(
+                "splits{}: {}; 3D-FUTURE boxes: {} read, {} from the cache{}",
+                if opts.splits.is_some() { " (from the split file)" } else { "" },
+                per_split.join(", "),
+                report.models_read,
+                report.models_cached,
+                report.box_cache.as_ref().map(|p| format!(" ({})", p.display())).unwrap_or_default()
+            );
         }
-        Cmd::Data(DataCmd::ImportAtiss { dir, target }) => {
+        Cmd::Data(DataCmd::ImportAtiss { dir, splits, target }) => {
             check_fraction(target.test_fraction)?;
-            let (mut set, errors) = hierrel_data::atiss::import(&dir, target.room)?;
+            let (mut set, errors) = hierrel_data::atiss::import_with_splits(&dir, target.room, splits.as_deref())?;
             for e in &errors {
                 eprintln!("skipped: {e}");
             }
-            let path = target.save(&mut set)?;
+            // A split CSV gave every room its split: keep them.
+            let path = if !set.scenes.is_empty() && set.scenes.iter().all(|s| s.split.is_some()) {
+                let path = target.out.join(sio::SCENE_SET_FILE);
+                sio::save_scene_set(&path, &set)?;
+                path
+            } else {
+                target.save(&mut set)?
+            };
             println!("{} rooms kept, {} skipped -> {}", set.scenes.len(), errors.len(), path.display());
         }
         Cmd::Data(DataCmd::ExportAtiss { dir, out }) => {

@@ -273,23 +273,71 @@ fn parse_model_list(path: &Path, v: serde_json::Value) -> Result<Vec<ModelInfo>,
         .collect()
 }
 
-/// Axis-aligned bounds of the `v` lines of an OBJ file. Other statements (and a
-/// `mtllib` naming a missing file) are ignored; a file without vertices is an error.
+/// The lines of an OBJ file with their 1-based numbers: LF, CRLF and lone CR line
+/// ends, a leading UTF-8 byte-order mark dropped.
+pub fn obj_lines(text: &str) -> ObjLines<'_> {
+    ObjLines { rest: text.strip_prefix('\u{feff}').unwrap_or(text), line: 0 }
+}
+
+/// Iterator of [`obj_lines`].
+pub struct ObjLines<'a> {
+    rest: &'a str,
+    line: usize,
+}
+
+impl<'a> Iterator for ObjLines<'a> {
+    type Item = (usize, &'a str);
+    fn next(&mut self) -> Option<(usize, &'a str)> {
+        if self.rest.is_empty() {
+            return None;
+        }
+        self.line += 1;
+        let bytes = self.rest.as_bytes();
+        let (seg, skip) = match bytes.iter().position(|&b| b == b'\n' || b == b'\r') {
+            Some(p) if bytes[p] == b'\r' && bytes.get(p + 1) == Some(&b'\n') => (p, 2),
+            Some(p) => (p, 1),
+            None => (bytes.len(), 0),
+        };
+        let line = &self.rest[..seg];
+        self.rest = &self.rest[seg + skip..];
+        Some((self.line, line))
+    }
+}
+
+/// The coordinates of an OBJ `v` line (`v x y z [w | r g b]`), `None` for any other
+/// statement; an error names what is wrong with a `v` line.
+pub fn obj_vertex(line: &str) -> Option<Result<[f64; 3], &'static str>> {
+    let mut it = line.split_whitespace();
+    if it.next() != Some("v") {
+        return None;
+    }
+    let mut c = [0.0; 3];
+    for x in &mut c {
+        match it.next().map(str::parse::<f64>) {
+            Some(Ok(v)) if v.is_finite() => *x = v,
+            _ => return Some(Err("a vertex 'v x y z' of finite numbers")),
+        }
+    }
+    Some(Ok(c))
+}
+
+/// Axis-aligned bounds of the `v` lines of an OBJ file. Everything else — `mtllib`
+/// naming a file that is missing, `vt`/`vn`, `f a/b/c` faces, groups, comments — is
+/// ignored; fields may be separated by runs of spaces or tabs, numbers may be written
+/// `1e-05`, lines may end in LF, CRLF or CR. A file without vertices is an error.
 pub fn obj_bounds(path: &Path) -> Result<([f64; 3], [f64; 3]), DataError> {
-    let text = std::fs::read(path).map_err(|e| DataError::io(path, e))?;
-    let text = String::from_utf8_lossy(&text);
+    let bytes = std::fs::read(path).map_err(|e| DataError::io(path, e))?;
+    parse_obj_bounds(&String::from_utf8_lossy(&bytes), path)
+}
+
+/// [`obj_bounds`] on text already read; `path` names it in errors.
+pub fn parse_obj_bounds(text: &str, path: &Path) -> Result<([f64; 3], [f64; 3]), DataError> {
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
     let mut n = 0usize;
-    for (k, line) in text.lines().enumerate() {
-        let mut it = line.split_whitespace();
-        if it.next() != Some("v") {
-            continue;
-        }
-        let c: Vec<f64> = it.take(3).map(|t| t.parse::<f64>().unwrap_or(f64::NAN)).collect();
-        if c.len() != 3 || c.iter().any(|x| !x.is_finite()) {
-            return Err(DataError::field(path, &format!("line {}", k + 1), "a vertex 'v x y z' of finite numbers"));
-        }
+    for (k, line) in obj_lines(text) {
+        let Some(v) = obj_vertex(line) else { continue };
+        let c = v.map_err(|e| DataError::field(path, &format!("line {k}"), e))?;
         for a in 0..3 {
             lo[a] = lo[a].min(c[a]);
             hi[a] = hi[a].max(c[a]);
@@ -300,6 +348,206 @@ pub fn obj_bounds(path: &Path) -> Result<([f64; 3], [f64; 3]), DataError> {
         return Err(DataError::field(path, "v", "at least one vertex"));
     }
     Ok((lo, hi))
+}
+
+/// A model's local axis-aligned box `(min, max)`.
+pub type ModelBox = ([f64; 3], [f64; 3]);
+
+/// File name of the box cache inside a 3D-FUTURE folder.
+pub const BOX_CACHE_FILE: &str = ".hierrel-box-cache.json";
+const BOX_CACHE_FORMAT: &str = "hierrel.box_cache";
+const BOX_CACHE_VERSION: u32 = 1;
+
+/// One cached `raw_model.obj`: the file's size and modification time when it was
+/// read, and its box (or why it could not be read).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct CachedBox {
+    size: u64,
+    mtime_ns: i64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    min: Option<[f64; 3]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    max: Option<[f64; 3]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    error: Option<String>,
+}
+
+impl CachedBox {
+    /// A box or an error, never both, finite and ordered: anything else read from a
+    /// cache file is not trusted.
+    fn result(&self) -> Option<Result<ModelBox, String>> {
+        match (self.min, self.max, &self.error) {
+            (Some(lo), Some(hi), None)
+                if lo.iter().chain(&hi).all(|v| v.is_finite()) && (0..3).all(|k| lo[k] <= hi[k]) =>
+            {
+                Some(Ok((lo, hi)))
+            }
+            (None, None, Some(e)) => Some(Err(e.clone())),
+            _ => None,
+        }
+    }
+}
+
+#[derive(Deserialize)]
+struct BoxCacheFile {
+    format: String,
+    version: u32,
+    models: BTreeMap<String, CachedBox>,
+}
+
+#[derive(Serialize)]
+struct BoxCacheOut<'a> {
+    format: &'a str,
+    version: u32,
+    models: &'a BTreeMap<String, CachedBox>,
+}
+
+/// `(size, modification time in ns since the epoch)` of a file.
+fn fingerprint(meta: &std::fs::Metadata) -> (u64, i64) {
+    let mtime = meta.modified().ok().map_or(0, |t| match t.duration_since(std::time::UNIX_EPOCH) {
+        Ok(d) => i64::try_from(d.as_nanos()).unwrap_or(i64::MAX),
+        Err(e) => -i64::try_from(e.duration().as_nanos()).unwrap_or(i64::MAX),
+    });
+    (meta.len(), mtime)
+}
+
+/// The boxes of a 3D-FUTURE folder's `<model id>/raw_model.obj` files, cached per
+/// folder in [`BOX_CACHE_FILE`] (or, where the folder is not writable, in the user's
+/// cache directory) and keyed by each OBJ's size and modification time: a model whose
+/// file changed is read again, a cache file that does not parse or holds an entry
+/// that is not a valid box is ignored and rebuilt, and the cache is written
+/// atomically. Nothing is read at open; each model is read (or looked up) the first
+/// time it is asked for.
+#[derive(Debug)]
+pub struct BoxCache {
+    root: PathBuf,
+    locations: Vec<PathBuf>,
+    entries: BTreeMap<String, CachedBox>,
+    dirty: bool,
+    /// The cache file the entries came from, if one was read.
+    pub loaded_from: Option<PathBuf>,
+    /// Cache files that were present but ignored, with why.
+    pub ignored: Vec<(PathBuf, String)>,
+    /// OBJ files parsed since open.
+    pub reads: usize,
+    /// Boxes taken from the cache since open (their OBJ unchanged).
+    pub hits: usize,
+}
+
+/// 64-bit FNV-1a, a stable name for a folder's cache file in the user cache.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ *b as u64).wrapping_mul(0x0100_0000_01b3))
+}
+
+impl BoxCache {
+    /// Where the cache of `root` is looked for and written, in order: the folder
+    /// itself, then `$XDG_CACHE_HOME/hierrel` (or `~/.cache/hierrel`).
+    pub fn locations(root: &Path) -> Vec<PathBuf> {
+        let mut out = vec![root.join(BOX_CACHE_FILE)];
+        let base = std::env::var_os("XDG_CACHE_HOME")
+            .filter(|v| !v.is_empty())
+            .map(PathBuf::from)
+            .or_else(|| std::env::var_os("HOME").filter(|v| !v.is_empty()).map(|h| PathBuf::from(h).join(".cache")));
+        if let Some(base) = base {
+            let canon = std::fs::canonicalize(root).unwrap_or_else(|_| root.to_path_buf());
+            let name = format!("boxes-{:016x}.json", fnv1a(canon.to_string_lossy().as_bytes()));
+            out.push(base.join("hierrel").join(name));
+        }
+        out
+    }
+
+    /// Opens the cache of `root`: the first of [`BoxCache::locations`] that parses.
+    pub fn open(root: &Path) -> Self {
+        let mut c = Self::with_locations(root, Self::locations(root));
+        for loc in c.locations.clone() {
+            let Ok(text) = std::fs::read_to_string(&loc) else { continue };
+            match serde_json::from_str::<BoxCacheFile>(&text) {
+                Ok(f) if f.format == BOX_CACHE_FORMAT && f.version == BOX_CACHE_VERSION => {
+                    let n = f.models.len();
+                    let models: BTreeMap<String, CachedBox> =
+                        f.models.into_iter().filter(|(_, e)| e.result().is_some()).collect();
+                    if models.len() < n {
+                        c.ignored.push((loc.clone(), format!("{} invalid entries left out", n - models.len())));
+                        c.dirty = true;
+                    }
+                    c.entries = models;
+                    c.loaded_from = Some(loc);
+                    break;
+                }
+                Ok(f) => c.ignored.push((
+                    loc,
+                    format!("format '{}' version {}, not {BOX_CACHE_FORMAT} {BOX_CACHE_VERSION}", f.format, f.version),
+                )),
+                Err(e) => c.ignored.push((loc, format!("not a box cache ({e})"))),
+            }
+        }
+        c
+    }
+
+    /// A cache of `root` that reads no file and writes none (every box is read).
+    pub fn disabled(root: &Path) -> Self {
+        Self::with_locations(root, Vec::new())
+    }
+
+    fn with_locations(root: &Path, locations: Vec<PathBuf>) -> Self {
+        Self {
+            root: root.to_path_buf(),
+            locations,
+            entries: BTreeMap::new(),
+            dirty: false,
+            loaded_from: None,
+            ignored: Vec::new(),
+            reads: 0,
+            hits: 0,
+        }
+    }
+
+    /// The box of model `jid`: from the cache when its `raw_model.obj` has the size
+    /// and modification time recorded, else read from the file (and recorded).
+    pub fn bounds(&mut self, jid: &str) -> Result<ModelBox, String> {
+        if jid.is_empty() || jid == "." || jid == ".." || jid.contains(['/', '\\']) {
+            return Err(format!("model id '{jid}' is not a folder name"));
+        }
+        let path = self.root.join(jid).join("raw_model.obj");
+        let meta = std::fs::metadata(&path).map_err(|e| DataError::io(&path, e).to_string())?;
+        let (size, mtime_ns) = fingerprint(&meta);
+        if let Some(e) = self.entries.get(jid).filter(|e| e.size == size && e.mtime_ns == mtime_ns) {
+            if let Some(r) = e.result() {
+                self.hits += 1;
+                return r;
+            }
+        }
+        self.reads += 1;
+        let r = obj_bounds(&path).map_err(|e| e.to_string());
+        let entry = match &r {
+            Ok((lo, hi)) => CachedBox { size, mtime_ns, min: Some(*lo), max: Some(*hi), error: None },
+            Err(e) => CachedBox { size, mtime_ns, min: None, max: None, error: Some(e.clone()) },
+        };
+        self.entries.insert(jid.to_string(), entry);
+        self.dirty = true;
+        r
+    }
+
+    /// Writes the cache if it changed since open: to the first location that takes
+    /// it. Returns the file written (`None` when nothing changed).
+    pub fn save(&mut self) -> Result<Option<PathBuf>, String> {
+        if !self.dirty || self.locations.is_empty() {
+            return Ok(None);
+        }
+        let file = BoxCacheOut { format: BOX_CACHE_FORMAT, version: BOX_CACHE_VERSION, models: &self.entries };
+        let text = serde_json::to_string(&file).map_err(|e| e.to_string())?;
+        let mut errors = Vec::new();
+        for loc in &self.locations {
+            match hierrel_scene::io::atomic_write(loc, text.as_bytes()) {
+                Ok(()) => {
+                    self.dirty = false;
+                    return Ok(Some(loc.clone()));
+                }
+                Err(e) => errors.push(e.to_string()),
+            }
+        }
+        Err(format!("3D-FUTURE box cache not written: {}", errors.join("; ")))
+    }
 }
 
 /// Reads DiffuScene's 32-d latent of a model (`raw_model_norm_pc_lat32.npz`, key

@@ -12,6 +12,7 @@ pub mod dataset;
 pub mod front;
 pub mod future;
 pub mod npz;
+pub mod splits;
 pub mod stats;
 pub mod synth;
 

@@ -33,6 +33,9 @@ impl NpyArray {
     pub fn f32(shape: Vec<usize>, v: Vec<f32>) -> Self {
         Self { shape, data: NpyData::F32(v) }
     }
+    pub fn f64(shape: Vec<usize>, v: Vec<f64>) -> Self {
+        Self { shape, data: NpyData::F64(v) }
+    }
     pub fn strings(v: Vec<String>) -> Self {
         Self { shape: vec![v.len()], data: NpyData::Str(v) }
     }
@@ -70,12 +73,33 @@ impl NpyArray {
         })
     }
 
+    /// The elements as `f64` (numeric dtypes only).
+    pub fn to_f64(&self) -> Result<Vec<f64>, String> {
+        Ok(match &self.data {
+            NpyData::F64(v) => v.clone(),
+            NpyData::F32(v) => v.iter().map(|x| *x as f64).collect(),
+            NpyData::I32(v) => v.iter().map(|x| *x as f64).collect(),
+            NpyData::I64(v) => v.iter().map(|x| *x as f64).collect(),
+            NpyData::U8(v) => v.iter().map(|x| *x as f64).collect(),
+            NpyData::Bool(v) => v.iter().map(|x| *x as u8 as f64).collect(),
+            NpyData::Str(_) => return Err("a numeric array, found strings".into()),
+        })
+    }
+
     /// The elements as strings (string dtypes only).
     pub fn to_strings(&self) -> Result<Vec<String>, String> {
         match &self.data {
             NpyData::Str(v) => Ok(v.clone()),
             _ => Err("a string array, found numbers".into()),
         }
+    }
+
+    /// Rows of a 2-d array with `cols` columns, as `f64`.
+    pub fn rows_f64(&self, cols: usize) -> Result<Vec<Vec<f64>>, String> {
+        if self.shape.len() != 2 || self.shape[1] != cols {
+            return Err(format!("shape (N, {cols}), found {:?}", self.shape));
+        }
+        Ok(self.to_f64()?.chunks(cols).map(|c| c.to_vec()).collect())
     }
 
     /// Rows of a 2-d array with `cols` columns, as `f32`.

@@ -326,7 +326,10 @@ fn read_latent(model_dir: &Path) -> Option<[f32; FEATURE_DIM]> {
 }
 
 /// Reads an OBJ's `v` and `f` lines (faces fanned into triangles; `v/vt/vn` and
-/// negative indices understood; `mtllib` and the rest ignored). Normals are flat.
+/// negative indices understood; `mtllib` — even naming a missing file — and the rest
+/// ignored). Takes what real 3D-FUTURE files hold: runs of spaces or tabs between
+/// fields, `1e-05`-style numbers, LF, CRLF or CR line ends, comments, a byte-order
+/// mark. Normals are flat.
 pub fn read_obj(path: &Path) -> Result<TriMesh, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
     parse_obj(&String::from_utf8_lossy(&bytes), path)
@@ -336,13 +339,16 @@ pub fn read_obj(path: &Path) -> Result<TriMesh, String> {
 pub fn parse_obj(text: &str, path: &Path) -> Result<TriMesh, String> {
     let mut verts: Vec<Vec3> = Vec::new();
     let mut mesh = TriMesh::default();
-    for (ln, line) in text.lines().enumerate() {
+    for (ln, line) in hierrel_data::future::obj_lines(text) {
         let mut it = line.split_whitespace();
         match it.next() {
             Some("v") => {
-                let c: Vec<f32> = it.take(3).filter_map(|t| t.parse().ok()).collect();
-                if c.len() != 3 || c.iter().any(|x| !x.is_finite()) {
-                    return Err(format!("{}: line {}: expected 'v x y z' with finite numbers", path.display(), ln + 1));
+                let Some(Ok(c)) = hierrel_data::future::obj_vertex(line) else {
+                    return Err(format!("{}: line {ln}: expected 'v x y z' with finite numbers", path.display()));
+                };
+                let c = c.map(|x| x as f32);
+                if c.iter().any(|x| !x.is_finite()) {
+                    return Err(format!("{}: line {ln}: vertex {c:?} outside the f32 range", path.display()));
                 }
                 verts.push(Vec3::new(c[0], c[1], c[2]));
             }
@@ -350,15 +356,13 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<TriMesh, String> {
                 let mut ids = Vec::new();
                 for t in it {
                     let first = t.split('/').next().unwrap_or("");
-                    let i: i64 = first
-                        .parse()
-                        .map_err(|_| format!("{}: line {}: bad face index '{t}'", path.display(), ln + 1))?;
+                    let i: i64 =
+                        first.parse().map_err(|_| format!("{}: line {ln}: bad face index '{t}'", path.display()))?;
                     let idx = if i < 0 { verts.len() as i64 + i } else { i - 1 };
                     if idx < 0 || idx as usize >= verts.len() {
                         return Err(format!(
-                            "{}: line {}: face index {i} outside 1..={}",
+                            "{}: line {ln}: face index {i} outside 1..={}",
                             path.display(),
-                            ln + 1,
                             verts.len()
                         ));
                     }

@@ -157,3 +157,32 @@ fn future_folder_library() {
     assert!(sofa.feature.iter().all(|v| *v > 0.99), "{:?}", sofa.feature);
     let _ = fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn obj_reader_takes_what_real_3d_future_files_hold() {
+    // Issue 17 item 9: mtllib naming a missing file, runs of spaces and tabs, 1e-05
+    // numbers, `f a/b/c` faces, CRLF line ends, comments, a byte-order mark.
+    let obj = "\u{feff}# Blender v2.79 OBJ File\r\nmtllib model.mtl\r\no mesh0\r\nv  -0.5   0.0\t-1e-05\r\nv 0.5 1.25E+00 0.25 # corner\r\n\
+               v 1e-05 0.5 -0.25\r\nv 0 1 1\r\nvt 0.0 0.0\r\nvn 0 1 0\r\nusemtl material_0\r\ns off\r\nf 1/1/1 2/1/1 3/1/1\r\nf  1//1\t3//1  4//1 \r\nf -4/1 -3/1 -1/1\r\n";
+    let p = std::path::Path::new("raw_model.obj");
+    let m = hierrel_mesh::library::parse_obj(obj, p).expect("parse");
+    assert_eq!(m.indices.len(), 9);
+    let (lo, hi) = m.bounds().expect("bounds");
+    assert_eq!(lo.to_array(), [-0.5, 0.0, -0.25]);
+    assert_eq!(hi.to_array(), [0.5, 1.25, 1.0]);
+    // Lone CR line ends.
+    let cr = hierrel_mesh::library::parse_obj("v 0 0 0\rv 1 0 0\rv 0 1 0\rf 1 2 3\r", p).expect("cr");
+    assert_eq!(cr.indices.len(), 3);
+    // Errors name the line (counted across CRLF ends).
+    let e = hierrel_mesh::library::parse_obj("v 0 0 0\r\nv 0 0 0\r\nf 1 2 7\r\n", p).expect_err("index");
+    assert!(e.contains("line 3"), "{e}");
+    // A whole folder with such a file, its model.mtl absent, opens.
+    let dir = tmp("future-real-obj");
+    fs::create_dir_all(dir.join("m1")).expect("mkdir");
+    fs::write(dir.join("m1").join("raw_model.obj"), obj).expect("obj");
+    fs::write(dir.join("model_info.json"), r#"[{"model_id": "m1", "category": "Nightstand"}]"#).expect("info");
+    let (lib, warnings) = Library::open_future(&dir, RoomType::Bedroom).expect("open");
+    assert!(warnings.is_empty(), "{warnings:?}");
+    assert_eq!(lib.models[0].extents, [1.0, 1.25, 1.25]);
+    let _ = fs::remove_dir_all(&dir);
+}
