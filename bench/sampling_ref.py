@@ -1,32 +1,37 @@
 """PyTorch-eager reference of hierrel's sampling, for the engine benchmark (issue 18).
 
-The shipped layout model's denoiser (the UNet-1D of `hierrel_model::denoiser`, sizes
-from the card as `hierrel_config::model::ModelConfig::denoiser_config_for` picks them)
+The shipped layout model's denoiser — the transformer of `hierrel_model::transformer`
+or the UNet-1D of `hierrel_model::denoiser`, sizes as
+`hierrel_config::model::ModelConfig::denoiser_config_for` picks them from the card —
 and the DDIM sampler of `hierrel_model::diffusion` (linear schedule, evenly respaced
-steps, η, the x̄0 clamp, per-room noise streams), written from the Rust source as a
-PyTorch user would: `torch.nn` modules, eager, `torch.inference_mode()`. Weights are
-read from `model.safetensors` (float16 on disk) with numpy and cast to float32, as
-`LayoutModel::load` does. Raw sampling only: no guidance, no settle step.
+steps, η, the x̄0 clamp of the card's version, the known-zero feature part of models
+that leave features out of the diffusion, per-room noise streams), written from the
+Rust source as a PyTorch user would: `torch.nn` modules, eager, under
+`torch.inference_mode()`. Weights are read from `model.safetensors` (float16 on disk)
+by its header with numpy and cast to float32, as `LayoutModel::load` does.
+Unconditional ε-prediction models; raw sampling only (no guidance, no settle step).
 
-Run from the repository root:
+Usage, from the repository root (the engine built: `target/release/hierrel`):
 
-    python bench/sampling_ref.py --model assets/models/bedroom-uncond --reps 15
+    .venv/bin/python bench/sampling_ref.py --model assets/models/bedroom-uncond --reps 15
+    #   --dist 200        also compare 200 independent rooms per side
+    #   --batch-reps 0    skip the batch-64 timing
 
-It starts one `hierrel serve --threads 1` engine, sets `torch.set_num_threads(1)`,
-and in one run, interleaved:
+It starts one `hierrel serve --threads 1 --cpu` engine, sets
+`torch.set_num_threads(1)`, and in one run:
 
 * checks that this is the engine's network and sampler: with the engine's own noise
-  (ChaCha8 streams per room, Box–Muller, re-implemented here) the same seed must give
-  the same rooms — first DDIM-1 (one network evaluation at t = 500: the same input
-  tensor into both networks, their clamped x̄0 compared), then DDIM-50 η = 1;
-* optionally (`--dist N`) compares N independent rooms of each side by objects per
-  room and class histogram;
-* times one room (batch 1) of DDIM-50 raw sampling, `--reps` times each side
-  (the engine's `seconds`: sampling of a loaded model, no process start or model
-  load; the reference: the same work in this process, decode included), and
-  `--batch-reps` times a batch of `--batch` rooms (0: skip).
+  (room_seed → ChaCha8Rng::seed_from_u64 → Box–Muller, re-implemented here) the same
+  seed must give the same rooms — DDIM-1 (one network evaluation at t = 500 on the
+  same input tensor, compared through the clamped x̄0 it decodes to), then DDIM-50;
+* with `--dist N`, compares N independent rooms of each side: objects per room and
+  the class histogram;
+* times one room (batch 1) of DDIM-50 raw sampling `--reps` times per side,
+  interleaved (the engine's `seconds`: sampling of a loaded model, no process start
+  or model load; the reference: the same work in this process, decoding included),
+  then `--batch-reps` times a batch of `--batch` rooms.
 
-Prints one JSON line with the medians, the ratio and per-step times.
+Prints one JSON line: the checks, medians, ratios (reference / engine) and per-step ms.
 """
 
 import argparse
@@ -60,6 +65,9 @@ PRESETS = {
 }
 PRESETS["small"] = dict(PRESETS["small_v2"], full_attention=True)
 PRESETS["wide"] = dict(PRESETS["small"], base=160, blocks=2)
+PRESETS["transformer"] = dict(kind="transformer", part_dim=64, base=128, mults=[1], blocks=6, heads=4, embed=128,
+                              groups=8, full_attention=True)
+PRESETS["relational"] = dict(PRESETS["transformer"], relative_geometry=True)
 
 FEATURE_DIM = 32
 
@@ -72,15 +80,16 @@ def denoiser_config(card):
         d = dict(m["denoiser"])
         d.setdefault("kind", "unet")
         d.setdefault("full_attention", False)
+        d.setdefault("relative_geometry", False)
     elif card["version"] < 3 and m.get("preset", "small") == "small":
         d = dict(PRESETS["small_v2"])
     else:
         name = m.get("preset", "small")
         if name not in PRESETS:
-            raise SystemExit(f"preset '{name}': this reference implements the UNet presets {sorted(PRESETS)} only")
+            raise SystemExit(f"preset '{name}': expected one of {sorted(PRESETS)}")
         d = dict(PRESETS[name])
-    if d["kind"] != "unet":
-        raise SystemExit("this reference implements the UNet denoiser only (the shipped bedroom model's)")
+    if d.get("relative_geometry"):
+        raise SystemExit("relative_geometry (the relational preset): not implemented in this reference")
     return d
 
 
@@ -187,28 +196,55 @@ def timestep_embedding(t, dim):
     return torch.cat([args.sin(), args.cos()], -1)
 
 
-class Unet1d(nn.Module):
+class SlotNet(nn.Module):
+    """What both denoisers share: `PartCodec` (per-part MLP encoders and decoders) and
+    modules registered under the var store's names, so that the state dict is the
+    weights file less `denoiser.`."""
+
+    def build_parts(self, n_classes, part_dim, width):
+        pd, nc = part_dim, n_classes + 1
+        self.box_enc = MLP(8, pd, pd)
+        self.class_enc = MLP(nc, pd, pd)
+        self.feat_enc = MLP(FEATURE_DIM, pd, pd)
+        self.box_dec = MLP(width, pd, 8)
+        self.class_dec = MLP(width, pd, nc)
+        self.feat_dec = MLP(width, pd, FEATURE_DIM)
+        self.class_range = (8, 9 + n_classes)
+        self.feature_range = (9 + n_classes, 9 + n_classes + FEATURE_DIM)
+
+    def encode(self, x):
+        (c0, c1), (f0, f1) = self.class_range, self.feature_range
+        return torch.cat([self.box_enc(x[..., 0:8]), self.class_enc(x[..., c0:c1]), self.feat_enc(x[..., f0:f1])], -1)
+
+    def decode(self, h):
+        return torch.cat([self.box_dec(h), self.class_dec(h), self.feat_dec(h)], -1)
+
+    def add(self, name, module):
+        self.add_module(name, module)
+        return module
+
+    def load_card_weights(self, tensors, prefix="denoiser."):
+        """The var store's tensors `denoiser.<path>`, every one used, every parameter
+        set, shapes equal (`load_state_dict(strict=True)`)."""
+        state = {k[len(prefix):]: torch.from_numpy(v) for k, v in tensors.items() if k.startswith(prefix)}
+        others = sorted(k for k in tensors if not k.startswith(prefix))
+        if others:
+            raise SystemExit(f"weights: tensors outside the denoiser {others} (a floor model?)")
+        self.load_state_dict(state, strict=True)
+
+
+class Unet1d(SlotNet):
     def __init__(self, n_classes, slots, cfg):
         super().__init__()
         pd, e, g = cfg["part_dim"], cfg["embed"], cfg["groups"]
         cond = 2 * e
         linear = not cfg["full_attention"]
         chans = [m * cfg["base"] for m in cfg["mults"]]
-        nc = n_classes + 1
-        self.n_classes = n_classes
         self.embed = e
-        # PartCodec
-        self.box_enc = MLP(8, pd, pd)
-        self.class_enc = MLP(nc, pd, pd)
-        self.feat_enc = MLP(FEATURE_DIM, pd, pd)
-        self.box_dec = MLP(chans[0], pd, 8)
-        self.class_dec = MLP(chans[0], pd, nc)
-        self.feat_dec = MLP(chans[0], pd, FEATURE_DIM)
+        self.build_parts(n_classes, pd, chans[0])
         self.slot_emb = nn.Parameter(torch.zeros(slots, e))
         self.time_mlp = MLP(e, 4 * e, e)
         self.inp = nn.Linear(3 * pd, chans[0])
-        # Modules registered under the var store's names (`down0_0`, `down0_attn`,
-        # `mid1`, ...), so the state dict is the weights file less `denoiser.`.
         c_in, skips = chans[0], []
         self.down = []
         for lv, c in enumerate(chans):
@@ -232,27 +268,10 @@ class Unet1d(nn.Module):
             self.up.append((blocks, self.add(f"up{lv}_attn", Attention(c, cfg["heads"], g, linear))))
             c_cur = c
         self.out_norm = Norm(g, chans[0])
-        self.class_range = (8, 9 + n_classes)
-        self.feature_range = (9 + n_classes, 9 + n_classes + FEATURE_DIM)
-
-    def add(self, name, module):
-        self.add_module(name, module)
-        return module
-
-    def load_card_weights(self, tensors, prefix="denoiser."):
-        """The var store's tensors `denoiser.<path>`, every one used, every parameter
-        set, shapes equal (`load_state_dict(strict=True)`)."""
-        state = {k[len(prefix):]: torch.from_numpy(v) for k, v in tensors.items() if k.startswith(prefix)}
-        others = sorted(k for k in tensors if not k.startswith(prefix))
-        if others:
-            raise SystemExit(f"weights: tensors outside the denoiser {others} (a floor model?)")
-        self.load_state_dict(state, strict=True)
 
     def forward(self, x, t):
         b, s, _ = x.shape
-        c0, c1 = self.class_range
-        f0, f1 = self.feature_range
-        h = torch.cat([self.box_enc(x[..., 0:8]), self.class_enc(x[..., c0:c1]), self.feat_enc(x[..., f0:f1])], -1)
+        h = self.encode(x)
         temb = self.time_mlp(timestep_embedding(t, self.embed)).unsqueeze(1).expand(b, s, self.embed)
         semb = self.slot_emb[:s].unsqueeze(0).expand(b, s, self.embed)
         cond = torch.cat([temb, semb], -1)
@@ -270,7 +289,64 @@ class Unet1d(nn.Module):
                 h = blk(h, cond)
             h = attn(h)
         h = F.silu(self.out_norm(h))
-        return torch.cat([self.box_dec(h), self.class_dec(h), self.feat_dec(h)], -1)
+        return self.decode(h)
+
+
+# ---------------------------------------------------------------------------
+# The network (hierrel_model::transformer::SetTransformer, without pair terms)
+# ---------------------------------------------------------------------------
+
+
+def layer_norm(x):
+    """LayerNorm over the last axis, no affine (adaLN supplies it), eps 1e-6."""
+    return F.layer_norm(x, (x.shape[-1],), eps=1e-6)
+
+
+def modulate(x, shift, scale):
+    return x * (scale.unsqueeze(1) + 1.0) + shift.unsqueeze(1)
+
+
+class Layer(nn.Module):
+    def __init__(self, width, cond, heads):
+        super().__init__()
+        self.ada = nn.Linear(cond, 6 * width)
+        self.qkv = nn.Linear(width, 3 * width)
+        self.proj = nn.Linear(width, width)
+        self.fc1 = nn.Linear(width, 4 * width)
+        self.fc2 = nn.Linear(4 * width, width)
+        self.heads = heads
+
+    def forward(self, x, c):
+        m = self.ada(F.silu(c)).chunk(6, -1)
+        h = modulate(layer_norm(x), m[0], m[1])
+        att = slot_attention(self.qkv(h), self.heads, False)
+        x = x + self.proj(att) * m[2].unsqueeze(1)
+        h = modulate(layer_norm(x), m[3], m[4])
+        f = self.fc2(F.gelu(self.fc1(h), approximate="tanh"))
+        return x + f * m[5].unsqueeze(1)
+
+
+class SetTransformer(SlotNet):
+    def __init__(self, n_classes, slots, cfg):
+        super().__init__()
+        w, e, pd = cfg["base"], cfg["embed"], cfg["part_dim"]
+        self.build_parts(n_classes, pd, w)
+        self.inp = nn.Linear(3 * pd, w)
+        self.slot_emb = nn.Parameter(torch.zeros(slots, w))
+        self.time_mlp = MLP(e, 4 * e, e)
+        self.cond = nn.Linear(e, w)
+        self.layers = [self.add(f"layer{k}", Layer(w, w, cfg["heads"])) for k in range(max(1, cfg["blocks"]))]
+        self.out_ada = nn.Linear(w, 2 * w)
+        self.embed = e
+
+    def forward(self, x, t):
+        s = x.shape[1]
+        c = self.cond(self.time_mlp(timestep_embedding(t, self.embed)))
+        h = self.inp(self.encode(x)) + self.slot_emb[:s].unsqueeze(0)
+        for layer in self.layers:
+            h = layer(h, c)
+        m = self.out_ada(F.silu(c)).chunk(2, -1)
+        return self.decode(modulate(layer_norm(h), m[0], m[1]))
 
 
 # ---------------------------------------------------------------------------
@@ -407,27 +483,42 @@ class Reference:
         self.slots, self.dim = c["slots"], c["dim"]
         self.classes = c["classes"]
         self.x0_clip = 1.0 if c["version"] >= 3 else 3.0  # Encoding::of_version
-        self.net = Unet1d(len(self.classes), self.slots, self.cfg)
+        net = Unet1d if self.cfg["kind"] == "unet" else SetTransformer
+        self.net = net(len(self.classes), self.slots, self.cfg)
         self.net.load_card_weights(read_safetensors(os.path.join(model_dir, "model.safetensors")))
         self.net.eval()
         self.parameters = sum(p.numel() for p in self.net.parameters())
         self.ab64 = linear_alphas_cumprod(c["model"].get("diffusion_steps", 1000))
         self.ab32 = torch.tensor(self.ab64, dtype=torch.float64).float()
         self.bounds = c["bounds"]
+        # `with_fixed_features`: a model that leaves the feature out of the diffusion
+        # samples with the feature part of every slot known and zero (inpainting).
+        self.fixed_features = not c["model"].get("diffuse_features", True)
+        self.known_mask = torch.zeros(1, self.slots, self.dim)
+        self.known_mask[..., 9 + len(self.classes):] = 1.0
+        self.known_values = torch.zeros(1, self.slots, self.dim)
+
+    def noise_calls(self, steps):
+        """Draws per room: the start, one per step, and one more per step with known values."""
+        return 1 + len(ddim_timesteps(len(self.ab64), steps)) * (2 if self.fixed_features else 1)
 
     def alpha_bar(self, t):
         return 1.0 if t < 0 else self.ab64[min(t, len(self.ab64) - 1)]
 
     def sample(self, b, steps, eta, noise):
-        """`sample_guided` without known values or guidance, DDIM `step`."""
+        """`sample_guided` without guidance (known values only for fixed features), DDIM `step`."""
         with torch.inference_mode():
             ts = ddim_timesteps(len(self.ab64), steps)
+            kv, km = self.known_values, self.known_mask
             x = noise()
             for k, t in enumerate(ts):
                 t_prev = ts[k + 1] if k + 1 < len(ts) else -1
                 tt = torch.full((b,), t, dtype=torch.int64)
-                out = self.net(x, tt)
                 ab_t = self.ab32.index_select(0, tt).view(-1, 1, 1)
+                if self.fixed_features:
+                    noised = kv * ab_t.sqrt() + noise() * (1.0 - ab_t).sqrt()
+                    x = x * (1.0 - km) + noised * km
+                out = self.net(x, tt)
                 x0 = ((x - out * (1.0 - ab_t).sqrt()) / ab_t.sqrt()).clamp(-self.x0_clip, self.x0_clip)
                 eps = out
                 z = noise()
@@ -437,6 +528,8 @@ class Reference:
                 x = x0 * math.sqrt(ab_prev) + eps * d
                 if sigma > 0.0 and t_prev >= 0:
                     x = x + z * sigma
+            if self.fixed_features:
+                x = x * (1.0 - km) + kv * km
             return x
 
     def decode(self, x):
@@ -470,7 +563,7 @@ class Reference:
         rooms, start = [], 0
         while start < count:
             b = min(batch, count - start)
-            n_calls = len(ddim_timesteps(len(self.ab64), steps)) + 1
+            n_calls = self.noise_calls(steps)
             src = (EngineNoise(seed, start, b, self.slots, self.dim, n_calls) if noise == "engine"
                    else TorchNoise(seed * 1000003 + start, (b, self.slots, self.dim)))
             rooms += self.decode(self.sample(b, steps, eta, src))
@@ -522,8 +615,9 @@ class Engine:
 # ---------------------------------------------------------------------------
 
 
-def compare_rooms(eng_rooms, ref_rooms):
-    """Same objects in the same slots: counts, classes, and the largest differences."""
+def compare_rooms(eng_rooms, ref_rooms, features=True):
+    """Same objects in the same slots: counts, classes, and the largest differences
+    (features only where they are sampled: else the engine retrieves them by class)."""
     same_count = same_classes = 0
     dpos = dsize = dyaw = dfeat = 0.0
     for e, r in zip(eng_rooms, ref_rooms):
@@ -539,9 +633,11 @@ def compare_rooms(eng_rooms, ref_rooms):
             dsize = max(dsize, max(abs(u - v) for u, v in zip(a["size"], b["size"])))
             dy = abs((a["yaw"] - b["yaw"] + math.pi) % (2 * math.pi) - math.pi)
             dyaw = max(dyaw, dy)
-            dfeat = max(dfeat, max(abs(u - v) for u, v in zip(a["feature"], b["feature"])))
+            if features:
+                dfeat = max(dfeat, max(abs(u - v) for u, v in zip(a["feature"], b["feature"])))
     return {"rooms": len(ref_rooms), "same_object_count": same_count, "same_classes": same_classes,
-            "max_abs_position_m": dpos, "max_abs_size_m": dsize, "max_abs_yaw_rad": dyaw, "max_abs_feature": dfeat}
+            "max_abs_position_m": dpos, "max_abs_size_m": dsize, "max_abs_yaw_rad": dyaw,
+            "max_abs_feature": dfeat if features else None}
 
 
 def histogram(rooms, classes, key):
@@ -598,6 +694,7 @@ def main():
     ref = Reference(model)
     eng = Engine(args.bin, args.threads)
     res = {"bench": "sampling_ref", "model": ref.card["name"], "card_version": ref.card["version"],
+           "card_step": ref.card.get("step"), "diffuse_features": not ref.fixed_features,
            "denoiser": ref.cfg, "parameters": ref.parameters, "sampler": f"DDIM-{args.steps}", "eta": args.eta,
            "threads": args.threads, "torch": torch.__version__, "python": platform.python_version(),
            "cpu": cpu_name(), "nproc": os.cpu_count(), "reference_noise_timed": args.noise}
@@ -608,7 +705,7 @@ def main():
         for steps in (1, args.steps):
             er, _, _ = eng.generate(model, args.check, seed=11, steps=steps, eta=args.eta)
             rr = ref.generate(args.check, seed=11, steps=steps, eta=args.eta, noise="engine")
-            checks[f"ddim{steps}"] = compare_rooms(er, rr)
+            checks[f"ddim{steps}"] = compare_rooms(er, rr, features=not ref.fixed_features)
         res["same_noise_check"] = checks
     if args.dist:
         er, _, _ = eng.generate(model, args.dist, seed=123, steps=args.steps, eta=args.eta)
@@ -617,7 +714,7 @@ def main():
 
     # 2. Timing, interleaved. Two warm-up rounds each (model load, allocator, caches).
     def ref_once(b, seed):
-        n_calls = len(ddim_timesteps(len(ref.ab64), args.steps)) + 1
+        n_calls = ref.noise_calls(args.steps)
         src = (EngineNoise(seed, 0, b, ref.slots, ref.dim, n_calls) if args.noise == "engine"
                else TorchNoise(seed, (b, ref.slots, ref.dim)))
         t0 = time.perf_counter()
@@ -627,8 +724,12 @@ def main():
     def run(b, reps):
         e_s, e_wall, r_s = [], [], []
         for i in range(reps + 2):
+            # Alternate which side goes first, so neither always follows the other.
+            if i % 2:
+                r = ref_once(b, 1000 + i)
             _, s, w = eng.generate(model, b, seed=1000 + i, steps=args.steps, eta=args.eta, batch=b)
-            r = ref_once(b, 1000 + i)
+            if not i % 2:
+                r = ref_once(b, 1000 + i)
             if i >= 2:
                 e_s.append(s)
                 e_wall.append(w)
@@ -636,7 +737,9 @@ def main():
         em, rm = statistics.median(e_s), statistics.median(r_s)
         n = len(ddim_timesteps(len(ref.ab64), args.steps))
         return {"batch": b, "reps": reps, "engine_median_s": em, "reference_median_s": rm,
-                "reference_over_engine": rm / em, "engine_ms_per_step": 1000 * em / n,
+                "reference_over_engine": rm / em,
+                "paired_ratio_median": statistics.median(r / e for r, e in zip(r_s, e_s)),
+                "engine_ms_per_step": 1000 * em / n,
                 "reference_ms_per_step": 1000 * rm / n, "engine_roundtrip_median_s": statistics.median(e_wall),
                 "engine_runs_s": [round(v, 4) for v in e_s], "reference_runs_s": [round(v, 4) for v in r_s]}
 
