@@ -113,3 +113,217 @@ def test_geometric_only_and_errors(hierrel, bedrooms, tmp_path):
     r = hierrel("eval", "--generated", bedrooms, "--reference", bedrooms, "--out", out, "--weights",
                 tmp_path / "w.npz", check=False)
     assert r.returncode == 1 and "w.npz" in r.stderr
+
+
+# --- The FID Inception through scripts/export_inception.py and the TorchScript backbone,
+# against the reference implementations' own code paths on the same PNGs: pytorch-fid
+# (its network, `get_activations`, `calculate_frechet_distance`) and clean-fid ("clean"
+# mode, what DiffuScene's and PhyScene's tables use). The network is pytorch-fid's at
+# seeded random init (the weights file is the one piece a user brings); the weights go
+# through a .pth file and `--weights`, as a user's would.
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def export_inception(*args):
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}  # 2 contended threads run Inception ~8× slower than 1
+    p = subprocess.run([sys.executable, ROOT / "scripts" / "export_inception.py", *map(str, args)],
+                       capture_output=True, text=True, env=env)
+    assert p.returncode == 0, p.stderr
+    return p
+
+
+@pytest.fixture(scope="module")
+def inception(tmp_path_factory):
+    """(the weights file, the TorchScript exported from it the user's way, pytorch-fid's
+    own InceptionV3 with those weights loaded by its own `fid_inception_v3`)."""
+    import pytorch_fid.inception as fid_inception
+
+    d = tmp_path_factory.mktemp("inception")
+    w, ts = d / "pt_inception-random.pth", d / "inception.pt"
+    export_inception("--random-init", "--seed", "0", "--save-weights", w)
+    p = export_inception("--weights", w, "--out", ts)
+    assert "not the published" in p.stderr  # random weights are flagged as such
+    state = torch.load(w, map_location="cpu", weights_only=True)
+    loader = fid_inception.load_state_dict_from_url
+    fid_inception.load_state_dict_from_url = lambda url, *a, **kw: state  # never download
+    try:
+        net = fid_inception.InceptionV3([fid_inception.InceptionV3.BLOCK_INDEX_BY_DIM[2048]], resize_input=True,
+                                        normalize_input=True, use_fid_inception=True).eval()
+    finally:
+        fid_inception.load_state_dict_from_url = loader
+    return w, ts, net
+
+
+def one_thread(f, *args, **kw):
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        return f(*args, **kw)
+    finally:
+        torch.set_num_threads(threads)
+
+
+def pytorch_fid_features(net, files):
+    """pytorch-fid's `get_activations`: PIL RGB → ToTensor → the model (resize to 299
+    bilinear and 2x − 1 inside) → pool3, float64 [N, 2048]."""
+    from pytorch_fid.fid_score import get_activations
+
+    return one_thread(get_activations, [str(f) for f in files], net, batch_size=4, dims=2048, device="cpu",
+                      num_workers=0)
+
+
+@pytest.fixture(scope="module")
+def fid_rooms(hierrel, tmp_path_factory):
+    """A small generated and reference set and their FID-protocol renders (256²)."""
+    d = tmp_path_factory.mktemp("fid_rooms")
+    for name, count, seed in (("gen", 6, 99), ("ref", 8, 11)):
+        hierrel("data", "synth", "--room", "bedroom", "--count", count, "--seed", seed, "--out", d / name)
+        hierrel("render", "topdown", d / name, "--style", "fid", "--out", d / f"{name}_png")
+    return d
+
+
+def png_files(fid_rooms, name):
+    """The renders of one set in its scene order (the order `hierrel eval` embeds them)."""
+    return [fid_rooms / f"{name}_png" / f"{s['id']}.png" for s in load_set(fid_rooms / name)["scenes"]]
+
+
+def frechet_on_span(fd, g, ref):
+    """A reference implementation's Fréchet distance `fd(mu1, sigma1, mu2, sigma2)` of two
+    feature sets, in the coordinates of an orthonormal basis of their span about the
+    reference mean: the centred features of both sets and the mean difference span at
+    most n_g + n_r − 1 of the 2048 dimensions, and FID is invariant under translation and
+    orthonormal change of basis, so this is exactly the 2048-d FID, with scipy's sqrtm on
+    13² here instead of a minute on 2048² (checked once: the two agree to 2e-6 of the FID)."""
+    mu = ref.mean(0)
+    q, s, _ = np.linalg.svd(np.concatenate([g - g.mean(0), ref - mu, (g.mean(0) - mu)[None]]).T,
+                            full_matrices=False)
+    q = q[:, s > 1e-9 * s[0]]
+    pg, pr = (g - mu) @ q, (ref - mu) @ q
+    return float(fd(pg.mean(0), np.cov(pg, rowvar=False), pr.mean(0), np.cov(pr, rowvar=False)))
+
+
+def eval_with(hierrel, fid_rooms, backbone, out):
+    r = hierrel("eval", "--generated", fid_rooms / "gen", "--reference", fid_rooms / "ref", "--reference-split", "all",
+                "--backbone", backbone, "--kid-subsets", "1", "--sca-runs", "1", "--threads", "1", "--no-cache",
+                "--out", out)
+    m = json.loads((out / "metrics.json").read_text())
+    assert "| FID" in r.stdout and (m["n_generated"], m["n_reference"]) == (6, 8)
+    return m
+
+
+def test_inception_torchscript_matches_pytorch_fid(hierrel, inception, fid_rooms, tmp_path):
+    _, ts, net = inception
+    out = tmp_path / "f.npy"
+    hierrel("features", fid_rooms / "gen_png", "--backbone", f"torchscript:{ts}", "--out", out)
+    ours = np.load(out)
+    files = sorted((fid_rooms / "gen_png").glob("*.png"))
+    ref = pytorch_fid_features(net, files)
+    assert ours.shape == ref.shape == (6, 2048)
+    # The random init keeps pool3 O(1) and different per room (else agreement means nothing).
+    scale = np.abs(ref).max()
+    assert scale > 1.0 and ref.std(0).mean() > 1e-3 * scale, (scale, ref.std(0).mean())
+    # Float32 through ~100 layers, summed in another order (libtorch's JIT vs eager,
+    # other batches and threads): measured ~1e-6 of the largest feature; 1e-5 allows
+    # for that and is still ~100× under what a different resize gives (below).
+    tol = 1e-5 * scale
+    err = np.abs(ours - ref).max()
+    assert err < tol, (err, tol)
+    # The check sees the input protocol: resizing to 299 with align_corners=True misses by
+    # far more (~100× the tolerance); pytorch-fid's own resize of a 299² input is the identity.
+    x = torch.stack([torch.tensor(np.asarray(Image.open(f).convert("RGB"))) for f in files]).permute(0, 3, 1, 2)
+    x = F.interpolate(x.float() / 255, size=(299, 299), mode="bilinear", align_corners=True)
+    with torch.no_grad():
+        other = one_thread(net, x)[0].flatten(1).numpy()
+    assert np.abs(other - ref).max() > 20 * tol
+
+
+def test_inception_eval_fid_matches_pytorch_fid(hierrel, inception, fid_rooms, tmp_path):
+    from pytorch_fid.fid_score import calculate_frechet_distance
+
+    _, ts, net = inception
+    m = eval_with(hierrel, fid_rooms, f"torchscript:{ts}", tmp_path / "eval")
+    assert m["backbone"] == f"TorchScript {ts} (299²)"
+    g = pytorch_fid_features(net, png_files(fid_rooms, "gen"))
+    ref = pytorch_fid_features(net, png_files(fid_rooms, "ref"))
+    fid = frechet_on_span(calculate_frechet_distance, g, ref)
+    # The features agree to ~1e-6 (above); FID, quadratic in them, to a few 1e-6 relative.
+    assert abs(m["fid"] - fid) < 1e-4 * max(1.0, fid), (m["fid"], fid)
+
+
+def test_inception_cleanfid_protocol(hierrel, inception, fid_rooms, tmp_path):
+    """clean-fid's protocol (DiffuScene's and PhyScene's tables) against clean-fid's own
+    code: its `ResizeDataset` (PIL RGB, float PIL bicubic per channel to 299², clipped),
+    its `InceptionV3W` wrapper ((x − 128)/128 into the network file's `layers`) loading a
+    stand-in for the inception-2015-12-05.pt it downloads, `get_files_features` and
+    `frechet_distance`, on the same PNGs and the same network as `hierrel eval`."""
+    import copy
+
+    from cleanfid.fid import frechet_distance, get_files_features
+    from cleanfid.inception_torchscript import InceptionV3W
+
+    _, _, net = inception
+    # The stand-in: a TorchScript file whose `layers` is the random pytorch-fid network
+    # without its own resize and scaling, [N, 3, 299, 299] in [-1, 1] → [N, 2048, 1, 1],
+    # as the NVlabs file's `layers`.
+    trunk_net = copy.deepcopy(net)
+    trunk_net.resize_input = trunk_net.normalize_input = False
+
+    class Trunk(torch.nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.net = trunk_net
+
+        def forward(self, x):
+            return self.net(x)[0]
+
+    class Base(torch.nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.layers = Trunk()
+
+        def forward(self, x):
+            return self.layers(x)
+
+    (tmp_path / "cf").mkdir()
+    with torch.no_grad():
+        one_thread(lambda: torch.jit.trace(Base().eval(), torch.rand(1, 3, 299, 299), check_trace=False)
+                   .save(str(tmp_path / "cf" / "inception-2015-12-05.pt")))
+    ts = tmp_path / "inception-cleanfid.pt"
+    export_inception("--cleanfid-model", tmp_path / "cf" / "inception-2015-12-05.pt", "--out", ts)
+    model = InceptionV3W(str(tmp_path / "cf"), download=False, resize_inside=False).eval()
+
+    def cleanfid_features(files):
+        return one_thread(get_files_features, [str(f) for f in files], model=model, num_workers=0, batch_size=4,
+                          device=torch.device("cpu"), mode="clean", verbose=False).astype(np.float64)
+
+    # Features: `hierrel features` against clean-fid's on the same renders.
+    out = tmp_path / "f.npy"
+    hierrel("features", fid_rooms / "gen_png", "--backbone", f"torchscript:{ts}@256", "--out", out)
+    ours = np.load(out)
+    g = cleanfid_features(png_files(fid_rooms, "gen"))
+    files = sorted((fid_rooms / "gen_png").glob("*.png"))
+    assert [f.name for f in files] == [f.name for f in png_files(fid_rooms, "gen")]
+    assert ours.shape == g.shape == (6, 2048)
+    # torch's antialiased bicubic (float32 sums) matches PIL's float bicubic (double) to
+    # ~3e-3 of 255 per pixel; measured ~1e-6 of the largest feature after the network, as
+    # for pytorch-fid's protocol, so the same 1e-5.
+    scale = np.abs(g).max()
+    tol = 1e-5 * scale
+    err = np.abs(ours - g).max()
+    assert err < tol, (err, tol)
+    # The protocol matters: pytorch-fid's (bilinear, 2x − 1) features of the same network
+    # differ from clean-fid's by far more than the tolerance (~500×).
+    assert np.abs(pytorch_fid_features(net, files) - g).max() > 20 * tol
+    # Any other input size is refused, not resized twice.
+    r = hierrel("features", fid_rooms / "gen_png", "--backbone", f"torchscript:{ts}", "--out", out, check=False)
+    assert r.returncode != 0 and "@256" in r.stderr, r.stderr
+    # FID: `hierrel eval` against clean-fid's frechet_distance on clean-fid's features.
+    m = eval_with(hierrel, fid_rooms, f"torchscript:{ts}@256", tmp_path / "eval")
+    assert m["backbone"] == f"TorchScript {ts} (256²)"
+    fid = frechet_on_span(frechet_distance, g, cleanfid_features(png_files(fid_rooms, "ref")))
+    assert abs(m["fid"] - fid) < 1e-4 * max(1.0, fid), (m["fid"], fid)
