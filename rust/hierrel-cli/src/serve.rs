@@ -36,6 +36,8 @@ pub struct ServeArgs {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct Message {
+    /// Read by [`parse_message`] before the rest (an answer carries it even when the
+    /// message is malformed); declared so `deny_unknown_fields` accepts it.
     #[serde(default)]
     #[allow(dead_code)]
     id: Value,
@@ -130,7 +132,7 @@ impl Engine {
             "shutdown" => Ok(json!({})),
             "generate" => {
                 let Some(req) = m.request else { bail!("request: expected the generation request of op 'generate'") };
-                let r = GenerateRequest::from_json(Path::new("request"), &req.to_string())?;
+                let r = GenerateRequest::from_value(Path::new("request"), req)?;
                 let origin = RequestOrigin { prefix: "request: ".into(), flags: false };
                 let mut progress = |done: usize, total: usize| {
                     answer(&json!({"id": id, "type": "progress", "done": done, "total": total}));
@@ -153,8 +155,8 @@ impl Engine {
                 let Some(rooms) = m.rooms else { bail!("rooms: expected the scene documents of op 'export'") };
                 let Some(out) = m.out else { bail!("out: expected the folder op 'export' writes into") };
                 let mut scenes = Vec::with_capacity(rooms.len());
-                for (i, v) in rooms.iter().enumerate() {
-                    scenes.push(sio::scene_from_json(Path::new(&format!("rooms[{i}]")), &v.to_string())?);
+                for (i, v) in rooms.into_iter().enumerate() {
+                    scenes.push(sio::scene_from_value(Path::new(&format!("rooms[{i}]")), v)?);
                 }
                 let stems = sio::file_stems(scenes.iter().map(|s| s.id.as_str())).map_err(|e| anyhow!("rooms: {e}"))?;
                 let retrieval = match m.retrieval.as_deref() {

@@ -22,6 +22,16 @@ pub(crate) fn parse_json<T: serde::de::DeserializeOwned>(path: &Path, text: &str
         .map_err(|e| ConfigError::file(path, format!("field '{}': {}", e.path(), e.inner())))
 }
 
+/// An already parsed JSON value as a `T` (a request inside a `hierrel serve` message);
+/// errors as [`parse_json`]'s.
+pub(crate) fn from_json_value<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    v: serde_json::Value,
+) -> Result<T, ConfigError> {
+    serde_path_to_error::deserialize(v)
+        .map_err(|e| ConfigError::file(path, format!("field '{}': {}", e.path(), e.inner())))
+}
+
 impl ConfigError {
     pub fn file(path: &Path, message: impl Into<String>) -> Self {
         ConfigError::File { path: path.to_path_buf(), message: message.into() }

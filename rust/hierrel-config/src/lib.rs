@@ -24,4 +24,4 @@ pub mod safetensors;
 pub mod train;
 
 pub use error::ConfigError;
-use error::{parse_json, read_text};
+use error::{from_json_value, parse_json, read_text};

@@ -212,7 +212,18 @@ impl Default for GenerateRequest {
 impl GenerateRequest {
     /// Parses and checks request JSON; errors name the file and the field.
     pub fn from_json(path: &Path, text: &str) -> Result<Self, ConfigError> {
-        let req: GenerateRequest = crate::parse_json(path, text)?;
+        crate::parse_json::<GenerateRequest>(path, text)?.checked(path)
+    }
+
+    /// [`Self::from_json`] for a request already parsed as JSON (a `hierrel serve`
+    /// message); `path` names it in errors.
+    pub fn from_value(path: &Path, v: serde_json::Value) -> Result<Self, ConfigError> {
+        crate::from_json_value::<GenerateRequest>(path, v)?.checked(path)
+    }
+
+    /// The request if its format, version and numbers are valid.
+    fn checked(self, path: &Path) -> Result<Self, ConfigError> {
+        let req = self;
         if req.format != REQUEST_FORMAT || req.version != REQUEST_VERSION {
             return Err(ConfigError::file(
                 path,

@@ -262,7 +262,8 @@ pub fn scene_from_json(path: &Path, text: &str) -> Result<Scene, IoError> {
     scene_from_value(path, parse_value(path, text)?)
 }
 
-fn scene_from_value(path: &Path, mut v: Value) -> Result<Scene, IoError> {
+/// [`scene_from_json`] for a scene already parsed as JSON (a `hierrel serve` message).
+pub fn scene_from_value(path: &Path, mut v: Value) -> Result<Scene, IoError> {
     check_envelope(path, &mut v, SCENE_FORMAT)?;
     let scene: Scene = from_value(path, v)?;
     scene.validate().map_err(|source| IoError::Invalid { path: path.into(), source })?;
