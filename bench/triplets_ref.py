@@ -90,6 +90,15 @@ def point_links(pts, tris):
     return out
 
 
+def even_odd(p, poly):
+    """Even-odd point in polygon (the inner ring may wind round on itself)."""
+    inside = False
+    for (ax, ay), (bx, by) in zip(poly, np.roll(poly, 1, axis=0)):
+        if (ay > p[1]) != (by > p[1]) and p[0] < ax + (p[1] - ay) * (bx - ax) / (by - ay):
+            inside = not inside
+    return inside
+
+
 def c2c(objs, cs, boxes):
     for i, j in ((0, 1), (0, 2), (1, 2)):
         if boxes[objs[i]].intersection(boxes[objs[j]]).area > 1e-9:
@@ -102,28 +111,31 @@ def c2c(objs, cs, boxes):
     segs = [[4 * s + k, 4 * s + (k + 1) % 4] for s in range(3) for k in range(4)]
     segs += [[hull[i], hull[(i + 1) % len(hull)]] for i in range(len(hull))]
     if len(inner) >= 2:
-        # As in hierrel: an inner-ring edge that would cross or run along a box edge
-        # is left out (Triangle loops forever on overlapping collinear segments).
-        for i in range(len(inner)):
-            a, b = inner[i], inner[(i + 1) % len(inner)]
+        # Every inner-ring edge, as the paper defines the ring; Triangle splits crossing
+        # segments at inserted vertices. Only an edge that runs along a box edge is left
+        # out (Triangle loops forever on overlapping collinear segments; the box edge is
+        # a segment already).
+        ring = [[inner[i], inner[(i + 1) % len(inner)]] for i in range(len(inner) if len(inner) > 2 else 1)]
+        for a, b in ring:
             seg = shapely.LineString([v[a], v[b]])
-            if not any(seg.crosses(boxes[o].exterior) or seg.overlaps(boxes[o].exterior) for o in objs):
+            if not any(seg.overlaps(boxes[o].exterior) for o in objs):
                 segs.append([a, b])
     try:
         t = triangle.triangulate({"vertices": v, "segments": np.array(segs)}, "p")
     except Exception:
         return []
-    ring = shapely.Polygon(v[inner]) if len(inner) >= 3 else None
+    ring = v[inner] if len(inner) >= 3 else None
+    pts = t.get("vertices", v)
     out = []
     for tri in t.get("triangles", []):
-        tri = [i for i in tri if i < 12]
-        if len(tri) != 3 or len({i // 4 for i in tri}) < 2:
+        # Vertices from 12 on are Triangle's crossing points.
+        if len({i // 4 for i in tri if i < 12}) < 2 and all(i < 12 for i in tri):
             continue
-        p = v[tri]
+        p = pts[tri]
         if tri_area(p) < MIN_AREA:
             continue
-        c = shapely.Point(p.mean(0))
-        if any(boxes[o].contains(c) for o in objs) or (ring is not None and ring.is_valid and ring.contains(c)):
+        c = p.mean(0)
+        if any(boxes[o].contains(shapely.Point(c)) for o in objs) or (ring is not None and even_odd(c, ring)):
             continue
         out.append(tri)
     return out

@@ -80,6 +80,9 @@ pub struct TripletBatch {
     region_room: Tensor,
     region_mask: Tensor,
     region_pad: Tensor,
+    /// Crossing vertices: corner indices (a from, a to, b from, b to) into the
+    /// bank's corner part.
+    cross: Tensor,
     /// Virtual apexes: (room, a, b, left).
     virt: Tensor,
     /// Per kind: vertex bank indices `[T, 3]`.
@@ -124,7 +127,19 @@ impl TripletBatch {
             }
         }
         let n_regions = region_room.len() as i64;
-        let virt_base = region_base + n_regions * 4;
+        let corner_of = |i: i64, (o, c): (u16, u8)| (i * s + o as i64) * 4 + (c % 4) as i64;
+        let crossing_ok =
+            |a: &[(u16, u8); 2], b: &[(u16, u8); 2]| a.iter().chain(b.iter()).all(|&(o, _)| (o as i64) < s);
+        let n_cross = rooms
+            .iter()
+            .flat_map(|r| r.triplets.iter().flat_map(|t| t.v.iter()))
+            .filter(|v| matches!(v, Vertex::Crossing { a, b } if crossing_ok(a, b)))
+            .count() as i64;
+        let cross_base = region_base + n_regions * 4;
+        let virt_base = cross_base + n_cross;
+        // Crossings: the four corner indices (into the corner part of the bank) of
+        // the ring segment and the edge it crosses.
+        let mut cross: Vec<i64> = Vec::new();
         let mut virt: Vec<i64> = Vec::new();
         let mut lists: [Vec<i64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
         let mut rooms_of: [Vec<i64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
@@ -146,6 +161,10 @@ impl TripletBatch {
                         Vertex::Virtual { a, b: bb, left } if (a as i64) < s && (bb as i64) < s => {
                             virt.extend([i64i, a as i64, bb as i64, left as i64]);
                             virt_base + (virt.len() as i64 / 4 - 1)
+                        }
+                        Vertex::Crossing { a, b: bb } if crossing_ok(&a, &bb) => {
+                            cross.extend(a.iter().chain(bb.iter()).map(|&oc| corner_of(i64i, oc)));
+                            cross_base + (cross.len() as i64 / 4 - 1)
                         }
                         _ => {
                             ok = false;
@@ -170,6 +189,7 @@ impl TripletBatch {
             region_room: Tensor::from_slice(&region_room).to_kind(Kind::Int64).to_device(device),
             region_mask: Tensor::from_slice(&region_mask).view([n_regions, s]).to_kind(Kind::Bool).to_device(device),
             region_pad: Tensor::from_slice(&region_pad).view([n_regions, 2]).to_device(device),
+            cross: tens(&cross, 4),
             virt: tens(&virt, 4),
             o2r: tens(&lists[0], 3),
             o2o: tens(&lists[1], 3),
@@ -205,6 +225,11 @@ impl TripletBatch {
             ); // [R, 4, 2]
             parts.push(rc.reshape([-1, 2]));
         }
+        if self.cross.size()[0] > 0 {
+            let flat = corners.reshape([-1, 2]);
+            let at = |k: i64| flat.index_select(0, &self.cross.select(1, k));
+            parts.push(crossing_points(&at(0), &at(1), &at(2), &at(3)));
+        }
         if self.virt.size()[0] > 0 {
             let flat = centroids.reshape([-1, 2]);
             let room = self.virt.select(1, 0);
@@ -227,6 +252,19 @@ impl TripletBatch {
         };
         bank.index_select(0, &idx.reshape([-1])).view([-1, 3, 2])
     }
+}
+
+/// [`hierrel_relations::triplet::crossing_point`] on tensors `[N, 2]`: where the line
+/// `a`→`b` meets the line `c`→`d`, held to the segment `a`–`b`, the denominator
+/// kept at least [`hierrel_relations::triplet::CROSSING_MIN_DENOM`] in size.
+pub fn crossing_points(a: &Tensor, b: &Tensor, c: &Tensor, d: &Tensor) -> Tensor {
+    use hierrel_relations::triplet::CROSSING_MIN_DENOM;
+    let perp = |u: &Tensor, v: &Tensor| u.select(-1, 0) * v.select(-1, 1) - u.select(-1, 1) * v.select(-1, 0);
+    let (r, sv) = (b - a, d - c);
+    let den = perp(&r, &sv);
+    let den = den.clamp_min(CROSSING_MIN_DENOM).where_self(&den.ge(0.0), &den.clamp_max(-CROSSING_MIN_DENOM));
+    let t = (perp(&(c - a), &sv) / den).clamp(0.0, 1.0);
+    a + r * t.unsqueeze(-1)
 }
 
 /// `pred` rotated about its centroid so that the edge longest in `gt` points the
@@ -405,6 +443,45 @@ mod tests {
             assert!(err < 2e-4, "{kind:?}: max error {err} m");
         }
         assert!(regions_seen > 0, "the rooms must have O2R triplets on region corners");
+        let crossings = rts.iter().map(|r| r.counters.c2c_crossings).sum::<usize>();
+        assert!(crossings > 0, "the rooms must have C2C crossing vertices");
+    }
+
+    /// The tensor crossing is the extraction's, and its gradient the finite difference.
+    #[test]
+    fn crossing_points_match_and_have_gradients() {
+        use hierrel_relations::triplet::crossing_point;
+        let pts = [[0.0, 0.0], [2.0, 1.0], [1.5, -0.5], [0.2, 1.3]];
+        let dv = |p: [f64; 2]| glam::DVec2::new(p[0], p[1]);
+        let expect = crossing_point(dv(pts[0]), dv(pts[1]), dv(pts[2]), dv(pts[3]));
+        let flat: Vec<f64> = pts.iter().flatten().copied().collect();
+        let f = |v: &Tensor| {
+            let at = |k: i64| v.narrow(0, 2 * k, 2).view([1, 2]);
+            crossing_points(&at(0), &at(1), &at(2), &at(3))
+        };
+        let x = Tensor::from_slice(&flat).set_requires_grad(true);
+        let got = f(&x);
+        assert!(
+            (got.double_value(&[0, 0]) - expect.x).abs() < 1e-12
+                && (got.double_value(&[0, 1]) - expect.y).abs() < 1e-12
+        );
+        (got.select(-1, 0) + got.select(-1, 1) * 2.0).sum(Kind::Double).backward();
+        let grad: Vec<f64> = Vec::<f64>::try_from(x.grad()).expect("grad");
+        for k in 0..8 {
+            let h = 1e-6;
+            let (mut a, mut b) = (flat.clone(), flat.clone());
+            a[k] += h;
+            b[k] -= h;
+            let val = |v: &[f64]| {
+                let p = f(&Tensor::from_slice(v));
+                p.double_value(&[0, 0]) + 2.0 * p.double_value(&[0, 1])
+            };
+            let fd = (val(&a) - val(&b)) / (2.0 * h);
+            assert!((fd - grad[k]).abs() < 1e-6, "{k}: {} vs {fd}", grad[k]);
+        }
+        // Parallel segments stay finite, on the first segment.
+        let par = crossing_point(dv([0.0, 0.0]), dv([1.0, 0.0]), dv([0.0, 1.0]), dv([1.0, 1.0]));
+        assert!(par.is_finite() && par.y == 0.0 && (0.0..=1.0).contains(&par.x));
     }
 
     #[test]

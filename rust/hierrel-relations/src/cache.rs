@@ -10,7 +10,8 @@ use std::path::{Path, PathBuf};
 pub const TRIPLETS_FILE: &str = "triplets.json";
 pub const TRIPLETS_FORMAT: &str = "hierrel.triplets";
 /// Bumped whenever the extraction's output changes for the same input.
-pub const TRIPLETS_VERSION: u32 = 1;
+/// 2: C2C keeps every inner-ring edge, split at crossing vertices.
+pub const TRIPLETS_VERSION: u32 = 2;
 
 /// The cached triplets of a data set.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

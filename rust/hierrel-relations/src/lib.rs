@@ -7,10 +7,11 @@
 //! 2. O2R: each region's dominant object joined to its rectangle's corners ([`o2r`]);
 //! 3. O2O: triangles of object centroids per region, by 2-NN, Delaunay, weighted
 //!    Delaunay, or weighted Delaunay with point links (default) ([`o2o`]);
-//! 4. C2C: constrained-Delaunay tessellation between three boxes ([`c2c`]).
+//! 4. C2C: constrained-Delaunay tessellation between three boxes, split where the
+//!    inner ring crosses a box ([`c2c`]).
 //!
 //! Triplets hold [`triplet::Vertex`] references (centroid, box corner, region corner,
-//! virtual node), so a loss can rebuild every triangle from a denoised layout with
+//! virtual node, segment crossing), so a loss can rebuild every triangle from a denoised layout with
 //! [`triplet::Layout::triangle`]. [`cache`] stores them next to a data set;
 //! [`draw`] pictures them; [`stats`] summarises them.
 
@@ -105,6 +106,11 @@ pub struct Counters {
     pub o2o: o2o::O2oCounters,
     pub c2c_triples: usize,
     pub c2c_overlapping_triples: usize,
+    /// C2C crossing vertices: inner-ring edges split where they cross a box edge
+    /// (or another inner-ring edge).
+    pub c2c_crossings: usize,
+    /// C2C constraints the triangulation refused (numerically degenerate triples).
+    pub c2c_refused_constraints: usize,
 }
 
 /// All triplets of one room.
@@ -199,7 +205,11 @@ pub fn extract(scene: &Scene, cfg: &TripletConfig) -> RoomTriplets {
             for k in triples {
                 counters.c2c_triples += 1;
                 match c2c::triple_c2c(k, &boxes, &layout, ri) {
-                    Some(c2c) => triplets.extend(c2c),
+                    Some(c2c) => {
+                        counters.c2c_crossings += c2c.crossings;
+                        counters.c2c_refused_constraints += c2c.refused_constraints;
+                        triplets.extend(c2c.triplets);
+                    }
                     None => counters.c2c_overlapping_triples += 1,
                 }
             }

@@ -44,5 +44,7 @@ pub fn report(rooms: &[RoomTriplets]) -> String {
     case("O2R triangles dropped (angle > limit or degenerate)", &|r| r.counters.o2r_dropped);
     case("O2O triangles dropped as degenerate", &|r| r.counters.o2o.degenerate_dropped);
     case("C2C triples skipped (overlapping boxes)", &|r| r.counters.c2c_overlapping_triples);
+    case("C2C crossing vertices (inner ring split at a box edge)", &|r| r.counters.c2c_crossings);
+    case("C2C constraints refused (degenerate triples)", &|r| r.counters.c2c_refused_constraints);
     out
 }

@@ -45,7 +45,11 @@ fn check(scene: &Scene, rt: &RoomTriplets, cfg: &TripletConfig) {
             Kind::C2C => {
                 let owners: BTreeSet<u16> =
                     t.v.iter()
-                        .map(|v| if let Vertex::Corner(o, _) = v { *o } else { panic!("C2C vertex {v:?}") })
+                        .flat_map(|v| match v {
+                            Vertex::Corner(o, _) => vec![*o],
+                            Vertex::Crossing { a, b } => vec![a[0].0, a[1].0, b[0].0, b[1].0],
+                            _ => panic!("C2C vertex {v:?}"),
+                        })
                         .collect();
                 assert!(owners.len() >= 2);
                 let c = (tri[0] + tri[1] + tri[2]) / 3.0;
@@ -271,4 +275,109 @@ fn hierrel_data_free_table() -> Vec<Scene> {
             s
         })
         .collect()
+}
+
+/// A small deterministic generator for the C2C coverage test (SplitMix64).
+struct Mix(u64);
+impl Mix {
+    fn unit(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.unit()
+    }
+}
+
+fn in_triangle(p: DVec2, t: &[DVec2; 3]) -> bool {
+    let d = [0, 1, 2].map(|i| hierrel_scene::geometry::cross(t[i], t[(i + 1) % 3], p));
+    d.iter().all(|&v| v > 0.0) || d.iter().all(|&v| v < 0.0)
+}
+
+/// Issue 17 item 13: on random triples of boxes (free and axis-aligned, some
+/// nearly touching), the C2C triangles tile the outer hull minus the boxes minus the
+/// inner-ring polygon (even-odd) exactly: every sample point of that region lies in
+/// one triangle, every other point in none. Points within 0.1 mm of a ring or box
+/// edge are skipped, where the two sides meet.
+#[test]
+fn c2c_tiles_the_region_between_the_rings() {
+    use hierrel_scene::geometry::{convex_hull, point_in_polygon, point_segment_distance};
+    let mut rng = Mix(17);
+    let (mut triples, mut crossings, mut points_in, mut refused) = (0, 0, 0, 0);
+    while triples < 1000 {
+        let aligned = triples % 2 == 0;
+        let objs: Vec<SceneObject> = (0..3)
+            .map(|_| {
+                let snap = |v: f64| if aligned { (v * 20.0).round() / 20.0 } else { v };
+                let yaw = if aligned {
+                    (rng.range(0.0, 4.0).floor()) * std::f64::consts::FRAC_PI_2
+                } else {
+                    rng.range(-3.1, 3.1)
+                };
+                obj(
+                    "box",
+                    snap(rng.range(-1.5, 1.5)) as f32,
+                    snap(rng.range(-1.5, 1.5)) as f32,
+                    snap(rng.range(0.1, 0.9)) as f32,
+                    0.4,
+                    snap(rng.range(0.1, 0.9)) as f32,
+                    yaw as f32,
+                )
+            })
+            .collect();
+        let boxes: Vec<_> = objs.iter().map(|o| o.footprint()).collect();
+        let layout = Layout::from_objects(&objs);
+        let Some(c2c) = c2c::triple_c2c([0, 1, 2], &boxes, &layout, 0) else { continue };
+        triples += 1;
+        crossings += c2c.crossings;
+        refused += c2c.refused_constraints;
+        // The region, from the definition.
+        // On the 1 µm grid the tessellation is decided on (boxes that touch, touch).
+        let grid = |p: DVec2| (p * 1e6).round() / 1e6;
+        let corners: Vec<DVec2> = layout.corners.iter().flatten().map(|p| grid(*p)).collect();
+        let hull = convex_hull(&corners);
+        let centre = grid((boxes[0].center + boxes[1].center + boxes[2].center) / 3.0);
+        let mut ring: Vec<DVec2> = corners.iter().copied().filter(|c| !hull.contains(c)).collect();
+        ring.sort_by(|x, y| (*x - centre).y.atan2((*x - centre).x).total_cmp(&(*y - centre).y.atan2((*y - centre).x)));
+        let mut edges: Vec<[DVec2; 2]> = Vec::new();
+        for poly in [&hull, &ring] {
+            for i in 0..poly.len() {
+                edges.push([poly[i], poly[(i + 1) % poly.len()]]);
+            }
+        }
+        for c in &layout.corners {
+            for k in 0..4 {
+                edges.push([c[k], c[(k + 1) % 4]]);
+            }
+        }
+        let tris: Vec<[DVec2; 3]> = c2c.triplets.iter().map(|t| layout.triangle(t, &[])).collect();
+        let (lo, hi) = hierrel_scene::geometry::bounds(&hull);
+        let n = 48;
+        for i in 0..n {
+            for j in 0..n {
+                let p = DVec2::new(
+                    lo.x + (hi.x - lo.x) * (i as f64 + 0.37) / n as f64,
+                    lo.y + (hi.y - lo.y) * (j as f64 + 0.61) / n as f64,
+                );
+                if edges.iter().any(|e| point_segment_distance(p, e[0], e[1]) < 1e-4) {
+                    continue;
+                }
+                let inside_box = boxes.iter().any(|b| {
+                    let l = b.to_local(p);
+                    l.x.abs() < b.half.x && l.y.abs() < b.half.y
+                });
+                let region =
+                    point_in_polygon(p, &hull) && !inside_box && !(ring.len() >= 3 && point_in_polygon(p, &ring));
+                let covered = tris.iter().filter(|t| in_triangle(p, t)).count();
+                assert_eq!(covered, region as usize, "triple {triples} ({objs:?}): point {p} covered {covered} times");
+                points_in += region as usize;
+            }
+        }
+    }
+    assert!(crossings > 100, "the random triples must exercise crossing vertices ({crossings})");
+    assert!(points_in > 10_000);
+    assert_eq!(refused, 0);
 }

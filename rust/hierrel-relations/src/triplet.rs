@@ -31,6 +31,11 @@ pub enum Vertex {
     /// Apex of the equilateral triangle on centroids `a`→`b`, on the left of the
     /// direction a→b when `left`, else on the right.
     Virtual { a: u16, b: u16, left: bool },
+    /// Where the segment between footprint corners `a` (object, corner) crosses the
+    /// segment between corners `b` (in C2C: an inner-ring edge and a box edge, as a
+    /// rule): rebuilt from any layout by [`crossing_point`], so it moves with the
+    /// four corners.
+    Crossing { a: [(u16, u8); 2], b: [(u16, u8); 2] },
 }
 
 /// A functional region: DBSCAN cluster of objects.
@@ -101,6 +106,10 @@ impl Layout {
             Vertex::Virtual { a, b, left } => {
                 virtual_apex(self.centroids[a as usize], self.centroids[b as usize], left)
             }
+            Vertex::Crossing { a, b } => {
+                let c = |(o, k): (u16, u8)| self.corners[o as usize][k as usize % 4];
+                crossing_point(c(a[0]), c(a[1]), c(b[0]), c(b[1]))
+            }
         }
     }
 
@@ -115,6 +124,23 @@ pub fn virtual_apex(a: DVec2, b: DVec2, left: bool) -> DVec2 {
     let d = b - a;
     let perp = DVec2::new(-d.y, d.x) * if left { 1.0 } else { -1.0 };
     (a + b) * 0.5 + perp * (3f64.sqrt() * 0.5)
+}
+
+/// Smallest |cross product| (square metres) [`crossing_point`] divides by: two
+/// segments closer to parallel than this are treated as if they were this far apart.
+pub const CROSSING_MIN_DENOM: f64 = 1e-9;
+
+/// The point where the line through `a`→`b` meets the line through `c`→`d`, held to
+/// the segment `a`–`b` (`a + t (b − a)`, `t` clamped to `[0, 1]`). Exact for two
+/// crossing segments; for a denoised layout where they no longer cross it stays on
+/// `a`–`b` and finite (the denominator keeps its sign and at least
+/// [`CROSSING_MIN_DENOM`]). The relationship losses build the same point on tensors.
+pub fn crossing_point(a: DVec2, b: DVec2, c: DVec2, d: DVec2) -> DVec2 {
+    let (r, s) = (b - a, d - c);
+    let den = r.perp_dot(s);
+    let den = if den >= 0.0 { den.max(CROSSING_MIN_DENOM) } else { den.min(-CROSSING_MIN_DENOM) };
+    let t = ((c - a).perp_dot(s) / den).clamp(0.0, 1.0);
+    a + r * t
 }
 
 /// Unsigned triangle area.
