@@ -568,8 +568,9 @@ fn run(cli: Cli) -> Result<()> {
             }
             let over = set.scenes.iter().filter(|s| s.objects.len() > target.room.max_objects()).count();
             if over > 0 {
+                let largest = set.scenes.iter().map(|s| s.objects.len()).max().unwrap_or(0);
                 eprintln!(
-                    "note: {over} kept {} rooms hold more objects than the {} slots of its layout (ATISS keeps up to {})",
+                    "note: {over} kept {} rooms hold more objects than the {} slots of its default layout (ATISS keeps up to {}): a model trained on them gets {largest} slots",
                     target.room,
                     target.room.max_objects(),
                     front::max_objects(target.room)

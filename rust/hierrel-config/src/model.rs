@@ -83,7 +83,16 @@ pub struct ModelConfig {
     /// see `hierrel_model::generate`).
     #[serde(default = "default_true")]
     pub diffuse_features: bool,
+    /// Object slots (the most objects a room may hold). Absent: the room type's
+    /// ([`RoomType::max_objects`]: 12 for bedrooms, 21 otherwise); training on rooms
+    /// that hold more (ATISS keeps 3D-FRONT bedrooms of up to 13) widens the new
+    /// model to its largest room and records the count here.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub slots: Option<usize>,
 }
+
+/// Most object slots a model may have.
+pub const MAX_SLOTS: usize = 64;
 
 fn default_true() -> bool {
     true
@@ -106,6 +115,7 @@ impl Default for ModelConfig {
             floor_conditioned: false,
             diffusion_steps: 1000,
             diffuse_features: true,
+            slots: None,
         }
     }
 }
@@ -137,6 +147,21 @@ impl ModelConfig {
             ));
         }
         Ok(d)
+    }
+
+    /// Object slots of a `room` model with these settings.
+    pub fn slots_for(&self, room: RoomType) -> usize {
+        self.slots.unwrap_or(room.max_objects())
+    }
+
+    /// `slots`, when given: 1 to [`MAX_SLOTS`].
+    pub fn check_slots(&self) -> Result<(), ConfigError> {
+        match self.slots {
+            Some(n) if !(1..=MAX_SLOTS).contains(&n) => {
+                Err(ConfigError::Invalid(format!("model.slots: expected 1 to {MAX_SLOTS} object slots, found {n}")))
+            }
+            _ => Ok(()),
+        }
     }
 
     /// The linear noise schedule's `(steps, β_start, β_end)` (DDPM: 1e-4 → 0.02).
@@ -197,7 +222,7 @@ impl ModelCard {
 
     /// The slot layout of a model with this card.
     pub fn layout(&self) -> SlotLayout {
-        SlotLayout::new(self.room_type).with_classes(self.encoding().classes)
+        SlotLayout::new(self.room_type).with_slots(self.slots).with_classes(self.encoding().classes)
     }
 
     fn check(&self) -> Result<(), String> {
@@ -231,7 +256,8 @@ impl ModelCard {
             ));
         }
         self.model.denoiser_config_for(&self.encoding()).map_err(|e| e.to_string())?;
-        let layout = self.layout();
+        self.model.check_slots().map_err(|e| e.to_string())?;
+        let layout = SlotLayout::new(room).with_slots(self.model.slots_for(room)).with_classes(self.encoding().classes);
         if (self.slots, self.dim) != (layout.slots, layout.dim()) {
             return Err(format!(
                 "fields 'slots'/'dim': a {room} model of this build has {} slots of {} numbers, the card says {} of {}",

@@ -218,6 +218,7 @@ impl TrainConfig {
         self.triplets.validate().map_err(|e| format!("field 'triplets.{}", e.replacen(':', "':", 1)))?;
         // The network's sizes (a zero or huge size would fail inside libtorch).
         self.model.denoiser_config().map_err(|e| e.to_string())?;
+        self.model.check_slots().map_err(|e| e.to_string())?;
         if !(t.lr.is_finite() && t.lr > 0.0) {
             return Err(format!("field 'train.lr': expected a positive number, found {}", t.lr));
         }

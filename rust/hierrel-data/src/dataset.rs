@@ -152,6 +152,10 @@ impl SlotLayout {
     pub fn new(room: RoomType) -> Self {
         Self { room, slots: room.max_objects(), classes: ClassCode::Signed }
     }
+    /// The layout with `slots` object slots (a model trained on larger rooms).
+    pub fn with_slots(self, slots: usize) -> Self {
+        Self { slots, ..self }
+    }
     /// The layout with another class code (older models).
     pub fn with_classes(self, classes: ClassCode) -> Self {
         Self { classes, ..self }

@@ -109,7 +109,8 @@ impl LayoutModel {
                 dcfg.base, dcfg.heads, dcfg.groups
             )));
         }
-        let layout = SlotLayout::new(room).with_classes(enc.classes);
+        cfg.check_slots()?;
+        let layout = SlotLayout::new(room).with_slots(cfg.slots_for(room)).with_classes(enc.classes);
         let vs = nn::VarStore::new(device);
         let net = Denoiser::new(&(vs.root() / "denoiser"), layout, &dcfg);
         let (global, slot) = net.context_dims();

@@ -25,11 +25,12 @@ use crate::floor::{floor_mask, out_of_floor_loss, FloorEdges};
 use crate::model::{LayoutModel, ModelError, CARD_FILE};
 use crate::relation_loss::{box_collision_loss, relation_losses, TripletBatch};
 use crate::tensors::TensorDataset;
+use hierrel_config::model::ModelConfig;
 use hierrel_data::dataset::{rotate_quarter, Bounds};
 use hierrel_relations::{extract, RoomTriplets};
 use hierrel_scene::io::atomic_write;
 use hierrel_scene::plot::{LinePlot, Series, PALETTE};
-use hierrel_scene::{Scene, Split};
+use hierrel_scene::{RoomType, Scene, Split};
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 use std::io::Write;
@@ -345,7 +346,8 @@ impl Trainer {
         } else {
             let bounds = Bounds::from_scenes(refs.iter().copied(), cfg.data.rotations)
                 .ok_or_else(|| ModelError::Invalid("data: the training rooms hold no objects".into()))?;
-            let mut m = LayoutModel::new_seeded(&cfg.name, cfg.data.room, bounds, &cfg.model, device, cfg.train.seed)?;
+            let model_cfg = widened_to(&cfg.model, cfg.data.room, &scenes);
+            let mut m = LayoutModel::new_seeded(&cfg.name, cfg.data.room, bounds, &model_cfg, device, cfg.train.seed)?;
             if let Some(p) = &cfg.train.init_from {
                 let p = if p.is_absolute() { p.clone() } else { config_dir.join(p) };
                 let src = LayoutModel::load(&p, device)?;
@@ -707,4 +709,19 @@ pub fn write_curve(dir: &Path) -> Result<(), ModelError> {
         .map_err(|e| ModelError::Invalid(e.to_string()))?;
     atomic_write(&dir.join(super::train::CURVE_FILE), &bytes)?;
     Ok(())
+}
+
+/// `cfg` with as many object slots as the largest of `scenes` holds, when that is more
+/// than the room type's default and `model.slots` is not set (3D-FRONT bedrooms as ATISS
+/// keeps them hold up to 13 objects; the default bedroom layout has 12).
+fn widened_to(cfg: &ModelConfig, room: RoomType, scenes: &[Scene]) -> ModelConfig {
+    let largest = scenes.iter().map(|s| s.objects.len()).max().unwrap_or(0);
+    if cfg.slots.is_none() && largest > room.max_objects() {
+        eprintln!(
+            "note: the largest training room holds {largest} objects, more than the {} slots of a {room} layout: this model gets {largest} slots",
+            room.max_objects()
+        );
+        return ModelConfig { slots: Some(largest), ..cfg.clone() };
+    }
+    cfg.clone()
 }

@@ -189,6 +189,7 @@ fn bad_configurations_and_model_folders_are_named() {
         (tiny("t", 2, false, "").replace("res = 16", "res = 100000"), "losses.res"),
         (tiny("t", 2, false, "sigma_ndc = nan"), "losses.sigma_ndc"),
         (tiny("t", 2, false, "").replace("[train]", "[train]\ngrad_clip = -1.0"), "train.grad_clip"),
+        (tiny("t", 2, false, "").replace("[model]", "[model]\nslots = 65"), "model.slots"),
     ];
     for (text, needle) in cases {
         let p = write(&d, "bad.toml", &text);
@@ -500,4 +501,45 @@ fn older_models_are_refused_for_warm_starts_and_resumes_and_compact_keeps_exact_
     let wcfg = write(&d, "w.toml", &warm);
     let e = Trainer::open(&wcfg, &d.join("w"), false, Device::Cpu).err().expect("refused");
     assert!(e.to_string().contains("version 2") && e.to_string().contains("init_from"), "{e}");
+}
+
+/// A data set whose largest bedroom holds 13 objects (ATISS keeps such 3D-FRONT
+/// bedrooms; the default bedroom layout has 12 slots) trains a 13-slot model, which
+/// resumes, loads and generates rooms of up to 13 objects.
+#[test]
+fn rooms_larger_than_the_default_layout_widen_the_model() {
+    let d = tmp("slots");
+    let mut set = hierrel_data::synth::synthesize(
+        &hierrel_data::synth::SynthConfig { room: RoomType::Bedroom, count: 24, seed: 3, test_fraction: 0.0 },
+        &hierrel_data::future::shipped_extent_table().expect("table"),
+    )
+    .expect("synth");
+    let big = set.scenes.iter_mut().max_by_key(|s| s.objects.len()).expect("rooms");
+    while big.objects.len() < 13 {
+        let mut o = big.objects[big.objects.len() - 1].clone();
+        o.position[1] += 0.05;
+        big.objects.push(o);
+    }
+    hierrel_scene::io::save_scene_set(&d.join("rooms.json"), &set).expect("save");
+    let text = tiny("w", 2, false, "").replace("synth_count = 24\nsynth_seed = 3", "dataset = \"rooms.json\"");
+    let cfg = write(&d, "w.toml", &text);
+    let mut t = Trainer::open(&cfg, &d.join("w"), false, Device::Cpu).expect("open");
+    t.run(|_| {}).expect("run");
+    let m = LayoutModel::load(&d.join("w"), Device::Cpu).expect("load");
+    assert_eq!((m.card.slots, m.card.model.slots, m.layout.slots), (13, Some(13), 13));
+    let req = Request { count: 2, seed: 1, sampler: SamplerChoice::Ddim { steps: 4, eta: 0.0 }, ..Default::default() };
+    let rooms = generate(&m, &req, |_, _| {}).expect("generate");
+    assert!(rooms.iter().all(|s| s.objects.len() <= 13));
+    // Resuming the run keeps its width.
+    let more = write(&d, "w.toml", &text.replace("steps = 2\n", "steps = 3\n"));
+    let mut t = Trainer::open(&more, &d.join("w"), true, Device::Cpu).expect("resume");
+    t.run(|_| {}).expect("run");
+    assert_eq!(LayoutModel::load(&d.join("w"), Device::Cpu).expect("load").card.slots, 13);
+    // A card whose slots disagree with its settings is refused, naming the field.
+    let card = d.join("w/checkpoint/model.json");
+    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&card).expect("card")).expect("json");
+    v["slots"] = 12.into();
+    std::fs::write(&card, v.to_string()).expect("write");
+    let e = LayoutModel::load(&d.join("w"), Device::Cpu).err().expect("refused");
+    assert!(e.to_string().contains("slots"), "{e}");
 }
