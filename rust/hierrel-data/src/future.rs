@@ -370,9 +370,44 @@ struct CachedBox {
     max: Option<[f64; 3]>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     error: Option<String>,
+    /// What the mesh library derived from the triangles (or why it could not).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    mesh: Option<Result<MeshSummary, String>>,
+}
+
+/// What `hierrel_mesh::Library::open_future` derives from a model's triangles, cached
+/// beside its box so a second open reads no OBJ: the triangles' box and the 32-d
+/// shape feature.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MeshSummary {
+    pub min: [f32; 3],
+    pub max: [f32; 3],
+    pub feature: Vec<f32>,
+}
+
+impl MeshSummary {
+    fn valid(&self) -> bool {
+        self.min.iter().chain(&self.max).chain(&self.feature).all(|v| v.is_finite())
+            && (0..3).all(|k| self.min[k] <= self.max[k])
+            && self.feature.len() == 32
+    }
 }
 
 impl CachedBox {
+    fn new(size: u64, mtime_ns: i64) -> Self {
+        Self { size, mtime_ns, min: None, max: None, error: None, mesh: None }
+    }
+
+    /// Every part present is well formed, and at least one is.
+    fn valid(&self) -> bool {
+        let no_box = self.min.is_none() && self.max.is_none() && self.error.is_none();
+        let mesh_ok = match &self.mesh {
+            Some(Ok(m)) => m.valid(),
+            _ => true,
+        };
+        (no_box || self.result().is_some()) && mesh_ok && !(no_box && self.mesh.is_none())
+    }
+
     /// A box or an error, never both, finite and ordered: anything else read from a
     /// cache file is not trusted.
     fn result(&self) -> Option<Result<ModelBox, String>> {
@@ -464,8 +499,7 @@ impl BoxCache {
             match serde_json::from_str::<BoxCacheFile>(&text) {
                 Ok(f) if f.format == BOX_CACHE_FORMAT && f.version == BOX_CACHE_VERSION => {
                     let n = f.models.len();
-                    let models: BTreeMap<String, CachedBox> =
-                        f.models.into_iter().filter(|(_, e)| e.result().is_some()).collect();
+                    let models: BTreeMap<String, CachedBox> = f.models.into_iter().filter(|(_, e)| e.valid()).collect();
                     if models.len() < n {
                         c.ignored.push((loc.clone(), format!("{} invalid entries left out", n - models.len())));
                         c.dirty = true;
@@ -519,11 +553,54 @@ impl BoxCache {
         }
         self.reads += 1;
         let r = obj_bounds(&path).map_err(|e| e.to_string());
-        let entry = match &r {
-            Ok((lo, hi)) => CachedBox { size, mtime_ns, min: Some(*lo), max: Some(*hi), error: None },
-            Err(e) => CachedBox { size, mtime_ns, min: None, max: None, error: Some(e.clone()) },
+        let entry = self.entry(jid, size, mtime_ns);
+        (entry.min, entry.max, entry.error) = match &r {
+            Ok((lo, hi)) => (Some(*lo), Some(*hi), None),
+            Err(e) => (None, None, Some(e.clone())),
         };
-        self.entries.insert(jid.to_string(), entry);
+        self.dirty = true;
+        r
+    }
+
+    /// The entry of `jid` for a file of this size and time: the cached one when they
+    /// match, else a new empty one in its place.
+    fn entry(&mut self, jid: &str, size: u64, mtime_ns: i64) -> &mut CachedBox {
+        let e = self.entries.entry(jid.to_string()).or_insert_with(|| CachedBox::new(size, mtime_ns));
+        if (e.size, e.mtime_ns) != (size, mtime_ns) {
+            *e = CachedBox::new(size, mtime_ns);
+        }
+        e
+    }
+
+    /// The mesh summary of model `jid`: from the cache when its `raw_model.obj` has the
+    /// size and modification time recorded, else `read` from that file (and recorded,
+    /// failures too, so a broken model is not parsed again until it changes).
+    pub fn mesh_summary(
+        &mut self,
+        jid: &str,
+        read: impl FnOnce(&Path) -> Result<MeshSummary, String>,
+    ) -> Result<MeshSummary, String> {
+        if jid.is_empty() || jid == "." || jid == ".." || jid.contains(['/', '\\']) {
+            return Err(format!("model id '{jid}' is not a folder name"));
+        }
+        let path = self.root.join(jid).join("raw_model.obj");
+        let meta = std::fs::metadata(&path).map_err(|e| DataError::io(&path, e).to_string())?;
+        let (size, mtime_ns) = fingerprint(&meta);
+        if let Some(m) =
+            self.entries.get(jid).filter(|e| e.size == size && e.mtime_ns == mtime_ns).and_then(|e| e.mesh.clone())
+        {
+            self.hits += 1;
+            return m;
+        }
+        self.reads += 1;
+        let r = read(&path).and_then(|m| {
+            if m.valid() {
+                Ok(m)
+            } else {
+                Err(format!("{}: no finite box and 32-d feature", path.display()))
+            }
+        });
+        self.entry(jid, size, mtime_ns).mesh = Some(r.clone());
         self.dirty = true;
         r
     }

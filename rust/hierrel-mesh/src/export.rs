@@ -121,20 +121,29 @@ pub fn export_glb(scene: &Scene, library: &Library, mode: RetrievalMode) -> (Vec
         let pick =
             o.model_id.as_deref().and_then(|id| library.find(id)).filter(|&k| library.models[k].class == o.class);
         let pick = pick.or_else(|| library.retrieve(&o.class, &o.feature, full, mode));
+        // A model whose mesh cannot be read (a 3D-FUTURE OBJ broken since the library
+        // was opened) is drawn as a box, with the reason.
+        let pick = pick.and_then(|k| match library.mesh(k) {
+            Ok(m) => Some((k, m)),
+            Err(e) => {
+                report.warnings.push(format!("object {i} ({}): model '{}': {e}", o.class, library.models[k].model_id));
+                None
+            }
+        });
         let (mesh, ext, base) = match pick {
-            Some(k) => {
+            Some((k, model_mesh)) => {
                 let mesh = match mesh_of_model.get(&k) {
                     Some(m) => *m,
                     None => {
                         let prims: Vec<(TriMesh, usize)> =
-                            library.meshes[k].iter().map(|(t, m)| (t.clone(), mat(&mut b, m))).collect();
+                            model_mesh.iter().map(|(t, m)| (t.clone(), mat(&mut b, m))).collect();
                         let m = b.add_mesh(&library.models[k].model_id, &prims);
                         mesh_of_model.insert(k, m);
                         m
                     }
                 };
                 // Scale the model's own bounds onto the object's box.
-                let (lo, hi) = library.meshes[k]
+                let (lo, hi) = model_mesh
                     .iter()
                     .filter_map(|(t, _)| t.bounds())
                     .fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(a, b), (l, h)| (a.min(l), b.max(h)));

@@ -10,6 +10,7 @@ use hierrel_scene::{RoomType, FEATURE_DIM};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
 pub const INDEX_FILE: &str = "index.json";
 pub const LIBRARY_FORMAT: &str = "hierrel.library";
@@ -41,12 +42,29 @@ pub struct LibraryIndex {
 /// A model's geometry: primitives with materials, in the model's own frame.
 pub type ModelMesh = Vec<(TriMesh, Material)>;
 
+/// A model's geometry in a library: held from the start, or read from its OBJ the
+/// first time it is asked for (a 3D-FUTURE folder: opening it reads no mesh).
+#[derive(Debug, Clone, Default)]
+struct MeshSlot {
+    loaded: OnceLock<Result<ModelMesh, String>>,
+    obj: Option<PathBuf>,
+}
+
+impl MeshSlot {
+    fn held(mesh: ModelMesh) -> Self {
+        Self { loaded: OnceLock::from(Ok(mesh)), obj: None }
+    }
+    fn lazy(obj: PathBuf) -> Self {
+        Self { loaded: OnceLock::new(), obj: Some(obj) }
+    }
+}
+
 /// A loaded library.
 #[derive(Debug, Clone, Default)]
 pub struct Library {
     pub name: String,
     pub models: Vec<ModelEntry>,
-    pub meshes: Vec<ModelMesh>,
+    meshes: Vec<MeshSlot>,
     by_class: HashMap<String, Vec<usize>>,
 }
 
@@ -166,11 +184,30 @@ impl std::str::FromStr for RetrievalMode {
 
 impl Library {
     fn from_parts(name: String, models: Vec<ModelEntry>, meshes: Vec<ModelMesh>) -> Self {
+        Self::from_slots(name, models, meshes.into_iter().map(MeshSlot::held).collect())
+    }
+
+    fn from_slots(name: String, models: Vec<ModelEntry>, meshes: Vec<MeshSlot>) -> Self {
         let mut by_class: HashMap<String, Vec<usize>> = HashMap::new();
         for (i, m) in models.iter().enumerate() {
             by_class.entry(m.class.clone()).or_default().push(i);
         }
         Self { name, models, meshes, by_class }
+    }
+
+    /// The geometry of model `k` (read from its OBJ on first use for a 3D-FUTURE
+    /// folder); an error names the file and what is wrong with it.
+    pub fn mesh(&self, k: usize) -> Result<&ModelMesh, String> {
+        let slot = self.meshes.get(k).ok_or_else(|| format!("library '{}' has no model {k}", self.name))?;
+        let loaded = slot.loaded.get_or_init(|| {
+            let Some(obj) = &slot.obj else { return Err("no mesh".into()) };
+            let mesh = read_obj(obj)?;
+            if mesh.indices.is_empty() {
+                return Err(format!("{}: no faces", obj.display()));
+            }
+            Ok(vec![(mesh, future_material(&self.models[k].model_id))])
+        });
+        loaded.as_ref().map_err(|e| e.clone())
     }
 
     /// The procedural library built in memory (what `assets/library` holds).
@@ -224,7 +261,10 @@ impl Library {
 
     /// Opens a real 3D-FUTURE folder (`model_info.json` + `<model_id>/raw_model.obj`)
     /// for `room`: classes by the ATISS mapping, features from DiffuScene's latents
-    /// when present, else computed from the mesh. Broken models are reported and
+    /// when present, else computed from the mesh. Boxes and features are cached
+    /// beside the boxes of `data import-front` ([`hierrel_data::future::BoxCache`],
+    /// keyed by each OBJ's size and modification time), so a second open reads no
+    /// OBJ; meshes are read when a room is exported. Broken models are reported and
     /// left out.
     pub fn open_future(dir: &Path, room: RoomType) -> Result<(Self, Vec<String>), String> {
         let info_path = dir.join("model_info.json");
@@ -232,6 +272,7 @@ impl Library {
         let info: Vec<serde_json::Value> =
             serde_json::from_str(&text).map_err(|e| format!("{}: not a JSON list: {e}", info_path.display()))?;
         let mut warnings = Vec::new();
+        let mut cache = hierrel_data::future::BoxCache::open(dir);
         let (mut models, mut meshes) = (Vec::new(), Vec::new());
         for (i, m) in info.iter().enumerate() {
             let (Some(id), cat) =
@@ -241,37 +282,42 @@ impl Library {
                 continue;
             };
             let Some(class) = cat.and_then(|c| hierrel_scene_category(room, c)) else { continue };
-            let obj = dir.join(id).join("raw_model.obj");
-            let mesh = match read_obj(&obj) {
-                Ok(t) if !t.indices.is_empty() => t,
-                Ok(_) => {
-                    warnings.push(format!("{}: no faces; model '{id}' left out", obj.display()));
-                    continue;
+            let summary = cache.mesh_summary(id, |obj| {
+                let mesh = read_obj(obj)?;
+                if mesh.indices.is_empty() {
+                    return Err(format!("{}: no faces", obj.display()));
                 }
+                let (lo, hi) = mesh.bounds().unwrap_or_default();
+                Ok(hierrel_data::future::MeshSummary {
+                    min: lo.into(),
+                    max: hi.into(),
+                    feature: mesh_feature(&mesh).to_vec(),
+                })
+            });
+            let summary = match summary {
+                Ok(s) => s,
                 Err(e) => {
                     warnings.push(format!("{e}; model '{id}' left out"));
                     continue;
                 }
             };
-            let (lo, hi) = mesh.bounds().unwrap_or_default();
-            let feature = read_latent(&dir.join(id)).unwrap_or_else(|| mesh_feature(&mesh));
-            let mat = Material {
-                name: format!("{id}-material"),
-                base_color: [0.7, 0.7, 0.7, 1.0],
-                metallic: 0.0,
-                roughness: 0.8,
-            };
+            let mut feature = [0.0f32; FEATURE_DIM];
+            feature.copy_from_slice(&summary.feature[..FEATURE_DIM]);
+            let feature = read_latent(&dir.join(id)).unwrap_or(feature);
             models.push(ModelEntry {
                 model_id: id.to_string(),
                 class: class.to_string(),
                 variant: cat.unwrap_or_default().to_string(),
-                extents: (hi - lo).into(),
+                extents: (Vec3::from(summary.max) - Vec3::from(summary.min)).into(),
                 feature,
                 file: format!("{id}/raw_model.obj"),
             });
-            meshes.push(vec![(mesh, mat)]);
+            meshes.push(MeshSlot::lazy(dir.join(id).join("raw_model.obj")));
         }
-        Ok((Self::from_parts(format!("3D-FUTURE {}", dir.display()), models, meshes), warnings))
+        if let Err(e) = cache.save() {
+            warnings.push(e);
+        }
+        Ok((Self::from_slots(format!("3D-FUTURE {}", dir.display()), models, meshes), warnings))
     }
 
     /// Models of a class.
@@ -318,6 +364,11 @@ impl Library {
 
 fn hierrel_scene_category(room: RoomType, category: &str) -> Option<&'static str> {
     hierrel_data::future::category_to_class(room, category)
+}
+
+/// The plain material a 3D-FUTURE model is exported with (its textures are not read).
+fn future_material(id: &str) -> Material {
+    Material { name: format!("{id}-material"), base_color: [0.7, 0.7, 0.7, 1.0], metallic: 0.0, roughness: 0.8 }
 }
 
 /// DiffuScene's 32-d latent next to a model, if present and readable.

@@ -55,7 +55,8 @@ fn built_library_loads_and_reports_broken_models() {
     assert!(warnings.is_empty(), "{warnings:?}");
     assert_eq!(lib.models.len(), index.models.len());
     let mem = Library::procedural();
-    for (a, b) in lib.meshes.iter().zip(&mem.meshes) {
+    for k in 0..lib.models.len() {
+        let (a, b) = (lib.mesh(k).expect("mesh"), mem.mesh(k).expect("mesh"));
         assert_eq!(a.len(), b.len());
         assert_eq!(a[0].0.positions, b[0].0.positions);
     }
@@ -155,6 +156,21 @@ fn future_folder_library() {
     assert_eq!(sofa.class, "sofa");
     assert_eq!(sofa.extents, [2.0, 1.0, 1.0]);
     assert!(sofa.feature.iter().all(|v| *v > 0.99), "{:?}", sofa.feature);
+    // Issue 17 item 8: a second open reads no OBJ. The sofa's file is overwritten with
+    // garbage of the same size and modification time: the open still takes its box
+    // and feature from the cache, and only exporting a room with it meets the broken
+    // mesh (drawn as a box, with the reason).
+    let path = dir.join("sofa-a").join("raw_model.obj");
+    let mtime = fs::metadata(&path).and_then(|m| m.modified()).expect("mtime");
+    fs::write(&path, "x".repeat(obj.len())).expect("garbage");
+    fs::File::options().write(true).open(&path).and_then(|f| f.set_modified(mtime)).expect("keep mtime");
+    let (again, warnings) = Library::open_future(&dir, RoomType::Bedroom).expect("open again");
+    assert_eq!(warnings.len(), 2, "the broken model is remembered as broken: {warnings:?}");
+    assert_eq!(again.models, lib.models);
+    let k = again.find("sofa-a").expect("sofa");
+    let e = again.mesh(k).expect_err("garbage");
+    assert!(e.contains("raw_model.obj"), "{e}");
+    assert!(again.mesh(again.find("bed-a").expect("bed")).is_ok());
     let _ = fs::remove_dir_all(&dir);
 }
 
@@ -184,5 +200,36 @@ fn obj_reader_takes_what_real_3d_future_files_hold() {
     let (lib, warnings) = Library::open_future(&dir, RoomType::Bedroom).expect("open");
     assert!(warnings.is_empty(), "{warnings:?}");
     assert_eq!(lib.models[0].extents, [1.0, 1.25, 1.25]);
+    let _ = fs::remove_dir_all(&dir);
+}
+
+/// Issue 17 item 8 for the mesh library: a 3D-FUTURE folder of the full size (16,563
+/// models) opens a second time from the cache, reading no OBJ, in under 2 s. Slow to
+/// set up (16 k folders): `cargo test --release -p hierrel-mesh -- --ignored`.
+#[test]
+#[ignore]
+fn full_size_future_folder_opens_again_from_the_cache_under_2_s() {
+    let dir = tmp("future-full");
+    let n = 16_563;
+    let obj = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n\
+               f 1 2 3 4\nf 5 8 7 6\nf 1 5 6 2\nf 4 3 7 8\nf 1 4 8 5\nf 2 6 7 3\n";
+    let mut info = Vec::with_capacity(n);
+    for i in 0..n {
+        let id = format!("m{i:05}");
+        fs::create_dir_all(dir.join(&id)).expect("mkdir");
+        fs::write(dir.join(&id).join("raw_model.obj"), obj).expect("obj");
+        info.push(format!(r#"{{"model_id": "{id}", "category": "Nightstand"}}"#));
+    }
+    fs::write(dir.join("model_info.json"), format!("[{}]", info.join(","))).expect("info");
+    let t = std::time::Instant::now();
+    let (lib, warnings) = Library::open_future(&dir, RoomType::Bedroom).expect("open");
+    let first = t.elapsed().as_secs_f64();
+    assert!(warnings.is_empty() && lib.models.len() == n, "{warnings:?}");
+    let t = std::time::Instant::now();
+    let (again, _) = Library::open_future(&dir, RoomType::Bedroom).expect("open again");
+    let second = t.elapsed().as_secs_f64();
+    eprintln!("{n} models: first open {first:.2} s, second {second:.2} s");
+    assert_eq!(again.models, lib.models);
+    assert!(second < 2.0, "second open took {second:.2} s");
     let _ = fs::remove_dir_all(&dir);
 }
