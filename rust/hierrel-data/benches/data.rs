@@ -2,6 +2,9 @@
 //! Run with `cargo bench -p hierrel-data --bench data`; prints a markdown table of
 //! medians over repeated runs (single thread).
 
+#[path = "../tests/support/front_fixture.rs"]
+mod front_fixture;
+
 use hierrel_data::future::shipped_extent_table;
 use hierrel_data::synth::{default_count, synthesize, SynthConfig};
 use hierrel_scene::RoomType;
@@ -41,8 +44,7 @@ fn main() {
         let n = default_count(room);
         let set = synthesize(&SynthConfig { room, count: n, seed: 0, test_fraction: 0.2 }, &table).expect("synth");
         let d = dir.join(room.name());
-        hierrel_data::front::write_fixture(&set.scenes, &d.join("scenes"), &d.join("future"), [3.0, -2.0])
-            .expect("fixture");
+        front_fixture::write_fixture(&set.scenes, &d.join("scenes"), &d.join("future"), [3.0, -2.0]).expect("fixture");
         row(
             &format!("3D-FRONT import {room}"),
             n,

@@ -2,6 +2,9 @@
 //! lies on its floor, keeps its door free and has no interpenetrating objects; the
 //! 3D-FRONT importer reads them back exactly from the 3D-FRONT schema.
 
+#[path = "support/front_fixture.rs"]
+mod front_fixture;
+
 use hierrel_data::future::shipped_extent_table;
 use hierrel_data::synth::{default_count, synthesize, SynthConfig};
 use hierrel_scene::geometry::box_intersection_area;
@@ -41,7 +44,7 @@ fn front_round_trip_at_real_size() {
         .expect("synth");
     let dir = std::env::temp_dir().join(format!("hierrel-front-rt-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    hierrel_data::front::write_fixture(&set.scenes, &dir.join("scenes"), &dir.join("future"), [13.5, -7.25])
+    front_fixture::write_fixture(&set.scenes, &dir.join("scenes"), &dir.join("future"), [13.5, -7.25])
         .expect("fixture");
     let (back, report) =
         hierrel_data::front::import(&dir.join("scenes"), &dir.join("future"), RoomType::LivingRoom).expect("import");

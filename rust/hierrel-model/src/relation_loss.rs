@@ -303,12 +303,6 @@ fn pairwise_distances_change(pred: &Tensor, gt: &Tensor) -> Tensor {
     (lens(pred) - lens(gt)).abs().mean_dim(-1, false, pred.kind())
 }
 
-/// Mean absolute difference of the three vertex-to-vertex distances.
-#[cfg(test)]
-fn pairwise_distance_loss(pred: &Tensor, gt: &Tensor) -> Tensor {
-    pairwise_distances_change(pred, gt).mean(pred.kind())
-}
-
 /// The three losses `[L_O2R, L_O2O, L_C2C]` between ground truth `x0` and `x̄0`,
 /// unweighted by λ (each `1 − mean IoU` for the IoU form). `room_weights` (`[B]`)
 /// scales each room's triangles (e.g. by `ᾱ_t`); the loss is the mean of the
@@ -390,6 +384,11 @@ mod tests {
     use hierrel_relations::triplet::Layout;
     use hierrel_relations::{extract, TripletConfig};
     use hierrel_scene::{RoomType, Scene};
+
+    /// Mean absolute difference of the three vertex-to-vertex distances.
+    fn pairwise_distance_loss(pred: &Tensor, gt: &Tensor) -> Tensor {
+        pairwise_distances_change(pred, gt).mean(pred.kind())
+    }
 
     /// Synthetic living rooms encoded (with their quarter turns when `rotations`) and
     /// their extracted triplets.
