@@ -25,7 +25,7 @@ def test_extract_caches_and_invalidates(hierrel, bedrooms, tmp_path):
     assert "(Built" in hierrel("triplets", "extract", d).stdout
     assert "(Hit" in hierrel("triplets", "extract", d).stdout
     cache = json.loads((d / "triplets.json").read_text())
-    assert cache["format"] == "hierrel.triplets" and cache["version"] == 1
+    assert cache["format"] == "hierrel.triplets" and cache["version"] == 2
     assert len(cache["rooms"]) == 40
     kinds = {t["kind"] for r in cache["rooms"] for t in r["triplets"]}
     assert kinds == {"o2r", "o2o", "c2c"}
@@ -45,8 +45,8 @@ def test_stats_report(hierrel, bedrooms):
 def test_bad_triplet_arguments(hierrel, bedrooms, tmp_path):
     p = hierrel("triplets", bedrooms, "--index", "99", "--out", tmp_path / "x.png", check=False)
     assert p.returncode == 1 and "--index 99" in p.stderr
-    p = hierrel("triplets", bedrooms, "--kind", "o3o", "--out", tmp_path / "x.png", check=False)
-    assert p.returncode == 1 and "o3o" in p.stderr
+    p = hierrel("triplets", bedrooms, "--kind", "o2r,o3o", "--out", tmp_path / "x.png", check=False)
+    assert p.returncode == 2 and "o3o" in p.stderr and "c2c" in p.stderr, p.stderr
     p = hierrel("triplets", bedrooms, "--o2o", "magic", "--out", tmp_path / "x.png", check=False)
     assert p.returncode == 2 and "magic" in p.stderr
     p = hierrel("triplets", "stats", tmp_path / "missing", check=False)

@@ -16,9 +16,9 @@ pub struct EvalArgs {
     /// Reference rooms (a data set); its non-test rooms unless --reference-split says otherwise.
     #[arg(long)]
     reference: PathBuf,
-    /// Which reference rooms: train (every non-test room, the paper's train+val), test or all.
-    #[arg(long, default_value = "train")]
-    reference_split: String,
+    /// Which reference rooms.
+    #[arg(long, value_enum, default_value = "train")]
+    reference_split: ReferenceSplit,
     /// Report R_out (floor-conditioned generation).
     #[arg(long)]
     floor_conditioned: bool,
@@ -58,6 +58,15 @@ pub struct FeaturesArgs {
     backbone: BackboneChoice,
 }
 
+/// `eval --reference-split`: which of the reference data set's rooms to compare with.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ReferenceSplit {
+    /// Every non-test room (the paper's train + val).
+    Train,
+    Test,
+    All,
+}
+
 /// Which feature network the image metrics use.
 #[derive(Args)]
 struct BackboneChoice {
@@ -95,17 +104,17 @@ fn settle_summary(generated: &std::path::Path) -> Result<Option<hierrel_scene::s
 pub fn eval(a: EvalArgs) -> Result<()> {
     let generated = sio::load_scenes(&a.generated)?;
     let all_ref = sio::load_scenes(&a.reference)?;
-    let reference: Vec<_> = match a.reference_split.as_str() {
-        "train" => all_ref.iter().filter(|s| s.split != Some(Split::Test)).cloned().collect(),
-        "test" => all_ref.iter().filter(|s| s.split == Some(Split::Test)).cloned().collect(),
-        "all" => all_ref.clone(),
-        other => bail!("--reference-split: expected train, test or all, found '{other}'"),
+    let reference: Vec<_> = match a.reference_split {
+        ReferenceSplit::Train => all_ref.iter().filter(|s| s.split != Some(Split::Test)).cloned().collect(),
+        ReferenceSplit::Test => all_ref.iter().filter(|s| s.split == Some(Split::Test)).cloned().collect(),
+        ReferenceSplit::All => all_ref.clone(),
     };
     if generated.is_empty() {
         bail!("{}: no generated rooms", a.generated.display());
     }
     if reference.is_empty() {
-        bail!("{}: no reference rooms in split '{}'", a.reference.display(), a.reference_split);
+        let split = clap::ValueEnum::to_possible_value(&a.reference_split).map(|v| v.get_name().to_string());
+        bail!("{}: no reference rooms in split '{}'", a.reference.display(), split.unwrap_or_default());
     }
     let room = reference[0].room_type;
     if let Some(s) = generated.iter().find(|s| s.room_type != room) {

@@ -147,11 +147,38 @@ struct TripletsArgs {
     /// Which room of a set (by position).
     #[arg(long, default_value_t = 0)]
     index: usize,
-    /// Which triangles to draw: all, o2r, o2o or c2c (comma-separated).
-    #[arg(long, default_value = "all")]
-    kind: String,
+    /// Which triangles to draw (comma-separated).
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "all")]
+    kind: Vec<TripletKindArg>,
     #[command(flatten)]
     params: TripletParams,
+}
+
+/// `triplets --kind`: which triangles to draw.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+enum TripletKindArg {
+    All,
+    O2r,
+    O2o,
+    C2c,
+}
+
+/// `data synth --features`: where the generated objects' shape features come from.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+enum FeatureArg {
+    /// The procedural mesh library's variants.
+    Library,
+    /// All zero.
+    Zero,
+}
+
+/// `render topdown --style`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+enum RenderStyle {
+    /// 256², class colours on white, no floor: the FID/KID/SCA images.
+    Fid,
+    /// Floor, doors and a legend: for people.
+    View,
 }
 
 #[derive(clap::Args, Clone)]
@@ -215,9 +242,9 @@ enum DataCmd {
         seed: u64,
         #[arg(long, default_value_t = 0.2)]
         test_fraction: f64,
-        /// Object features: `library` (the procedural mesh library's variants) or `zero`.
-        #[arg(long, default_value = "library")]
-        features: String,
+        /// Object features.
+        #[arg(long, value_enum, default_value = "library")]
+        features: FeatureArg,
         #[arg(long)]
         out: PathBuf,
     },
@@ -333,9 +360,8 @@ enum RenderCmd {
         /// A PNG file for one scene, or a folder for many.
         #[arg(long)]
         out: PathBuf,
-        /// `fid` (256², class colours, white, no floor) or `view` (floor, doors, legend).
-        #[arg(long, default_value = "fid")]
-        style: String,
+        #[arg(long, value_enum, default_value = "fid")]
+        style: RenderStyle,
         /// Image size in pixels.
         #[arg(long)]
         size: Option<u32>,
@@ -443,13 +469,12 @@ fn triplets(args: TripletsArgs) -> Result<()> {
                 bail!("{}: --index {}: expected a room index below {}", path.display(), args.index, scenes.len())
             };
             let mut kinds = Vec::new();
-            for k in args.kind.split(',') {
-                match k.trim() {
-                    "all" => kinds.extend([Kind::O2R, Kind::O2O, Kind::C2C]),
-                    "o2r" => kinds.push(Kind::O2R),
-                    "o2o" => kinds.push(Kind::O2O),
-                    "c2c" => kinds.push(Kind::C2C),
-                    other => bail!("--kind: expected all, o2r, o2o or c2c, found '{other}'"),
+            for k in &args.kind {
+                match k {
+                    TripletKindArg::All => kinds.extend([Kind::O2R, Kind::O2O, Kind::C2C]),
+                    TripletKindArg::O2r => kinds.push(Kind::O2R),
+                    TripletKindArg::O2o => kinds.push(Kind::O2O),
+                    TripletKindArg::C2c => kinds.push(Kind::C2C),
                 }
             }
             let rt = hierrel_relations::try_extract(scene, &args.params.config())
@@ -509,11 +534,7 @@ fn run(cli: Cli) -> Result<()> {
             }
             let table = future::shipped_extent_table()?;
             let t0 = std::time::Instant::now();
-            let variants = match features.as_str() {
-                "library" => Some(hierrel_mesh::shape_variants()),
-                "zero" => None,
-                other => bail!("--features: expected 'library' or 'zero', found '{other}'"),
-            };
+            let variants = (features == FeatureArg::Library).then(hierrel_mesh::shape_variants);
             let set = synth::synthesize_with(
                 &synth::SynthConfig { room, count, seed, test_fraction },
                 &table,
@@ -740,13 +761,12 @@ fn run(cli: Cli) -> Result<()> {
                 scenes.truncate(l);
             }
             let draw = |s: &hierrel_scene::Scene| -> Result<image::RgbImage> {
-                Ok(match style.as_str() {
-                    "fid" => render::render_fid(s, size.unwrap_or(256)),
-                    "view" => render::render_view(
+                Ok(match style {
+                    RenderStyle::Fid => render::render_fid(s, size.unwrap_or(256)),
+                    RenderStyle::View => render::render_view(
                         s,
                         &ViewOptions { size: size.unwrap_or(512), title: Some(s.id.clone()), ..Default::default() },
                     ),
-                    other => bail!("--style: expected 'fid' or 'view', found '{other}'"),
                 })
             };
             let single = scenes.len() == 1 && out.extension().is_some_and(|e| e == "png");
