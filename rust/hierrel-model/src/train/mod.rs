@@ -29,13 +29,19 @@ use hierrel_config::model::ModelConfig;
 use hierrel_data::dataset::{rotate_quarter, Bounds};
 use hierrel_relations::{extract, RoomTriplets};
 use hierrel_scene::io::atomic_write;
-use hierrel_scene::plot::{LinePlot, Series, PALETTE};
 use hierrel_scene::{RoomType, Scene, Split};
 use rand::{Rng, SeedableRng};
-use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use tch::{Device, Kind, Tensor};
+
+mod checkpoint;
+mod log;
+mod optim;
+
+use log::truncate_log;
+pub use log::{read_log, write_curve, StepLog};
+use optim::{copy_all, Adam};
 
 pub use hierrel_config::train::{
     DataConfig, DiffusionLoss, TrainConfig, TrainParams, CONFIG_FILE, CURVE_FILE, LOG_FILE, MAX_BATCH,
@@ -97,144 +103,6 @@ pub fn training_scenes(cfg: &TrainConfig, config_dir: &Path) -> Result<Vec<Scene
         return Err(ModelError::Invalid(format!("data: no {} training rooms (non-test) found", d.room)));
     }
     Ok(train)
-}
-
-/// One step's numbers (one line of `log.jsonl`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct StepLog {
-    pub step: u64,
-    /// The weighted total.
-    pub loss: f64,
-    pub diffusion: f64,
-    /// Unweighted triplet losses (0 when off).
-    pub o2r: f64,
-    pub o2o: f64,
-    pub c2c: f64,
-    pub collision: f64,
-    /// The out-of-floor term, metres (0 when off).
-    #[serde(default)]
-    pub floor: f64,
-    pub seconds: f64,
-    #[serde(default)]
-    pub lr: f64,
-}
-
-/// Adam with its moments held as named tensors, so they can be checkpointed.
-struct Adam {
-    names: Vec<String>,
-    params: Vec<Tensor>,
-    m: Vec<Tensor>,
-    v: Vec<Tensor>,
-    t: i64,
-    lr: f64,
-}
-
-impl Adam {
-    fn new(model: &LayoutModel, lr: f64) -> Self {
-        let mut named: Vec<(String, Tensor)> = model.vs.variables().into_iter().collect();
-        named.sort_by(|a, b| a.0.cmp(&b.0));
-        let m = named.iter().map(|(_, p)| p.zeros_like()).collect();
-        let v = named.iter().map(|(_, p)| p.zeros_like()).collect();
-        let (names, params) = named.into_iter().unzip();
-        Self { names, params, m, v, t: 0, lr }
-    }
-
-    fn zero_grad(&mut self) {
-        for p in &mut self.params {
-            let mut g = p.grad();
-            if g.defined() {
-                let _ = g.zero_();
-            }
-        }
-    }
-
-    /// Clips the global gradient norm to `clip`, then one Adam step (β 0.9/0.999).
-    fn step(&mut self, clip: f64) {
-        let (b1, b2, eps): (f64, f64, f64) = (0.9, 0.999, 1e-8);
-        tch::no_grad(|| {
-            let grads: Vec<Tensor> = self.params.iter().map(|p| p.grad()).collect();
-            let sq: f64 =
-                grads.iter().filter(|g| g.defined()).map(|g| g.square().sum(Kind::Double).double_value(&[])).sum();
-            let norm = sq.sqrt();
-            let scale = if clip > 0.0 && norm > clip { clip / (norm + 1e-6) } else { 1.0 };
-            self.t += 1;
-            let (c1, c2) = (1.0 - b1.powi(self.t as i32), 1.0 - b2.powi(self.t as i32));
-            for ((p, g), (m, v)) in self.params.iter_mut().zip(&grads).zip(self.m.iter_mut().zip(self.v.iter_mut())) {
-                if !g.defined() {
-                    continue;
-                }
-                let g = g * scale;
-                let _ = m.g_mul_scalar_(b1).g_add_(&(&g * (1.0 - b1)));
-                let _ = v.g_mul_scalar_(b2).g_add_(&(g.square() * (1.0 - b2)));
-                let upd = (&*m / c1) / ((&*v / c2).sqrt() + eps) * self.lr;
-                let _ = p.g_sub_(&upd);
-            }
-        });
-    }
-
-    /// Writes the moments (as bfloat16 with `compact`: its float32 exponent range
-    /// keeps the tiny second moments that float16 would flush to zero).
-    fn save(&self, path: &Path, compact: bool) -> Result<(), ModelError> {
-        let mut named: Vec<(String, Tensor)> = Vec::with_capacity(2 * self.names.len() + 1);
-        let kind = if compact { Kind::BFloat16 } else { Kind::Float };
-        for (n, (m, v)) in self.names.iter().zip(self.m.iter().zip(&self.v)) {
-            named.push((format!("m.{n}"), m.to_device(Device::Cpu).to_kind(kind)));
-            named.push((format!("v.{n}"), v.to_device(Device::Cpu).to_kind(kind)));
-        }
-        named.push(("t".into(), Tensor::from_slice(&[self.t])));
-        Tensor::write_safetensors(&named, path)?;
-        Ok(())
-    }
-
-    /// Overwrites the parameters with the tensors of the same names in `path`.
-    fn load_params(&mut self, path: &Path) -> Result<(), ModelError> {
-        let map = read_named(path)?;
-        for (n, p) in self.names.iter().zip(self.params.iter_mut()) {
-            let t = named_like(&map, path, n, p)?;
-            tch::no_grad(|| p.copy_(&t));
-        }
-        Ok(())
-    }
-
-    fn load(&mut self, path: &Path) -> Result<(), ModelError> {
-        let map = read_named(path)?;
-        for i in 0..self.names.len() {
-            self.m[i] = named_like(&map, path, &format!("m.{}", self.names[i]), &self.params[i])?;
-            self.v[i] = named_like(&map, path, &format!("v.{}", self.names[i]), &self.params[i])?;
-        }
-        self.t =
-            map.get("t").map(|t| t.int64_value(&[0])).ok_or_else(|| ModelError::file(path, "missing tensor 't'"))?;
-        Ok(())
-    }
-}
-
-/// The tensors of a safetensors file by name.
-fn read_named(path: &Path) -> Result<std::collections::HashMap<String, Tensor>, ModelError> {
-    Ok(crate::tensors::read_safetensors(path, false)?.into_iter().collect())
-}
-
-/// Tensor `key` of `map` (read from `path`), checked to have the shape of `like` and
-/// moved to its device.
-fn named_like(
-    map: &std::collections::HashMap<String, Tensor>,
-    path: &Path,
-    key: &str,
-    like: &Tensor,
-) -> Result<Tensor, ModelError> {
-    let t = map.get(key).ok_or_else(|| ModelError::file(path, format!("missing tensor '{key}'")))?;
-    if t.size() != like.size() {
-        return Err(ModelError::file(path, format!("tensor '{key}': expected shape {:?}", like.size())));
-    }
-    Ok(t.to_device(like.device()).to_kind(like.kind()))
-}
-
-/// Copies `src` into `dst`, tensor by tensor, outside autograd.
-fn copy_all(dst: &mut [Tensor], src: &[Tensor]) {
-    tch::no_grad(|| {
-        for (d, s) in dst.iter_mut().zip(src) {
-            d.copy_(s);
-        }
-    });
 }
 
 /// A training run in progress.
@@ -549,66 +417,6 @@ impl Trainer {
         self.adam.names.iter().cloned().zip(src.iter().map(|t| t.detach().copy())).collect()
     }
 
-    /// Saves the sampling model (the EMA when kept, else the training weights) as a
-    /// model folder `dir` (float16 with `half`).
-    fn save_sampling_model(&mut self, dir: &Path, half: bool) -> Result<(), ModelError> {
-        self.model.card.step = self.step;
-        self.model.card.training = self.config_text.clone();
-        if self.ema.is_empty() {
-            return self.model.save(dir, half);
-        }
-        // The model saves its own variables (and creates the folder), so the EMA is
-        // swapped in for the save.
-        let raw: Vec<Tensor> = self.adam.params.iter().map(|p| p.detach().copy()).collect();
-        copy_all(&mut self.adam.params, &self.ema);
-        let saved = self.model.save(dir, half);
-        copy_all(&mut self.adam.params, &raw);
-        saved
-    }
-
-    /// Keeps a float16 copy of the sampling model in `snapshots/step-NNNNNNN/`.
-    pub fn snapshot(&mut self) -> Result<PathBuf, ModelError> {
-        let dir = self.dir.join(SNAPSHOT_DIR).join(format!("step-{:07}", self.step));
-        self.save_sampling_model(&dir, true)?;
-        Ok(dir)
-    }
-
-    /// Writes the checkpoint (weights, card, optimizer state) and swaps it in.
-    pub fn checkpoint(&mut self) -> Result<(), ModelError> {
-        let new = self.dir.join("checkpoint.new");
-        if new.exists() {
-            std::fs::remove_dir_all(&new).map_err(io(&new))?;
-        }
-        let compact = self.cfg.train.compact_checkpoints;
-        self.save_sampling_model(&new, compact)?;
-        if !self.ema.is_empty() || compact {
-            // The model file holds the EMA or float16 weights; the training weights go
-            // beside it (float32).
-            let named: Vec<(String, Tensor)> = self
-                .adam
-                .names
-                .iter()
-                .cloned()
-                .zip(self.adam.params.iter().map(|t| t.detach().to_device(Device::Cpu)))
-                .collect();
-            Tensor::write_safetensors(&named, new.join(TRAINING_WEIGHTS_FILE))?;
-        }
-        self.adam.save(&new.join(OPTIMIZER_FILE), compact)?;
-        let cur = self.dir.join("checkpoint");
-        let old = self.dir.join("checkpoint.old");
-        if old.exists() {
-            std::fs::remove_dir_all(&old).map_err(io(&old))?;
-        }
-        if cur.exists() {
-            std::fs::rename(&cur, &old).map_err(io(&cur))?;
-        }
-        std::fs::rename(&new, &cur).map_err(io(&new))?;
-        if old.exists() {
-            std::fs::remove_dir_all(&old).map_err(io(&old))?;
-        }
-        Ok(())
-    }
-
     /// Trains to `train.steps`, logging every step, checkpointing every
     /// `checkpoint_every` steps and at the end, and redrawing the loss curve at each
     /// checkpoint. `progress` sees every step's numbers.
@@ -637,78 +445,6 @@ impl Trainer {
         }
         Ok(())
     }
-}
-
-/// Reads `log.jsonl`; lines that do not parse (a line cut by a kill) are skipped.
-pub fn read_log(path: &Path) -> Result<Vec<StepLog>, ModelError> {
-    if !path.exists() {
-        return Ok(Vec::new());
-    }
-    let text = std::fs::read_to_string(path).map_err(io(path))?;
-    Ok(text.lines().filter_map(|l| serde_json::from_str(l).ok()).collect())
-}
-
-/// Keeps only the log lines of steps up to `step` (atomically).
-fn truncate_log(path: &Path, step: u64) -> Result<(), ModelError> {
-    let kept: Vec<String> =
-        read_log(path)?.into_iter().filter(|r| r.step <= step).filter_map(|r| serde_json::to_string(&r).ok()).collect();
-    let mut text = kept.join("\n");
-    if !text.is_empty() {
-        text.push('\n');
-    }
-    atomic_write(path, text.as_bytes())?;
-    Ok(())
-}
-
-/// Exponential moving average of `(step, value)` points (smoothing 0.98 per step).
-fn ema(points: impl Iterator<Item = (f64, f64)>) -> Vec<(f64, f64)> {
-    let mut acc: Option<f64> = None;
-    points
-        .map(|(x, y)| {
-            let a = acc.map_or(y, |a| 0.98 * a + 0.02 * y);
-            acc = Some(a);
-            (x, a)
-        })
-        .collect()
-}
-
-/// Draws `loss.png` from the run's `log.jsonl`: the diffusion loss and every
-/// active triplet/collision loss (unweighted), smoothed, on a log scale.
-pub fn write_curve(dir: &Path) -> Result<(), ModelError> {
-    let log = read_log(&dir.join(LOG_FILE))?;
-    let mut series = Vec::new();
-    type Get = fn(&StepLog) -> f64;
-    let parts: [(&str, Get); 6] = [
-        ("diffusion", |r| r.diffusion),
-        ("O2R", |r| r.o2r),
-        ("O2O", |r| r.o2o),
-        ("C2C", |r| r.c2c),
-        ("collision", |r| r.collision),
-        ("floor", |r| r.floor),
-    ];
-    for (i, (name, get)) in parts.iter().enumerate() {
-        if log.iter().any(|r| get(r) > 0.0) {
-            series.push(Series {
-                label: name.to_string(),
-                color: PALETTE[i],
-                points: ema(log.iter().map(|r| (r.step as f64, get(r)))),
-            });
-        }
-    }
-    let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let plot = LinePlot {
-        title: format!("{name}: training losses (EMA 0.98, unweighted)"),
-        x_label: "step".into(),
-        y_label: "loss".into(),
-        series,
-        log_y: true,
-    };
-    let img = plot.render(720, 420);
-    let mut bytes = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
-        .map_err(|e| ModelError::Invalid(e.to_string()))?;
-    atomic_write(&dir.join(super::train::CURVE_FILE), &bytes)?;
-    Ok(())
 }
 
 /// `cfg` with as many object slots as the largest of `scenes` holds, when that is more

@@ -1,0 +1,100 @@
+//! `log.jsonl` (one line per step) and the loss curve drawn from it.
+
+use super::{io, CURVE_FILE, LOG_FILE};
+use crate::model::ModelError;
+use hierrel_scene::io::atomic_write;
+use hierrel_scene::plot::{LinePlot, Series, PALETTE};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// One step's numbers (one line of `log.jsonl`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StepLog {
+    pub step: u64,
+    /// The weighted total.
+    pub loss: f64,
+    pub diffusion: f64,
+    /// Unweighted triplet losses (0 when off).
+    pub o2r: f64,
+    pub o2o: f64,
+    pub c2c: f64,
+    pub collision: f64,
+    /// The out-of-floor term, metres (0 when off).
+    #[serde(default)]
+    pub floor: f64,
+    pub seconds: f64,
+    #[serde(default)]
+    pub lr: f64,
+}
+
+/// Reads `log.jsonl`; lines that do not parse (a line cut by a kill) are skipped.
+pub fn read_log(path: &Path) -> Result<Vec<StepLog>, ModelError> {
+    if !path.exists() {
+        return Ok(Vec::new());
+    }
+    let text = std::fs::read_to_string(path).map_err(io(path))?;
+    Ok(text.lines().filter_map(|l| serde_json::from_str(l).ok()).collect())
+}
+
+/// Keeps only the log lines of steps up to `step` (atomically).
+pub(super) fn truncate_log(path: &Path, step: u64) -> Result<(), ModelError> {
+    let kept: Vec<String> =
+        read_log(path)?.into_iter().filter(|r| r.step <= step).filter_map(|r| serde_json::to_string(&r).ok()).collect();
+    let mut text = kept.join("\n");
+    if !text.is_empty() {
+        text.push('\n');
+    }
+    atomic_write(path, text.as_bytes())?;
+    Ok(())
+}
+
+/// Exponential moving average of `(step, value)` points (smoothing 0.98 per step).
+fn ema(points: impl Iterator<Item = (f64, f64)>) -> Vec<(f64, f64)> {
+    let mut acc: Option<f64> = None;
+    points
+        .map(|(x, y)| {
+            let a = acc.map_or(y, |a| 0.98 * a + 0.02 * y);
+            acc = Some(a);
+            (x, a)
+        })
+        .collect()
+}
+
+/// Draws `loss.png` from the run's `log.jsonl`: the diffusion loss and every
+/// active triplet/collision loss (unweighted), smoothed, on a log scale.
+pub fn write_curve(dir: &Path) -> Result<(), ModelError> {
+    let log = read_log(&dir.join(LOG_FILE))?;
+    let mut series = Vec::new();
+    type Get = fn(&StepLog) -> f64;
+    let parts: [(&str, Get); 6] = [
+        ("diffusion", |r| r.diffusion),
+        ("O2R", |r| r.o2r),
+        ("O2O", |r| r.o2o),
+        ("C2C", |r| r.c2c),
+        ("collision", |r| r.collision),
+        ("floor", |r| r.floor),
+    ];
+    for (i, (name, get)) in parts.iter().enumerate() {
+        if log.iter().any(|r| get(r) > 0.0) {
+            series.push(Series {
+                label: name.to_string(),
+                color: PALETTE[i],
+                points: ema(log.iter().map(|r| (r.step as f64, get(r)))),
+            });
+        }
+    }
+    let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let plot = LinePlot {
+        title: format!("{name}: training losses (EMA 0.98, unweighted)"),
+        x_label: "step".into(),
+        y_label: "loss".into(),
+        series,
+        log_y: true,
+    };
+    let img = plot.render(720, 420);
+    let mut bytes = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+        .map_err(|e| ModelError::Invalid(e.to_string()))?;
+    atomic_write(&dir.join(CURVE_FILE), &bytes)?;
+    Ok(())
+}
