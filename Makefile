@@ -36,6 +36,7 @@ lint: setup
 	$(CARGO) fmt --all -- --check
 	$(CARGO) clippy --all-targets -- -D warnings
 	PYO3_PYTHON=$(PY) $(CARGO) clippy -p hierrel-py --features extension-module -- -D warnings
+	$(PY) -m ruff check
 
 rust-test: setup
 	$(CARGO) test --lib --bins --tests

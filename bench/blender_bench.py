@@ -43,7 +43,7 @@ def main():
                            check=True, capture_output=True, text=True)
         zip_path = Path(p.stdout.strip())
         p = subprocess.run([sys.executable, "-c", SESSION, str(zip_path)], capture_output=True, text=True, env=env)
-        line = next(l for l in p.stdout.splitlines() if l.startswith("TIMES"))
+        line = next(ln for ln in p.stdout.splitlines() if ln.startswith("TIMES"))
         import json
 
         times = json.loads(line[5:])

@@ -87,7 +87,7 @@ def test_addon_generate_rearrange_complete_next_seed_undo(hierrel, bedrooms, add
     p = subprocess.run([sys.executable, str(ROOT / "tests" / "blender_addon_session.py"), str(addon_zip),
                         str(models["u"]), str(models["f"]), str(tmp_path)], capture_output=True, text=True,
                        timeout=900, env=env)
-    line = next((l for l in p.stdout.splitlines() if l.startswith("REPORT")), None)
+    line = next((ln for ln in p.stdout.splitlines() if ln.startswith("REPORT")), None)
     assert line, p.stdout[-3000:] + p.stderr[-3000:]
     r = json.loads(line[len("REPORT"):])
     assert r["install"] == ["FINISHED"] and r["registered"]

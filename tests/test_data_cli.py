@@ -424,10 +424,10 @@ def test_import_front_keeps_atiss_rooms_and_counts_reasons(hierrel, tmp_path):
     # Without --splits the split is drawn by --test-fraction, as before.
     assert all(r["split"] in ("train", "test") for r in s["scenes"])
     # The malformed entry names the file, the room and the field; the house's other rooms are kept.
-    line = next(l for l in p.stderr.splitlines() if "a_Bedroom-3" in l)
+    line = next(ln for ln in p.stderr.splitlines() if "a_Bedroom-3" in ln)
     assert "a.json" in line and "malformed" in line and "scene.room[2].children[4].pos" in line, line
-    assert any("b_MasterBedroom-1" in l and "duplicate" in l and "a.json" in l for l in p.stderr.splitlines()), p.stderr
-    assert any("noobj" in l and "raw_model.obj" in l for l in p.stderr.splitlines()), p.stderr
+    assert any("b_MasterBedroom-1" in ln and "duplicate" in ln and "a.json" in ln for ln in p.stderr.splitlines()), p.stderr
+    assert any("noobj" in ln and "raw_model.obj" in ln for ln in p.stderr.splitlines()), p.stderr
     assert "KidsRoom-6" not in p.stderr
 
 

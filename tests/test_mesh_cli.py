@@ -29,7 +29,7 @@ BPY_CHECK = textwrap.dedent(
 def bpy_import(glb):
     p = subprocess.run([sys.executable, "-c", BPY_CHECK, str(glb)], capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr[-2000:]
-    line = next(l for l in p.stdout.splitlines() if l.startswith("RESULT"))
+    line = next(ln for ln in p.stdout.splitlines() if ln.startswith("RESULT"))
     return json.loads(line[len("RESULT"):])
 
 
@@ -59,7 +59,7 @@ def test_export_imports_into_blender_with_boxes_in_place(hierrel, tmp_path):
         got = objs[name]
         assert got["class"] == o["class"] and got["model_id"] == o["model_id"]
         # glTF y-up becomes Blender z-up: (x, y, z) -> (x, -z, y).
-        (px, py, pz), (sx, sy, sz) = o["position"], o["size"]
+        (px, py, pz), (_sx, sy, _sz) = o["position"], o["size"]
         assert abs(got["lo"][2] - (py - sy)) < 2e-3 and abs(got["hi"][2] - (py + sy)) < 2e-3, (name, got)
         cx, cy = (got["lo"][0] + got["hi"][0]) / 2, (got["lo"][1] + got["hi"][1]) / 2
         assert abs(cx - px) < 0.02 and abs(cy + pz) < 0.02, (name, got, o["position"])

@@ -52,7 +52,7 @@ def config(tmp_path, bedrooms, name="tiny", steps=8, every=4, floor=False):
 
 
 def log_steps(run):
-    return [json.loads(l)["step"] for l in (run / "log.jsonl").read_text().splitlines() if l.strip()]
+    return [json.loads(ln)["step"] for ln in (run / "log.jsonl").read_text().splitlines() if ln.strip()]
 
 
 def test_kill_minus_9_then_resume_continues_the_curve(hierrel, bedrooms, tmp_path):
@@ -163,8 +163,10 @@ def test_generate_errors_are_clear(hierrel, bedrooms, tiny_models, tmp_path):
 
 def test_guidance_is_on_by_default_and_none_is_raw(hierrel, bedrooms, tiny_models, tmp_path):
     u, f = tiny_models["u"], tiny_models["f"]
-    run = lambda out, *extra: hierrel("generate", "--model", u, "--count", "4", "--seed", "3", "--steps", "10",
-                                      "--no-render", *extra, "--out", tmp_path / out)
+    def run(out, *extra):
+        return hierrel("generate", "--model", u, "--count", "4", "--seed", "3", "--steps", "10",
+                       "--no-render", *extra, "--out", tmp_path / out)
+
     r = run("g")
     assert "guidance all + settle" in r.stdout, r.stdout
     report = json.loads((tmp_path / "g" / "settle.json").read_text())

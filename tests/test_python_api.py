@@ -101,7 +101,7 @@ print("MESHES", sum(o.type == 'MESH' for o in bpy.context.scene.objects), len(r)
 """
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr[-2000:]
-    line = next(l for l in p.stdout.splitlines() if l.startswith("MESHES"))
+    line = next(ln for ln in p.stdout.splitlines() if ln.startswith("MESHES"))
     meshes, objects = map(int, line.split()[1:])
     assert meshes == objects + 2
 

@@ -116,7 +116,7 @@ def test_installed_engine_links_torch_by_relative_rpath(venv):
     exe = site / "hierrel" / "bin" / "hierrel"
     assert exe.is_file() and os.access(exe, os.X_OK)
     dynamic = run(["readelf", "-d", exe]).stdout
-    paths = [l.split("[", 1)[1].rstrip("]") for l in dynamic.splitlines() if "RPATH" in l or "RUNPATH" in l]
+    paths = [ln.split("[", 1)[1].rstrip("]") for ln in dynamic.splitlines() if "RPATH" in ln or "RUNPATH" in ln]
     assert paths == [RPATH], paths
     assert "/work" not in dynamic and str(ROOT) not in dynamic
     assert "symtab" not in run(["readelf", "-S", exe]).stdout, "the engine is not stripped"
