@@ -16,3 +16,20 @@ paper_data() {
   [ -f "$data/scenes.json" ] || "$bin" data synth --room "$1" --seed 0 --out "$data" > /dev/null
   echo "$data"
 }
+
+# paper_test_floors ROOM: prints the folder of the test split of ROOM's data set as its
+# own scene set (the floors the models never saw), writing it on first use.
+paper_test_floors() {
+  local data floors=out/paper/data/$1-test
+  data=$(paper_data "$1")
+  if [ ! -f "$floors/scenes.json" ]; then
+    .venv/bin/python - "$data/scenes.json" "$floors/scenes.json" <<'PY'
+import json, os, sys
+s = json.load(open(sys.argv[1]))
+s["scenes"] = [r for r in s["scenes"] if r.get("split") == "test"]
+os.makedirs(os.path.dirname(sys.argv[2]), exist_ok=True)
+json.dump(s, open(sys.argv[2], "w"))
+PY
+  fi
+  echo "$floors"
+}

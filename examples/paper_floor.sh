@@ -6,17 +6,7 @@
 source "$(dirname "${BASH_SOURCE[0]}")/paper_common.sh"
 for room in "${rooms[@]}"; do
   data=$(paper_data "$room")
-  floors=out/paper/data/$room-test
-  if [ ! -f "$floors/scenes.json" ]; then
-    # The test split as its own scene set (the floors the models never saw).
-    .venv/bin/python - "$data/scenes.json" "$floors/scenes.json" <<'PY'
-import json, os, sys
-s = json.load(open(sys.argv[1]))
-s["scenes"] = [r for r in s["scenes"] if r.get("split") == "test"]
-os.makedirs(os.path.dirname(sys.argv[2]), exist_ok=True)
-json.dump(s, open(sys.argv[2], "w"))
-PY
-  fi
+  floors=$(paper_test_floors "$room")
   n=$(.venv/bin/python -c "import json,sys; print(len(json.load(open(sys.argv[1]))['scenes']))" "$floors/scenes.json")
   for model in "$room-floor-baseline" "$room-floor"; do
     gen=out/paper/floor/$model/rooms

@@ -28,9 +28,7 @@ row() { # row MODEL NAME FULL(0/1) FLOORARGS... -- GENERATE ARGS...
 # all-settle-square the default with them squared up (--square-up true).
 for room in "${rooms[@]}"; do
   data=$(paper_data "$room")
-  floors=out/paper/data/$room-test
-  [ -f "$floors/scenes.json" ] || bash examples/paper_floor.sh "$room" > /dev/null
-  f=(--floor "$floors")
+  f=(--floor "$(paper_test_floors "$room")")
   for m in "$room-uncond" "$room-floor"; do
     fl=(); [ "$m" = "$room-floor" ] && fl=("${f[@]}")
     row "$m" all-settle 1 "${fl[@]}" -- --guidance all

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Scores shipped models (assets/models/<name>) the way docs/results.md reports them:
+# raw sampling (DDIM-50, --guidance none), $PAPER_COUNT rooms (default 1000) per seed
+# in $SEEDS (default "1 2 3"), against the model's training rooms (the default
+# synthetic set, seed 0); floor-conditioned models on the held-out test floors,
+# cycled. GUIDANCE=all scores the default sampling instead.
+#   examples/eval_shipped.sh bedroom-floor bedroom-floor-baseline
+# A model may also be given as a folder (an older version checked out elsewhere).
+# Writes out/ship/<model folder name>-<guidance>-s<seed>/{metrics.json,metrics.md,...} (kept when
+# present: rerun to fill in what is missing) and prints one table.
+source "$(dirname "${BASH_SOURCE[0]}")/paper_common.sh"
+models=("${rooms[@]}")
+n=${PAPER_COUNT:-1000}
+seeds=(${SEEDS:-1 2 3})
+names=()
+for model in "${models[@]}"; do
+  [ -d "$model" ] || model=assets/models/$model
+  card=$model/model.json
+  [ -f "$card" ] || { echo "no model $card" >&2; exit 2; }
+  name=$(basename "$model"); names+=("$name")
+  room=$(.venv/bin/python -c "import json,sys; print(json.load(open(sys.argv[1]))['room_type'])" "$card")
+  data=$(paper_data "$room")
+  fl=(); ev=()
+  if grep -q '"floor_conditioned": *true' "$card"; then
+    fl=(--floor "$(paper_test_floors "$room")"); ev=(--floor-conditioned)
+  fi
+  for seed in "${seeds[@]}"; do
+    dir=out/ship/$name-$guidance-s$seed
+    [ -f "$dir/metrics.json" ] && continue
+    rm -rf "$dir/rooms"
+    "$bin" generate --overwrite --model "$model" "${fl[@]}" --count "$n" --seed "$seed" --guidance "$guidance" --no-render --out "$dir/rooms" | tail -1
+    "$bin" eval --generated "$dir/rooms" --reference "$data" "${ev[@]}" --out "$dir" > /dev/null
+    rm -rf "$dir/rooms"
+  done
+done
+.venv/bin/python examples/results_table.py $(for m in "${names[@]}"; do for s in "${seeds[@]}"; do echo "out/ship/$m-$guidance-s$s/metrics.json"; done; done)
