@@ -3,15 +3,18 @@ models (sidebar > HierRel). Generation runs in the `hierrel serve` engine, one p
 Blender session, never inside Blender; see docs/blender.md."""
 
 import atexit
+import json
+from pathlib import Path
 
 import bpy
 
 from . import backend, operators
 
+# The room types as `hierrel data palette` writes them (class_colors.json).
+_ROOM_INFO = json.loads((Path(__file__).parent / "class_colors.json").read_text())["room_info"]
 ROOMS = [
-    ("bedroom", "Bedroom", "Bedroom models (21 classes, up to 12 objects)"),
-    ("livingroom", "Living room", "Living-room models (24 classes, up to 21 objects)"),
-    ("diningroom", "Dining room", "Dining-room models (24 classes, up to 21 objects)"),
+    (name, r["label"], f"{r['label']} models ({r['classes']} classes, up to {r['max_objects']} objects by default)")
+    for name, r in sorted(_ROOM_INFO.items(), key=lambda kv: kv[1]["order"])
 ]
 
 

@@ -31,7 +31,9 @@ from pathlib import Path
 import bpy
 
 HERE = Path(__file__).resolve().parent
-PALETTE = json.loads((HERE / "class_colors.json").read_text())["colors"]
+_PALETTE_FILE = json.loads((HERE / "class_colors.json").read_text())
+PALETTE = _PALETTE_FILE["colors"]
+ROOM_INFO = _PALETTE_FILE["room_info"]
 # names.py beside this script: room ids to file names, the engine's rule.
 _spec = importlib.util.spec_from_file_location("hierrel_names", HERE / "names.py")
 _names = importlib.util.module_from_spec(_spec)
@@ -101,7 +103,8 @@ def floor_bounds(room):
 
 
 def half_extent(room_type: str) -> float:
-    return 3.1 if room_type == "bedroom" else 6.2
+    """Half-extent of the FID-protocol orthographic view, metres (hierrel's own)."""
+    return ROOM_INFO[room_type]["render_half_extent"]
 
 
 def render_fid(room, path: Path):

@@ -675,7 +675,25 @@ fn run(cli: Cli) -> Result<()> {
                 .collect();
             let rooms: serde_json::Map<String, serde_json::Value> =
                 RoomType::ALL.iter().map(|r| (r.name().to_string(), serde_json::json!(r.classes()))).collect();
-            let doc = serde_json::json!({"format": "hierrel.palette", "version": 1, "colors": colors, "rooms": rooms});
+            // What the Blender add-on shows and the render farm frames, per room type, so
+            // neither keeps a copy of these facts.
+            let room_info: serde_json::Map<String, serde_json::Value> = RoomType::ALL
+                .iter()
+                .enumerate()
+                .map(|(order, r)| {
+                    let info = serde_json::json!({
+                        "order": order,
+                        "label": r.label(),
+                        "classes": r.classes().len(),
+                        "max_objects": r.max_objects(),
+                        "render_half_extent": r.render_half_extent(),
+                    });
+                    (r.name().to_string(), info)
+                })
+                .collect();
+            let doc = serde_json::json!({
+                "format": "hierrel.palette", "version": 1, "colors": colors, "rooms": rooms, "room_info": room_info,
+            });
             sio::atomic_write(&out, serde_json::to_string_pretty(&doc)?.as_bytes())?;
             println!("{} class colours -> {}", colors.len(), out.display());
         }

@@ -133,6 +133,15 @@ impl RoomType {
         Ok(())
     }
 
+    /// The name people read ("Living room").
+    pub fn label(self) -> &'static str {
+        match self {
+            RoomType::Bedroom => "Bedroom",
+            RoomType::LivingRoom => "Living room",
+            RoomType::DiningRoom => "Dining room",
+        }
+    }
+
     /// Half-extent of the FID-protocol orthographic render, metres (±3.1 / ±6.2).
     pub fn render_half_extent(self) -> f64 {
         match self {
