@@ -5,7 +5,7 @@
 //! denoiser's context ([`FloorEncoder`]).
 
 use crate::denoiser::Context;
-use crate::relation_loss::{footprint_corners, metric_boxes, unit_to_metres};
+use crate::tensors::{footprint_corners, metric_boxes, unit_to_metres};
 use hierrel_data::dataset::Bounds;
 use hierrel_scene::geometry::point_in_polygon;
 use hierrel_scene::{FloorPlan, RoomType};

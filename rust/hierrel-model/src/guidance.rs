@@ -44,7 +44,7 @@
 
 use crate::exact_iou::clipped_area;
 use crate::floor::{outside_distance, FloorEdges};
-use crate::relation_loss::{corners_from_parts, metric_boxes};
+use crate::tensors::{corners_from_parts, metric_boxes};
 pub use hierrel_config::guidance::{GuidanceConfig, GuidanceMode, DEFAULT_TRAVEL_M};
 use hierrel_data::dataset::{Bounds, SlotLayout};
 use hierrel_scene::metrics::COLLISION_TOL;

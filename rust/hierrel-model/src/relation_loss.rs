@@ -12,65 +12,12 @@
 //! triplets are listed: empty slots never enter the loss.
 
 use crate::raster::{centered, soft_iou_loss, soft_mse};
+use crate::tensors::{footprint_corners, metric_boxes};
 pub use hierrel_config::losses::{IouMethod, LossForm, RelationLossConfig};
 use hierrel_data::dataset::Bounds;
 use hierrel_relations::triplet::{Kind as TKind, Vertex};
 use hierrel_relations::RoomTriplets;
 use tch::{Device, Kind, Tensor};
-
-/// Positions and half-extents of a layout tensor `[B, slots, dim]` in metres
-/// (`[B, slots, 3]` each; half-extents at least 0.1 mm).
-pub struct MetricBoxes {
-    pub position: Tensor,
-    pub half: Tensor,
-}
-
-/// Unit coordinates (`[-1, 1]` over `lo..hi`, as [`hierrel_data::dataset`] encodes)
-/// → metres, for tensors.
-pub fn unit_to_metres(u: &Tensor, lo: f64, hi: f64) -> Tensor {
-    (u + 1.0) * (0.5 * (hi - lo)) + lo
-}
-
-/// Undoes the bounds normalisation of the box part of `x`.
-pub fn metric_boxes(x: &Tensor, bounds: &Bounds) -> MetricBoxes {
-    let un = |v: Tensor, lo: f32, hi: f32| unit_to_metres(&v, lo as f64, hi as f64);
-    let (tb, sb) = (&bounds.translations, &bounds.sizes);
-    let position =
-        Tensor::stack(&(0..3).map(|k| un(x.select(-1, k), tb[k as usize], tb[k as usize + 3])).collect::<Vec<_>>(), -1);
-    let half = Tensor::stack(
-        &(0..3)
-            .map(|k| un(x.select(-1, 3 + k), sb[k as usize], sb[k as usize + 3]).clamp_min(1e-4))
-            .collect::<Vec<_>>(),
-        -1,
-    );
-    MetricBoxes { position, half }
-}
-
-/// The ground-plane footprint corners `[B, slots, 4, 2]` (x, z; metres) of a layout
-/// tensor `x` whose boxes in metres are `m`: local x axis (c, −s), local z axis
-/// (s, c) for the stored (cos, sin); corners (−,−), (+,−), (+,+), (−,+).
-pub fn footprint_corners(x: &Tensor, m: &MetricBoxes) -> Tensor {
-    let pxz = Tensor::stack(&[m.position.select(-1, 0), m.position.select(-1, 2)], -1);
-    let half = Tensor::stack(&[m.half.select(-1, 0), m.half.select(-1, 2)], -1);
-    let (c, sn) = (x.select(-1, 6), x.select(-1, 7));
-    let norm = (&c * &c + &sn * &sn).sqrt().clamp_min(1e-6);
-    corners_from_parts(&pxz, &half, &(&c / &norm), &(&sn / &norm))
-}
-
-/// Footprint corners `[..., 4, 2]` from ground-plane centres `pxz [..., 2]`, half-extents
-/// `half [..., 2]` (local x, z) and the unit `(cos, sin)` of the yaw `[...]`: local x
-/// axis (c, −s), local z axis (s, c); corners (−,−), (+,−), (+,+), (−,+), so
-/// counter-clockwise.
-pub fn corners_from_parts(pxz: &Tensor, half: &Tensor, c: &Tensor, sn: &Tensor) -> Tensor {
-    let (px, pz) = (pxz.select(-1, 0), pxz.select(-1, 1));
-    let (hx, hz) = (half.select(-1, 0), half.select(-1, 1));
-    let corner = |sx: f64, sz: f64| {
-        let wx = &px + c * &hx * sx + sn * &hz * sz;
-        let wz = &pz - sn * &hx * sx + c * &hz * sz;
-        Tensor::stack(&[wx, wz], -1)
-    };
-    Tensor::stack(&[corner(-1.0, -1.0), corner(1.0, -1.0), corner(1.0, 1.0), corner(-1.0, 1.0)], -2)
-}
 
 /// The triplets of one batch as bank indices.
 #[derive(Debug)]
