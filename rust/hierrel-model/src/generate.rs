@@ -17,10 +17,11 @@
 //! [`hierrel_scene::settle`]), so every room is physically valid whatever the network;
 //! [`GuidanceConfig::none`] gives the raw samples.
 
-use crate::diffusion::{room_seed, sample_guided, Ddim, Ddpm, Known, SampleSpec, Sampler};
+use crate::diffusion::{room_seed, Ddim, Ddpm, Sampler};
 use crate::floor::floor_mask;
 use crate::guidance::{guidance_delta, GuidanceConfig, GuideGeometry};
 use crate::model::{LayoutModel, ModelError};
+use crate::pipeline::{sample_guided, Known, SampleSpec};
 use hierrel_data::dataset::{canonical_order, SlotLayout};
 use hierrel_scene::settle::{settle, SettleReport};
 use hierrel_scene::{Door, FeatureSource, FloorPlan, Scene, SceneObject};

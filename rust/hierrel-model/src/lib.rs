@@ -12,6 +12,7 @@ pub mod floor;
 pub mod generate;
 pub mod guidance;
 pub mod model;
+pub mod pipeline;
 pub mod raster;
 pub mod relation_loss;
 pub mod tensors;

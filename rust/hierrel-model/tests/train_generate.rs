@@ -355,9 +355,10 @@ fn the_alpha_bar_power_weights_the_triplet_losses_by_a_power_of_alpha_bar() {
 
 #[test]
 fn guidance_and_settle_make_rooms_valid_and_none_is_raw() {
-    use hierrel_model::diffusion::{sample, Ddim, Known, SampleSpec};
+    use hierrel_model::diffusion::Ddim;
     use hierrel_model::generate::generate_reported;
     use hierrel_model::guidance::{GuidanceConfig, GuidanceMode};
+    use hierrel_model::pipeline::{sample, Known, SampleSpec};
     use hierrel_scene::metrics::{collisions, out_of_floor};
     let d = tmp("guidance");
     let m = trained(&d, "u", false);
