@@ -11,10 +11,10 @@ import bpy
 from . import backend, operators
 
 # The room types as `hierrel data palette` writes them (class_colors.json).
-_ROOM_INFO = json.loads((Path(__file__).parent / "class_colors.json").read_text())["room_info"]
+_PALETTE = json.loads((Path(__file__).parent / "class_colors.json").read_text())
 ROOMS = [
-    (name, r["label"], f"{r['label']} models ({r['classes']} classes, up to {r['max_objects']} objects by default)")
-    for name, r in sorted(_ROOM_INFO.items(), key=lambda kv: kv[1]["order"])
+    (name, r["label"], f"{r['label']} models ({len(_PALETTE['rooms'][name])} classes, up to {r['max_objects']} objects by default)")
+    for name, r in sorted(_PALETTE["room_info"].items(), key=lambda kv: kv[1]["order"])
 ]
 
 

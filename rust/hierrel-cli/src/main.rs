@@ -684,7 +684,6 @@ fn run(cli: Cli) -> Result<()> {
                     let info = serde_json::json!({
                         "order": order,
                         "label": r.label(),
-                        "classes": r.classes().len(),
                         "max_objects": r.max_objects(),
                         "render_half_extent": r.render_half_extent(),
                     });

@@ -539,12 +539,7 @@ impl BoxCache {
     /// The box of model `jid`: from the cache when its `raw_model.obj` has the size
     /// and modification time recorded, else read from the file (and recorded).
     pub fn bounds(&mut self, jid: &str) -> Result<ModelBox, String> {
-        if jid.is_empty() || jid == "." || jid == ".." || jid.contains(['/', '\\']) {
-            return Err(format!("model id '{jid}' is not a folder name"));
-        }
-        let path = self.root.join(jid).join("raw_model.obj");
-        let meta = std::fs::metadata(&path).map_err(|e| DataError::io(&path, e).to_string())?;
-        let (size, mtime_ns) = fingerprint(&meta);
+        let (path, size, mtime_ns) = self.obj_file(jid)?;
         if let Some(e) = self.entries.get(jid).filter(|e| e.size == size && e.mtime_ns == mtime_ns) {
             if let Some(r) = e.result() {
                 self.hits += 1;
@@ -560,6 +555,18 @@ impl BoxCache {
         };
         self.dirty = true;
         r
+    }
+
+    /// Model `jid`'s `raw_model.obj` with its size and modification time (the cache key);
+    /// an id that is not a plain folder name is refused.
+    fn obj_file(&self, jid: &str) -> Result<(PathBuf, u64, i64), String> {
+        if jid.is_empty() || jid == "." || jid == ".." || jid.contains(['/', '\\']) {
+            return Err(format!("model id '{jid}' is not a folder name"));
+        }
+        let path = self.root.join(jid).join("raw_model.obj");
+        let meta = std::fs::metadata(&path).map_err(|e| DataError::io(&path, e).to_string())?;
+        let (size, mtime_ns) = fingerprint(&meta);
+        Ok((path, size, mtime_ns))
     }
 
     /// The entry of `jid` for a file of this size and time: the cached one when they
@@ -580,12 +587,7 @@ impl BoxCache {
         jid: &str,
         read: impl FnOnce(&Path) -> Result<MeshSummary, String>,
     ) -> Result<MeshSummary, String> {
-        if jid.is_empty() || jid == "." || jid == ".." || jid.contains(['/', '\\']) {
-            return Err(format!("model id '{jid}' is not a folder name"));
-        }
-        let path = self.root.join(jid).join("raw_model.obj");
-        let meta = std::fs::metadata(&path).map_err(|e| DataError::io(&path, e).to_string())?;
-        let (size, mtime_ns) = fingerprint(&meta);
+        let (path, size, mtime_ns) = self.obj_file(jid)?;
         if let Some(m) =
             self.entries.get(jid).filter(|e| e.size == size && e.mtime_ns == mtime_ns).and_then(|e| e.mesh.clone())
         {

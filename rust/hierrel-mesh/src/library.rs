@@ -201,11 +201,7 @@ impl Library {
         let slot = self.meshes.get(k).ok_or_else(|| format!("library '{}' has no model {k}", self.name))?;
         let loaded = slot.loaded.get_or_init(|| {
             let Some(obj) = &slot.obj else { return Err("no mesh".into()) };
-            let mesh = read_obj(obj)?;
-            if mesh.indices.is_empty() {
-                return Err(format!("{}: no faces", obj.display()));
-            }
-            Ok(vec![(mesh, future_material(&self.models[k].model_id))])
+            Ok(vec![(read_model_obj(obj)?, future_material(&self.models[k].model_id))])
         });
         loaded.as_ref().map_err(|e| e.clone())
     }
@@ -283,10 +279,7 @@ impl Library {
             };
             let Some(class) = cat.and_then(|c| hierrel_scene_category(room, c)) else { continue };
             let summary = cache.mesh_summary(id, |obj| {
-                let mesh = read_obj(obj)?;
-                if mesh.indices.is_empty() {
-                    return Err(format!("{}: no faces", obj.display()));
-                }
+                let mesh = read_model_obj(obj)?;
                 let (lo, hi) = mesh.bounds().unwrap_or_default();
                 Ok(hierrel_data::future::MeshSummary {
                     min: lo.into(),
@@ -364,6 +357,15 @@ impl Library {
 
 fn hierrel_scene_category(room: RoomType, category: &str) -> Option<&'static str> {
     hierrel_data::future::category_to_class(room, category)
+}
+
+/// A 3D-FUTURE model's `raw_model.obj` as a mesh; one without faces is an error.
+fn read_model_obj(obj: &Path) -> Result<TriMesh, String> {
+    let mesh = read_obj(obj)?;
+    if mesh.indices.is_empty() {
+        return Err(format!("{}: no faces", obj.display()));
+    }
+    Ok(mesh)
 }
 
 /// The plain material a 3D-FUTURE model is exported with (its textures are not read).

@@ -58,8 +58,11 @@ fn proper_crossing(a: DVec2, b: DVec2, c: DVec2, d: DVec2) -> Option<(f64, f64)>
     let (o1, o2) = (cross(a, b, c), cross(a, b, d));
     let (o3, o4) = (cross(c, d, a), cross(c, d, b));
     let separated = |x: f64, y: f64| (x > 0.0 && y < 0.0) || (x < 0.0 && y > 0.0);
+    if !(separated(o1, o2) && separated(o3, o4)) {
+        return None;
+    }
     let sine = (b - a).perp_dot(d - c).abs() / ((b - a).length() * (d - c).length()).max(f64::MIN_POSITIVE);
-    (separated(o1, o2) && separated(o3, o4) && sine >= MIN_CROSSING_SINE).then(|| (o3 / (o3 - o4), o1 / (o1 - o2)))
+    (sine >= MIN_CROSSING_SINE).then(|| (o3 / (o3 - o4), o1 / (o1 - o2)))
 }
 
 /// The C2C triplets of one triple; `None` if two footprints overlap.
