@@ -103,7 +103,7 @@ fn settle_summary(generated: &std::path::Path) -> Result<Option<hierrel_scene::s
 
 pub fn eval(a: EvalArgs) -> Result<()> {
     let generated = sio::load_scenes(&a.generated)?;
-    let all_ref = sio::load_scenes(&a.reference)?;
+    let all_ref = hierrel_data::DataSource::Folder(a.reference.clone()).load()?.scenes;
     let reference: Vec<_> = match a.reference_split {
         ReferenceSplit::Train => all_ref.iter().filter(|s| s.split != Some(Split::Test)).cloned().collect(),
         ReferenceSplit::Test => all_ref.iter().filter(|s| s.split == Some(Split::Test)).cloned().collect(),

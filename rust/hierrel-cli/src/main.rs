@@ -532,15 +532,12 @@ fn run(cli: Cli) -> Result<()> {
             if !(1..=synth::MAX_COUNT).contains(&count) {
                 bail!("--count: expected 1 to {} rooms, found {count}", synth::MAX_COUNT);
             }
-            let table = future::shipped_extent_table()?;
             let t0 = std::time::Instant::now();
-            let variants = (features == FeatureArg::Library).then(hierrel_mesh::shape_variants);
-            let set = synth::synthesize_with(
-                &synth::SynthConfig { room, count, seed, test_fraction },
-                &table,
-                variants.as_ref(),
-            )
-            .map_err(anyhow::Error::msg)?;
+            let source = hierrel_data::DataSource::generator(
+                synth::SynthConfig { room, count, seed, test_fraction },
+                features == FeatureArg::Library,
+            );
+            let set = source.load()?;
             let dt = t0.elapsed().as_secs_f64();
             let path = out.join(sio::SCENE_SET_FILE);
             sio::save_scene_set(&path, &set)?;

@@ -5,16 +5,19 @@
 //! [`future`]), the ATISS/DiffuScene preprocessed format ([`atiss`], [`npz`]), the
 //! data-set pipeline — normalisation bounds, padded slots, 90° augmentation, splits
 //! ([`dataset`]) — and data-set statistics in the form of the paper's Table 1
-//! ([`stats`]).
+//! ([`stats`]); [`DataSource`] is where every stage's rooms come from.
 
 pub mod atiss;
 pub mod dataset;
 pub mod front;
 pub mod future;
 pub mod npz;
+pub mod source;
 pub mod splits;
 pub mod stats;
 pub mod synth;
+
+pub use source::DataSource;
 
 use std::path::{Path, PathBuf};
 
@@ -29,6 +32,9 @@ pub enum DataError {
     Room { path: PathBuf, room: String, field: String, expected: String },
     #[error(transparent)]
     Scene(#[from] hierrel_scene::io::IoError),
+    /// Settings that cannot give rooms (the generator's, or a source without rooms).
+    #[error("{0}")]
+    Invalid(String),
 }
 
 impl DataError {

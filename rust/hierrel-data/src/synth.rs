@@ -57,10 +57,29 @@ fn room_rng(seed: u64, index: u64) -> ChaCha8Rng {
 
 /// Shape variants per class (model id, 32-d feature), e.g. the procedural mesh
 /// library's: each generated object is built as one of its class's variants.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ShapeVariants {
     pub source: FeatureSource,
     pub by_class: std::collections::BTreeMap<String, Vec<(String, [f32; 32])>>,
+}
+
+/// Where [`procedural_variants`] is kept.
+pub const PROCEDURAL_VARIANTS_FILE: &str = "assets/data/procedural_variants.json";
+
+/// The procedural mesh library's shape variants (model id and occupancy feature of
+/// every variant mesh), as `hierrel-mesh` computes them from its meshes. The table is
+/// shipped so that the stages which only need the variants (the generator, training,
+/// retrieval by class) do not depend on the mesh crate; a test there checks that it
+/// is exactly what the meshes give (`HIERREL_BLESS=1` re-records it).
+pub fn procedural_variants() -> &'static ShapeVariants {
+    static TABLE: std::sync::OnceLock<ShapeVariants> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        // The table is written by a test from the meshes and parsed by another on every
+        // build, so a broken file cannot ship.
+        #[allow(clippy::expect_used)]
+        serde_json::from_str(include_str!("../../../assets/data/procedural_variants.json"))
+            .expect("assets/data/procedural_variants.json parses (checked by hierrel-mesh's tests)")
+    })
 }
 
 /// Generates a whole set with zero features (see [`synthesize_with`]).

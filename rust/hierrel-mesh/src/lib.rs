@@ -26,3 +26,23 @@ pub fn shape_variants() -> hierrel_data::synth::ShapeVariants {
         by_class,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    /// The table the data crate ships ([`hierrel_data::synth::procedural_variants`]) is
+    /// exactly what the meshes give. `HIERREL_BLESS=1` re-records it after a change to
+    /// the procedural library.
+    #[test]
+    fn shipped_variant_table_is_the_meshes_own() {
+        let computed = super::shape_variants();
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").join(hierrel_data::synth::PROCEDURAL_VARIANTS_FILE);
+        if std::env::var("HIERREL_BLESS").as_deref() == Ok("1") {
+            let text = serde_json::to_string(&computed).expect("serialise") + "\n";
+            hierrel_scene::io::atomic_write(&path, text.as_bytes()).expect("write");
+        }
+        let shipped: hierrel_data::synth::ShapeVariants =
+            serde_json::from_str(&std::fs::read_to_string(&path).expect("read")).expect("parse");
+        assert_eq!(shipped, computed, "{} is stale: rerun this test with HIERREL_BLESS=1", path.display());
+        assert_eq!(hierrel_data::synth::procedural_variants(), &computed);
+    }
+}

@@ -28,7 +28,7 @@ fn main() {
     let set = synthesize_with(
         &SynthConfig { room, count: 512, seed: 0, test_fraction: 0.0 },
         &table,
-        Some(&hierrel_mesh::shape_variants()),
+        Some(hierrel_data::synth::procedural_variants()),
     )
     .expect("synth");
     let scenes: Vec<&Scene> = set.scenes.iter().collect();

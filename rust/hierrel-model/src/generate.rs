@@ -198,13 +198,9 @@ fn with_fixed_features(model: &LayoutModel, known: Option<KnownRows>) -> Option<
 /// from the procedural mesh library (the synthetic data draws each object's variant
 /// uniformly from its class's, so retrieval draws it so too). Other sources: `None`
 /// (the generated objects' features are set to zero; export retrieves meshes by size).
-fn feature_variants(source: &FeatureSource) -> Option<hierrel_data::synth::ShapeVariants> {
-    match source {
-        FeatureSource::MeshLibrary { library } if library == hierrel_mesh::library::PROCEDURAL_NAME => {
-            Some(hierrel_mesh::shape_variants())
-        }
-        _ => None,
-    }
+fn feature_variants(source: &FeatureSource) -> Option<&'static hierrel_data::synth::ShapeVariants> {
+    let procedural = hierrel_data::synth::procedural_variants();
+    (procedural.source == *source).then_some(procedural)
 }
 
 /// Gives each object a variant of its class (model id and feature), drawn from a

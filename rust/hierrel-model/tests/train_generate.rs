@@ -463,7 +463,7 @@ fn features_left_out_of_the_diffusion_are_retrieved_by_class_and_x0_prediction_t
     assert!(!m.card.model.diffuse_features);
     let req = Request { count: 4, seed: 5, sampler: SamplerChoice::Ddim { steps: 6, eta: 1.0 }, ..Default::default() };
     let rooms = generate(&m, &req, |_, _| {}).expect("generate");
-    let variants = hierrel_mesh::shape_variants();
+    let variants = hierrel_data::synth::procedural_variants();
     let mut n = 0;
     for s in &rooms {
         for o in &s.objects {

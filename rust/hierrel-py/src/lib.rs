@@ -261,16 +261,13 @@ fn synthesize(room: &str, count: usize, seed: u64, test_fraction: f64, features:
     if !(0.0..=1.0).contains(&test_fraction) {
         return Err(PyValueError::new_err(format!("test_fraction: expected a share in [0, 1], found {test_fraction}")));
     }
-    let variants = match features {
-        "library" => Some(hierrel_mesh::shape_variants()),
-        "zero" => None,
+    let library = match features {
+        "library" => true,
+        "zero" => false,
         other => return Err(PyValueError::new_err(format!("features: expected 'library' or 'zero', found '{other}'"))),
     };
-    let table = future::shipped_extent_table().map_err(err)?;
-    let set =
-        synth::synthesize_with(&synth::SynthConfig { room, count, seed, test_fraction }, &table, variants.as_ref())
-            .map_err(err)?;
-    Ok(wrap(set.scenes))
+    let source = hierrel_data::DataSource::generator(synth::SynthConfig { room, count, seed, test_fraction }, library);
+    Ok(wrap(source.load().map_err(err)?.scenes))
 }
 
 /// Imports 3D-FRONT scenes with their 3D-FUTURE models; returns the rooms and a

@@ -27,9 +27,11 @@ use crate::relation_loss::{box_collision_loss, relation_losses, TripletBatch};
 use crate::tensors::TensorDataset;
 use hierrel_config::model::ModelConfig;
 use hierrel_data::dataset::{rotate_quarter, Bounds};
-use hierrel_relations::{extract, RoomTriplets};
+use hierrel_data::DataSource;
+use hierrel_relations::cache::TRIPLETS_FILE;
+use hierrel_relations::RoomTriplets;
 use hierrel_scene::io::atomic_write;
-use hierrel_scene::{RoomType, Scene, Split};
+use hierrel_scene::{RoomType, Scene};
 use rand::{Rng, SeedableRng};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -73,36 +75,30 @@ pub fn check_sources(cfg: &TrainConfig, config_dir: &Path) -> Result<Vec<String>
     Ok(warnings)
 }
 
-/// The rooms to train on: the non-test rooms of the data set or of the generator.
-pub fn training_scenes(cfg: &TrainConfig, config_dir: &Path) -> Result<Vec<Scene>, ModelError> {
+/// Where a run's rooms come from: the `[data]` section's data set, or the generator
+/// (with the procedural mesh library's variants unless `features = "zero"`).
+pub fn data_source(cfg: &TrainConfig, config_dir: &Path) -> DataSource {
     let d = &cfg.data;
-    let scenes = match &d.dataset {
-        Some(p) => {
-            let p = if p.is_absolute() { p.clone() } else { config_dir.join(p) };
-            hierrel_scene::io::load_scenes(&p)?
-        }
-        None => {
-            let table = hierrel_data::future::shipped_extent_table()
-                .map_err(|e| ModelError::Invalid(format!("size table: {e}")))?;
-            let variants = (d.features == "library").then(hierrel_mesh::shape_variants);
-            let count = d.synth_count.unwrap_or_else(|| hierrel_data::synth::default_count(d.room));
-            let cfg = hierrel_data::synth::SynthConfig {
+    match &d.dataset {
+        Some(p) => DataSource::Folder(if p.is_absolute() { p.clone() } else { config_dir.join(p) }),
+        None => DataSource::generator(
+            hierrel_data::synth::SynthConfig {
                 room: d.room,
-                count,
+                count: d.synth_count.unwrap_or_else(|| hierrel_data::synth::default_count(d.room)),
                 seed: d.synth_seed,
                 test_fraction: d.test_fraction,
-            };
-            hierrel_data::synth::synthesize_with(&cfg, &table, variants.as_ref()).map_err(ModelError::Invalid)?.scenes
-        }
-    };
-    let mut train: Vec<Scene> =
-        scenes.into_iter().filter(|s| s.split != Some(Split::Test) && s.room_type == d.room).collect();
-    // Slots in the canonical order (largest first), whatever order the source lists objects in.
-    train.iter_mut().for_each(hierrel_data::dataset::canonicalize);
-    if train.is_empty() {
-        return Err(ModelError::Invalid(format!("data: no {} training rooms (non-test) found", d.room)));
+            },
+            d.features == "library",
+        ),
     }
-    Ok(train)
+}
+
+/// The rooms to train on: the non-test rooms of the data source, in canonical slot order.
+pub fn training_scenes(cfg: &TrainConfig, config_dir: &Path) -> Result<Vec<Scene>, ModelError> {
+    data_source(cfg, config_dir).training_rooms(cfg.data.room).map_err(|e| match e {
+        hierrel_data::DataError::Scene(io) => ModelError::Io(io),
+        other => ModelError::Invalid(format!("data: {other}")),
+    })
 }
 
 /// A training run in progress.
@@ -129,8 +125,8 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> ModelError + '_ {
 
 /// What a run folder holds besides hidden files (locks, temporary files): a new run
 /// may start in a folder with nothing else, so it never writes among someone's files.
-const RUN_ENTRIES: [&str; 7] =
-    [CONFIG_FILE, LOG_FILE, CURVE_FILE, "checkpoint", "checkpoint.old", SNAPSHOT_DIR, "eval"];
+const RUN_ENTRIES: [&str; 8] =
+    [CONFIG_FILE, LOG_FILE, CURVE_FILE, TRIPLETS_FILE, "checkpoint", "checkpoint.old", SNAPSHOT_DIR, "eval"];
 
 /// A new run's folder is missing, empty, or a run folder without a checkpoint.
 fn check_run_folder(dir: &Path) -> Result<(), ModelError> {
@@ -183,7 +179,8 @@ impl Trainer {
         let config_dir = config_path.parent().unwrap_or(Path::new("."));
         let scenes = training_scenes(&cfg, config_dir)?;
         let refs: Vec<&Scene> = scenes.iter().collect();
-        let triplets: Vec<RoomTriplets> = scenes.iter().map(|s| extract(s, &cfg.triplets)).collect();
+        // Extracted once per run (and per change of rooms or settings), kept beside the checkpoint.
+        let (triplets, _) = hierrel_relations::cache::load_or_build_rooms(&dir.join(TRIPLETS_FILE), &scenes, &cfg.triplets)?;
         let (mut model, step) = if has_ckpt {
             let m = LayoutModel::load(&ckpt, device)?;
             if m.card.version < crate::model::MODEL_VERSION {
