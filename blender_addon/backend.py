@@ -51,6 +51,9 @@ def _load_engine():
 engine = _load_engine()
 EngineError = engine.EngineError
 REQUEST_TIMEOUT: float = engine.REQUEST_TIMEOUT
+#: Seconds the engine gets to exit when Blender quits or the add-on is disabled
+#: (shorter than the package's CLOSE_TIMEOUT: Blender's quit must not hang).
+QUIT_CLOSE_TIMEOUT: float = 3.0
 
 class BackendError(RuntimeError):
     """A problem reported to the Blender user."""
@@ -144,7 +147,7 @@ def stop_engine() -> None:
     with _ENGINE_LOCK:
         e, _ENGINE = _ENGINE, None
     if e is not None:
-        e.close(timeout=3.0)
+        e.close(timeout=QUIT_CLOSE_TIMEOUT)
     cleanup_all()
 
 

@@ -245,7 +245,8 @@ impl GenerateRequest {
 
     /// The request as JSON text.
     pub fn to_json(&self) -> String {
-        serde_json::to_string_pretty(self).expect("a request serialises")
+        // Plain data with string keys: serialising it cannot fail.
+        serde_json::to_string_pretty(self).unwrap_or_default()
     }
 
     /// The model it names: `model`, else the shipped model of `room` (`<room>-floor`
@@ -337,7 +338,8 @@ impl GenerateRequest {
 /// The JSON Schema of [`GenerateRequest`] (what `hierrel schema request` prints).
 pub fn request_schema() -> String {
     let schema = schemars::schema_for!(GenerateRequest);
-    serde_json::to_string_pretty(&schema).expect("a schema serialises") + "\n"
+    // A schema is plain JSON values: serialising it cannot fail.
+    serde_json::to_string_pretty(&schema).unwrap_or_default() + "\n"
 }
 
 #[cfg(test)]

@@ -75,10 +75,10 @@ impl Header {
 /// The header length `N` of a file starting with `prefix` (at least 8 bytes) of
 /// `file_len` bytes, checked against the file.
 pub fn header_len(prefix: &[u8], file_len: u64) -> Result<u64, String> {
-    let Some(first) = prefix.get(..8) else {
+    let Some(&first) = prefix.first_chunk::<8>() else {
         return Err(format!("expected at least 8 bytes (the header length), found {file_len}"));
     };
-    let n = u64::from_le_bytes(first.try_into().expect("8 bytes"));
+    let n = u64::from_le_bytes(first);
     let after = file_len.saturating_sub(8);
     if !(2..=MAX_HEADER_BYTES.min(after)).contains(&n) {
         return Err(format!(

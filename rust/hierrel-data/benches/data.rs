@@ -1,6 +1,7 @@
 //! Data-layer benchmarks: synthetic generation and 3D-FRONT / ATISS import rates.
 //! Run with `cargo bench -p hierrel-data --bench data`; prints a markdown table of
 //! medians over repeated runs (single thread).
+#![allow(clippy::unwrap_used, clippy::expect_used)] // test and bench code: a failed step is the failure
 
 #[path = "../tests/support/front_fixture.rs"]
 mod front_fixture;

@@ -2,6 +2,7 @@
 //! including real-world quirks: an OBJ whose `mtllib` is missing, invalid furniture,
 //! an unknown model, a missing model file, rooms that fail the filters, a truncated
 //! scene file.
+#![allow(clippy::unwrap_used, clippy::expect_used)] // test and bench code: a failed step is the failure
 
 use hierrel_data::front::{self, ImportOptions, ImportReport, RejectKind};
 use hierrel_data::future::ModelBox;

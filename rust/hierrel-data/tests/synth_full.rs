@@ -1,6 +1,7 @@
 //! The default data sets at the paper's sizes: every room passes the ATISS filters,
 //! lies on its floor, keeps its door free and has no interpenetrating objects; the
 //! 3D-FRONT importer reads them back exactly from the 3D-FRONT schema.
+#![allow(clippy::unwrap_used, clippy::expect_used)] // test and bench code: a failed step is the failure
 
 #[path = "support/front_fixture.rs"]
 mod front_fixture;

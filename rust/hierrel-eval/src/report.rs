@@ -9,7 +9,7 @@ use crate::image_metrics::{fid, kid, sca};
 use hierrel_scene::io::atomic_write;
 use hierrel_scene::metrics::{self, PairStats, DISTANCE_MAX};
 use hierrel_scene::plot::{LinePlot, Series, PALETTE};
-use hierrel_scene::render::{contact_sheet, render_fid, render_view, ViewOptions};
+use hierrel_scene::render::{contact_sheet, render_fid, render_view, ViewOptions, SHEET_COLUMNS, SHEET_MAX_WIDTH};
 use hierrel_scene::{RoomType, Scene};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -364,7 +364,7 @@ pub fn write(
         })
         .collect();
     if !plots.is_empty() {
-        png(&contact_sheet(&plots, 3, 1320), &dir.join("kde.png"))?;
+        png(&contact_sheet(&plots, PLOTS_PER_ROW, PLOT_SHEET_MAX_WIDTH), &dir.join("kde.png"))?;
     }
     // Orientation distributions of the classes in frequent pairs (degrees, 10° bins).
     let mut classes: Vec<&str> = d.pairs.iter().flat_map(|p| [p.pair.0.as_str(), p.pair.1.as_str()]).collect();
@@ -404,7 +404,7 @@ pub fn write(
         })
         .collect();
     if !angle_plots.is_empty() {
-        png(&contact_sheet(&angle_plots, 3, 1320), &dir.join("angles.png"))?;
+        png(&contact_sheet(&angle_plots, PLOTS_PER_ROW, PLOT_SHEET_MAX_WIDTH), &dir.join("angles.png"))?;
     }
     // Contact sheet of generated rooms with problems marked.
     let views: Vec<image::RgbImage> = generated
@@ -432,10 +432,17 @@ pub fn write(
         })
         .collect();
     if !views.is_empty() {
-        png(&contact_sheet(&views, 5, 2000), &dir.join("sheet.png"))?;
+        png(&contact_sheet(&views, SHEET_COLUMNS, SHEET_MAX_WIDTH), &dir.join("sheet.png"))?;
     }
     Ok(())
 }
+
+/// Generated/data pairs per row of `side_by_side.png`.
+const SIDE_BY_SIDE_PAIRS: usize = 4;
+/// Plots per row of `kde.png` and `angles.png`, and the widest those sheets get
+/// (three 440-pixel plots: no scaling, so their labels stay at full size).
+const PLOTS_PER_ROW: usize = 3;
+const PLOT_SHEET_MAX_WIDTH: u32 = 1320;
 
 /// `side_by_side.png`: each generated room beside a data room (`partners[i]`, for a
 /// floor-conditioned run the data room of the same floor), collisions outlined red
@@ -461,7 +468,7 @@ pub fn write_side_by_side(
         views.push(marked(d, "data".into()));
     }
     if !views.is_empty() {
-        png(&contact_sheet(&views, 8, 2400), &dir.join("side_by_side.png"))?;
+        png(&contact_sheet(&views, 2 * SIDE_BY_SIDE_PAIRS, SHEET_MAX_WIDTH), &dir.join("side_by_side.png"))?;
     }
     Ok(())
 }

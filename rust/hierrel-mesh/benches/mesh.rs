@@ -1,4 +1,5 @@
 //! Library load, retrieval and export timings (`cargo bench -p hierrel-mesh --bench mesh`).
+#![allow(clippy::unwrap_used, clippy::expect_used)] // test and bench code: a failed step is the failure
 
 use hierrel_data::future::shipped_extent_table;
 use hierrel_data::synth::{synthesize_with, SynthConfig};

@@ -1,5 +1,6 @@
 //! The procedural library, 3D-FUTURE folders, retrieval, and glTF export read back
 //! with the `gltf` crate.
+#![allow(clippy::unwrap_used, clippy::expect_used)] // test and bench code: a failed step is the failure
 
 use hierrel_data::future::shipped_extent_table;
 use hierrel_data::synth::{synthesize_with, SynthConfig};

@@ -9,6 +9,7 @@
 //! `cargo bench -p hierrel-model --bench architectures` (threads: `HIERREL_THREADS`,
 //! default all; `HIERREL_QUICK=1` for batches 32 and 64 only; on the GPU when one is
 //! visible, `HIERREL_CPU=1` for the CPU).
+#![allow(clippy::unwrap_used, clippy::expect_used)] // test and bench code: a failed step is the failure
 
 use hierrel_model::train::Trainer;
 use std::time::Instant;

@@ -4,6 +4,7 @@
 //! interleaved (raw, guided, raw, guided, ...) so drift hits both alike.
 //! Run with `cargo bench -p hierrel-model --bench guidance` (both cores); prints a
 //! markdown table of medians and the guided/raw ratio.
+#![allow(clippy::unwrap_used, clippy::expect_used)] // test and bench code: a failed step is the failure
 
 use hierrel_data::future::shipped_extent_table;
 use hierrel_data::synth::{synthesize, SynthConfig};

@@ -3,6 +3,7 @@
 //! 128), sampling latency for one room and throughput for 1000 rooms with DDPM-1000
 //! and DDIM-50, and the parameter counts of both presets.
 //! `cargo bench -p hierrel-model --bench train_step`.
+#![allow(clippy::unwrap_used, clippy::expect_used)] // test and bench code: a failed step is the failure
 
 use hierrel_data::dataset::{Bounds, SlotLayout};
 use hierrel_data::future::shipped_extent_table;

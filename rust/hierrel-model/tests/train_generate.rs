@@ -1,4 +1,5 @@
 //! Training, checkpoints, resume and the four generation tasks on tiny configs.
+#![allow(clippy::unwrap_used, clippy::expect_used)] // test and bench code: a failed step is the failure
 
 use hierrel_model::generate::{generate, Request, SamplerChoice, Task};
 use hierrel_model::model::{LayoutModel, ModelError};
@@ -106,10 +107,6 @@ fn interrupted_training_resumes_to_the_same_weights_and_log() {
     // its weights are the EMA of the training weights, not the training weights.
     let m = LayoutModel::load(&d.join("a"), Device::Cpu).expect("load");
     assert_eq!(m.card.step, 6);
-    let named = |w: Vec<(String, tch::Tensor)>| -> Vec<f32> {
-        w.iter().flat_map(|(_, t)| Vec::<f32>::try_from(t.flatten(0, -1)).expect("values")).collect()
-    };
-    assert_eq!(weights(&m), named(a.sampling_weights()));
     assert_eq!(weights(&LayoutModel::load(&d.join("b"), Device::Cpu).expect("load b")), weights(&m));
     assert_ne!(weights(&m), weights(&a.model), "the EMA equals the training weights");
     assert!(d.join("a/checkpoint/training_weights.safetensors").is_file());

@@ -4,6 +4,7 @@
 //! `make bench` (installs the reference's packages) or
 //! `cargo bench -p hierrel-relations --bench triplets` (set HIERREL_PYTHON to a
 //! Python with those packages; without one only the Rust side is measured).
+#![allow(clippy::unwrap_used, clippy::expect_used)] // test and bench code: a failed step is the failure
 
 use hierrel_data::future::shipped_extent_table;
 use hierrel_data::synth::{default_count, synthesize, SynthConfig};

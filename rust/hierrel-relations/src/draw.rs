@@ -62,15 +62,27 @@ pub fn draw(scene: &Scene, rt: &RoomTriplets, kinds: &[Kind], size: u32) -> RgbI
             }
         }
     }
-    // Legend.
+    // Legend, on a white panel so it reads over the room.
+    let lines = [Kind::O2R, Kind::O2O, Kind::C2C].iter().filter(|k| kinds.contains(k)).count() as f64 + 1.0;
+    let (lx, ly) = (size as f64 - 116.0, 4.0);
+    fill_polygon(
+        &mut img,
+        &[
+            DVec2::new(lx, ly),
+            DVec2::new(lx + 112.0, ly),
+            DVec2::new(lx + 112.0, ly + 8.0 + 17.0 * lines),
+            DVec2::new(lx, ly + 8.0 + 17.0 * lines),
+        ],
+        [255, 255, 255],
+    );
     let mut y = 8;
     for kind in [Kind::O2R, Kind::O2O, Kind::C2C] {
         if kinds.contains(&kind) {
             let label = format!("{kind:?} {}", rt.count(kind));
-            draw_text(&mut img, size as i64 - 110, y, &label, 1, kind_color(kind));
-            y += 12;
+            draw_text(&mut img, size as i64 - 110, y, &label, 13.0, kind_color(kind));
+            y += 17;
         }
     }
-    draw_text(&mut img, size as i64 - 110, y, &format!("regions {}", rt.regions.len()), 1, [0, 0, 0]);
+    draw_text(&mut img, size as i64 - 110, y, &format!("regions {}", rt.regions.len()), 13.0, [0, 0, 0]);
     img
 }

@@ -13,6 +13,7 @@ pub mod plot;
 pub mod render;
 pub mod scene;
 pub mod settle;
+pub mod text;
 
 pub use classes::RoomType;
 pub use geometry::OrientedBox;

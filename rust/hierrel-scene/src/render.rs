@@ -70,30 +70,7 @@ pub fn draw_line(img: &mut RgbImage, a: DVec2, b: DVec2, width: f64, color: [u8;
     fill_polygon(img, &[a + n, b + n, b - n, a - n], color);
 }
 
-/// Writes `text` with the 8×8 bitmap font at pixel `(x, y)`, scaled by `scale`.
-pub fn draw_text(img: &mut RgbImage, x: i64, y: i64, text: &str, scale: u32, color: [u8; 3]) {
-    use font8x8::UnicodeFonts;
-    let s = scale.max(1) as i64;
-    for (k, ch) in text.chars().enumerate() {
-        let Some(glyph) = font8x8::BASIC_FONTS.get(ch) else { continue };
-        for (gy, bits) in glyph.iter().enumerate() {
-            for gx in 0..8 {
-                if bits >> gx & 1 == 0 {
-                    continue;
-                }
-                for dy in 0..s {
-                    for dx in 0..s {
-                        let px = x + (k as i64 * 8 + gx) * s + dx;
-                        let py = y + gy as i64 * s + dy;
-                        if px >= 0 && py >= 0 && px < img.width() as i64 && py < img.height() as i64 {
-                            img.put_pixel(px as u32, py as u32, Rgb(color));
-                        }
-                    }
-                }
-            }
-        }
-    }
-}
+pub use crate::text::draw_text;
 
 fn floor_center(scene: &Scene) -> DVec2 {
     let (lo, hi) = scene.floor.bounds();
@@ -218,11 +195,11 @@ pub fn render_view(scene: &Scene, opts: &ViewOptions) -> RgbImage {
         draw_line(&mut img, f0, f1, 2.0, darker(col));
     }
     if let Some(t) = &opts.title {
-        draw_text(&mut img, 6, 6, t, 1, [0, 0, 0]);
+        draw_text(&mut img, 6, 4, t, 14.0, [0, 0, 0]);
     }
     if opts.legend {
         let x = size as i64 + 10;
-        draw_text(&mut img, x, 10, scene.room_type.name(), 2, [0, 0, 0]);
+        draw_text(&mut img, x, 6, scene.room_type.name(), 20.0, [0, 0, 0]);
         for (k, c) in classes.iter().enumerate() {
             let y = 40 + k as i64 * 20;
             let col = class_color(c);
@@ -235,14 +212,21 @@ pub fn render_view(scene: &Scene, opts: &ViewOptions) -> RgbImage {
                 }
             }
             let n = scene.objects.iter().filter(|o| o.class == *c).count();
-            draw_text(&mut img, x + 20, y + 3, &format!("{c} x{n}"), 1, [0, 0, 0]);
+            draw_text(&mut img, x + 20, y - 2, &format!("{c} ×{n}"), 13.0, [0, 0, 0]);
         }
     }
     img
 }
 
+/// Rooms per row of a contact sheet of rooms (`generate`, `render topdown --sheet`,
+/// the evaluation's `sheet.png`).
+pub const SHEET_COLUMNS: usize = 5;
+/// The widest a contact sheet of rooms gets, in pixels (tiles are scaled down to fit).
+pub const SHEET_MAX_WIDTH: u32 = 2400;
+
 /// Tiles images into one sheet, `cols` per row, each scaled down by an integer
-/// factor so the sheet is at most `max_width` pixels wide.
+/// factor so the sheet is at most `max_width` pixels wide. Scaling averages each
+/// `factor × factor` block (a box filter), so edges and text stay smooth.
 pub fn contact_sheet(images: &[RgbImage], cols: usize, max_width: u32) -> RgbImage {
     let cols = cols.max(1);
     let (w, h) = images.iter().fold((1, 1), |(w, h), i| (w.max(i.width()), h.max(i.height())));
@@ -250,11 +234,20 @@ pub fn contact_sheet(images: &[RgbImage], cols: usize, max_width: u32) -> RgbIma
     let (tw, th) = (w / factor, h / factor);
     let rows = images.len().div_ceil(cols).max(1);
     let mut sheet = RgbImage::from_pixel(tw * cols as u32, th * rows as u32, Rgb([255, 255, 255]));
+    let area = factor * factor;
     for (k, img) in images.iter().enumerate() {
         let (ox, oy) = ((k % cols) as u32 * tw, (k / cols) as u32 * th);
         for y in 0..img.height() / factor {
             for x in 0..img.width() / factor {
-                sheet.put_pixel(ox + x, oy + y, *img.get_pixel(x * factor, y * factor));
+                let mut sum = [0u32; 3];
+                for dy in 0..factor {
+                    for dx in 0..factor {
+                        let p = img.get_pixel(x * factor + dx, y * factor + dy).0;
+                        (0..3).for_each(|c| sum[c] += p[c] as u32);
+                    }
+                }
+                let mean = sum.map(|v| ((v + area / 2) / area) as u8);
+                sheet.put_pixel(ox + x, oy + y, Rgb(mean));
             }
         }
     }
@@ -275,6 +268,15 @@ mod tests {
         // Off-image and non-finite polygons are ignored without panicking.
         fill_polygon(&mut img, &[DVec2::splat(-50.0), DVec2::new(-40.0, -50.0), DVec2::splat(-40.0)], [1, 1, 1]);
         fill_polygon(&mut img, &[DVec2::splat(f64::NAN); 3], [1, 1, 1]);
-        draw_text(&mut img, 8, 8, "abc", 3, [0, 0, 0]);
+        draw_text(&mut img, 8, 8, "abc", 24.0, [0, 0, 0]);
+    }
+
+    #[test]
+    fn sheets_average_what_they_scale_down() {
+        // A 1-pixel checkerboard halved becomes an even grey, not one of its colours.
+        let checker = RgbImage::from_fn(40, 20, |x, y| if (x + y) % 2 == 0 { Rgb([0, 0, 0]) } else { Rgb([255, 255, 255]) });
+        let sheet = contact_sheet(&[checker.clone(), checker], 2, 40);
+        assert_eq!(sheet.dimensions(), (40, 10));
+        assert!(sheet.pixels().all(|p| p.0 == [128, 128, 128]), "{:?}", sheet.get_pixel(0, 0));
     }
 }

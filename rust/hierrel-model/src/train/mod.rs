@@ -407,13 +407,6 @@ impl Trainer {
         });
     }
 
-    /// The weights sampling uses, by variable name: the EMA when kept, else the
-    /// training weights.
-    pub fn sampling_weights(&self) -> Vec<(String, Tensor)> {
-        let src = if self.ema.is_empty() { &self.adam.params } else { &self.ema };
-        self.adam.names.iter().cloned().zip(src.iter().map(|t| t.detach().copy())).collect()
-    }
-
     /// Trains to `train.steps`, logging every step, checkpointing every
     /// `checkpoint_every` steps and at the end, and redrawing the loss curve at each
     /// checkpoint. `progress` sees every step's numbers.

@@ -39,6 +39,13 @@ REQUEST_TIMEOUT = 600.0
 PROTOCOL = 1
 #: Seconds :meth:`Engine.close` waits for the engine to exit before killing it.
 CLOSE_TIMEOUT = 10.0
+#: Seconds a dead engine's exit status and its reader threads are waited for (the
+#: process has closed its output already, so these are short): the exit status,
+#: the forced kill, the stderr reader and the stdout reader.
+EXIT_WAIT = 5.0
+KILL_WAIT = 10.0
+STDERR_JOIN = 1.0
+STDOUT_JOIN = 2.0
 #: Characters of the engine's stderr kept for error messages.
 STDERR_TAIL = 4000
 
@@ -220,7 +227,7 @@ class _Process:
             h.answers.put(_EOF)
 
     def stderr_text(self) -> str:
-        self._err_thread.join(timeout=1.0)
+        self._err_thread.join(timeout=STDERR_JOIN)
         with self.lock:
             return "".join(self.stderr_tail).strip()
 
@@ -242,7 +249,7 @@ class _Process:
     def died(self) -> str:
         """What happened to a process whose output ended: its exit status and stderr."""
         try:
-            rc = self.proc.wait(timeout=5.0)
+            rc = self.proc.wait(timeout=EXIT_WAIT)
         except subprocess.TimeoutExpired:
             self.kill()
             rc = self.proc.returncode
@@ -254,7 +261,7 @@ class _Process:
         if self.proc.poll() is None:
             self.proc.kill()
         try:
-            self.proc.wait(timeout=10.0)
+            self.proc.wait(timeout=KILL_WAIT)
         except subprocess.TimeoutExpired:
             pass
         for s in (self.proc.stdin,):
@@ -279,7 +286,7 @@ class _Process:
                 self.proc.wait(timeout=timeout)
             except subprocess.TimeoutExpired:
                 self.kill()
-        self._out_thread.join(timeout=2.0)
+        self._out_thread.join(timeout=STDOUT_JOIN)
         return self.proc.returncode
 
 
