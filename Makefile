@@ -32,11 +32,16 @@ addon: setup
 demo: build
 	@bash examples/demo.sh
 
-lint: setup
+# Rust: format, clippy with the workspace lints (missing_docs, no unwrap/expect
+# outside tests) as errors. Python: ruff, mypy (mypy.ini: package, add-on, tests),
+# and stubtest: the extension's stubs (_hierrel.pyi) against the built module.
+lint: py-install
 	$(CARGO) fmt --all -- --check
 	$(CARGO) clippy --all-targets -- -D warnings
 	PYO3_PYTHON=$(PY) $(CARGO) clippy -p hierrel-py --features extension-module -- -D warnings
 	$(PY) -m ruff check
+	$(PY) -m mypy
+	cd rust/hierrel-py/python && $(PY) -m mypy.stubtest hierrel._hierrel
 
 rust-test: setup
 	$(CARGO) test --lib --bins --tests

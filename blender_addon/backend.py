@@ -30,7 +30,7 @@ def _load_engine():
     """``engine.py``: beside this file in the built zip, else the Python package's in
     the source tree (the add-on run from a checkout)."""
     try:
-        from . import engine  # type: ignore[attr-defined]
+        from . import engine
 
         return engine
     except ImportError:
@@ -396,11 +396,11 @@ def outline(verts: list[tuple[float, float]], faces: list[list[int]]) -> list[tu
         raise BackendError("the selected mesh has holes or several parts: expected one floor outline")
     poly = [verts[i] for i in loop]
     # Drop collinear points (subdivided planes).
-    out = []
+    out: list[tuple[float, float]] = []
     n = len(poly)
     for i, p in enumerate(poly):
-        a, c = poly[i - 1], poly[(i + 1) % n]
-        cross = (p[0] - a[0]) * (c[1] - p[1]) - (p[1] - a[1]) * (c[0] - p[0])
+        before, after = poly[i - 1], poly[(i + 1) % n]
+        cross = (p[0] - before[0]) * (after[1] - p[1]) - (p[1] - before[1]) * (after[0] - p[0])
         if abs(cross) > 1e-9:
             out.append(p)
     if len(out) < 3:

@@ -16,7 +16,7 @@ the sampler, seed and guidance of a Rearrange or Complete."""
 from __future__ import annotations
 
 import json
-from typing import Optional
+from typing import TYPE_CHECKING, Optional
 
 import bpy
 
@@ -75,6 +75,10 @@ class _JobOperator:
 
     _timer = None
     _job: Optional[backend.Job] = None
+
+    if TYPE_CHECKING:
+        # bpy.types.Operator's, which every subclass inherits after this class.
+        def report(self, type: set[str], message: str) -> None: ...
 
     def make_job(self, context, library: str) -> backend.Job:
         """The press's job (its engine is set by _prepare, once the request is made)."""

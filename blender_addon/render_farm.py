@@ -36,6 +36,8 @@ PALETTE = _PALETTE_FILE["colors"]
 ROOM_INFO = _PALETTE_FILE["room_info"]
 # names.py beside this script: room ids to file names, the engine's rule.
 _spec = importlib.util.spec_from_file_location("hierrel_names", HERE / "names.py")
+if _spec is None or _spec.loader is None:
+    raise ImportError(f"{HERE / 'names.py'}: missing beside render_farm.py")
 _names = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(_names)
 file_stem = _names.file_stem

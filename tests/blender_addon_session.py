@@ -19,7 +19,7 @@ from pathlib import Path
 import bpy
 
 zip_path, model, floor_model, workdir = sys.argv[1], sys.argv[2], sys.argv[3], Path(sys.argv[4])
-report = {}
+report: dict = {}
 bpy.ops.wm.read_factory_settings(use_empty=True)
 r = bpy.ops.extensions.package_install_files(filepath=zip_path, repo="user_default", enable_on_install=True)
 report["install"] = list(r)

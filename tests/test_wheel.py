@@ -32,7 +32,9 @@ from conftest import BIN, ROOT
 
 RPATH = "$ORIGIN/../../torch/lib"
 # The build venv's site-packages: where torch lives (found without importing it).
-BUILD_SITE = Path(importlib.util.find_spec("torch").origin).parent.parent
+_TORCH = importlib.util.find_spec("torch")
+assert _TORCH is not None and _TORCH.origin is not None, "torch is not installed in this venv"
+BUILD_SITE = Path(_TORCH.origin).parent.parent
 CLEAN_ENV = {"PATH": "/usr/bin:/bin", "HOME": os.environ.get("HOME", "/root"), "LANG": "C.UTF-8"}
 
 

@@ -118,9 +118,9 @@ def find_binary(preference: Union[str, os.PathLike, None] = "", preference_name:
         if _executable(p):
             return p
         tried.append(str(p))
-    p = tree_binary()
-    if p is not None:
-        return p
+    built = tree_binary()
+    if built is not None:
+        return built
     tried.append("target/release/hierrel of a source tree above " + str(Path(__file__).resolve().parent))
     found = shutil.which("hierrel")
     if found:
