@@ -1,13 +1,15 @@
-//! `hierrel eval` and `hierrel features`.
+//! `hierrel eval`: generated rooms scored against a reference set with every metric
+//! of the paper.
 
+use crate::common::{device, progress, set_threads, BackboneChoice};
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use hierrel_eval::backbone::Backbone;
 use hierrel_eval::report::{self, EvalOptions};
 use hierrel_scene::io as sio;
 use hierrel_scene::Split;
 use std::path::PathBuf;
 
+/// The arguments of `hierrel eval`.
 #[derive(Args)]
 pub struct EvalArgs {
     /// Generated rooms: a scene file, scene-set file or folder.
@@ -47,41 +49,13 @@ pub struct EvalArgs {
     no_cache: bool,
 }
 
-#[derive(Args)]
-pub struct FeaturesArgs {
-    /// PNG images (all the same size) or folders of them.
-    images: Vec<PathBuf>,
-    /// The .npy file to write (`[N, D]` float32, in the order the images were listed/sorted).
-    #[arg(long)]
-    out: PathBuf,
-    #[command(flatten)]
-    backbone: BackboneChoice,
-}
-
 /// `eval --reference-split`: which of the reference data set's rooms to compare with.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ReferenceSplit {
+enum ReferenceSplit {
     /// Every non-test room (the paper's train + val).
     Train,
     Test,
     All,
-}
-
-/// Which feature network the image metrics use.
-#[derive(Args)]
-struct BackboneChoice {
-    /// Feature backbone: efficientnet-lite0 or torchscript:FILE[@SIZE].
-    #[arg(long, default_value = "efficientnet-lite0")]
-    backbone: String,
-    /// Weights of the EfficientNet-Lite0 backbone (default: the converted file from setup).
-    #[arg(long)]
-    weights: Option<PathBuf>,
-}
-
-impl BackboneChoice {
-    fn open(&self, device: tch::Device) -> Result<Backbone> {
-        Ok(Backbone::open(&self.backbone, self.weights.as_deref(), device)?)
-    }
 }
 
 /// The settle step's displacement from `settle.json` beside the generated rooms.
@@ -101,7 +75,8 @@ fn settle_summary(generated: &std::path::Path) -> Result<Option<hierrel_scene::s
     Ok(Some(summary))
 }
 
-pub fn eval(a: EvalArgs) -> Result<()> {
+/// Scores the generated rooms against the reference rooms and writes the report.
+pub fn run(a: EvalArgs) -> Result<()> {
     let generated = sio::load_scenes(&a.generated)?;
     let all_ref = hierrel_data::DataSource::Folder(a.reference.clone()).load()?.scenes;
     let reference: Vec<_> = match a.reference_split {
@@ -120,8 +95,8 @@ pub fn eval(a: EvalArgs) -> Result<()> {
     if let Some(s) = generated.iter().find(|s| s.room_type != room) {
         bail!("{}: room '{}' is a {}, the reference rooms are {room}", a.generated.display(), s.id, s.room_type);
     }
-    crate::set_threads(a.threads)?;
-    let dev = crate::device(a.cpu);
+    set_threads(a.threads)?;
+    let dev = device(a.cpu);
     let backbone = if a.geometric_only { None } else { Some(a.backbone.open(dev)?) };
     let opts = EvalOptions {
         floor_conditioned: a.floor_conditioned,
@@ -140,7 +115,7 @@ pub fn eval(a: EvalArgs) -> Result<()> {
         }),
         ..Default::default()
     };
-    let pb = crate::progress(1, "features");
+    let pb = progress(1, "features");
     let (mut r, d) = report::evaluate(&generated, &reference, backbone.as_ref(), &opts, |stage, done, total| {
         pb.set_message(stage.to_string());
         pb.set_length(total as u64);
@@ -165,50 +140,5 @@ pub fn eval(a: EvalArgs) -> Result<()> {
     report::write_side_by_side(&a.out, &generated, &partners, a.floor_conditioned)?;
     print!("{}", report::markdown(&r));
     println!("-> {}", a.out.display());
-    Ok(())
-}
-
-pub fn features(a: FeaturesArgs) -> Result<()> {
-    let mut files = Vec::new();
-    for p in &a.images {
-        if p.is_dir() {
-            let mut v: Vec<PathBuf> = std::fs::read_dir(p)
-                .with_context(|| format!("reading {}", p.display()))?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|f| f.extension().is_some_and(|e| e == "png"))
-                .collect();
-            v.sort();
-            files.extend(v);
-        } else {
-            files.push(p.clone());
-        }
-    }
-    if files.is_empty() {
-        bail!("no PNG images given");
-    }
-    let mut imgs = Vec::with_capacity(files.len());
-    for f in &files {
-        let img = image::open(f).with_context(|| format!("{}: not a readable image", f.display()))?.to_rgb8();
-        if let Some(first) = imgs.first() {
-            let first: &image::RgbImage = first;
-            if first.dimensions() != img.dimensions() {
-                bail!(
-                    "{}: {:?} pixels, expected {:?} like the first image",
-                    f.display(),
-                    img.dimensions(),
-                    first.dimensions()
-                );
-            }
-        }
-        imgs.push(img);
-    }
-    let dev = tch::Device::Cpu;
-    let bb = a.backbone.open(dev)?;
-    let f = bb.features(&imgs, dev, 32)?.to_kind(tch::Kind::Float).contiguous();
-    let (n, d) = (f.size()[0] as usize, f.size()[1] as usize);
-    let v: Vec<f32> = Vec::<f32>::try_from(f.flatten(0, -1))?;
-    let npy = hierrel_data::npz::write_npy(&hierrel_data::npz::NpyArray::f32(vec![n, d], v));
-    sio::atomic_write(&a.out, &npy)?;
-    println!("{n} images × {d} features ({}) -> {}", bb.name(), a.out.display());
     Ok(())
 }

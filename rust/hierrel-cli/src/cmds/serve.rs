@@ -4,7 +4,8 @@
 //! function as `hierrel generate` ([`run_request`]), so its rooms, files and error
 //! messages are the command's.
 
-use crate::model_cmds::{run_request, ModelCache, RequestOrigin};
+use super::generate::{run_request, ModelCache, RequestOrigin};
+use crate::common::{device, error_report, set_threads};
 use anyhow::{anyhow, bail, Result};
 use hierrel_config::request::GenerateRequest;
 use hierrel_scene::io as sio;
@@ -22,6 +23,7 @@ pub const PROTOCOL: u32 = 1;
 /// Longest message line, bytes (a request with thousands of given objects fits).
 pub const MAX_LINE: usize = 64 << 20;
 
+/// The arguments of `hierrel serve`.
 #[derive(clap::Args)]
 pub struct ServeArgs {
     /// libtorch threads [default: the cores not busy at start, from the load average].
@@ -182,15 +184,17 @@ impl Engine {
     }
 }
 
-pub fn serve(a: ServeArgs) -> Result<()> {
-    crate::set_threads(a.threads)?;
+/// Answers message lines from stdin until end of input, `shutdown`, a signal or the
+/// client leaving.
+pub fn run(a: ServeArgs) -> Result<()> {
+    set_threads(a.threads)?;
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
         signal_hook::flag::register(sig, Arc::clone(&stop)).map_err(|e| anyhow!("installing a signal handler: {e}"))?;
     }
     let (tx, rx) = mpsc::channel();
     std::thread::spawn(move || read_lines(tx));
-    let mut engine = Engine { models: ModelCache::new(crate::device(a.cpu)), libraries: HashMap::new() };
+    let mut engine = Engine { models: ModelCache::new(device(a.cpu)), libraries: HashMap::new() };
     while !stop.load(Ordering::SeqCst) {
         let line = match rx.recv_timeout(Duration::from_millis(50)) {
             Ok(l) => l,
@@ -221,7 +225,7 @@ pub fn serve(a: ServeArgs) -> Result<()> {
                         res["type"] = json!("result");
                         (res, shutdown)
                     }
-                    Err(e) => (json!({"id": id, "type": "error", "message": crate::error_report(&e)}), false),
+                    Err(e) => (json!({"id": id, "type": "error", "message": error_report(&e)}), false),
                 }
             }
         };

@@ -4,6 +4,7 @@
 //! step, summed up to a snapshot's step) and its samples seen from `train.batch`; its
 //! quality from `eval/step-NNNNNNN/s<seed>/metrics.json` (mean and spread over seeds).
 
+use crate::common::save_png;
 use anyhow::{bail, Context, Result};
 use hierrel_eval::report::EvalReport;
 use hierrel_model::train::{read_log, TrainConfig, CONFIG_FILE, LOG_FILE};
@@ -95,7 +96,7 @@ fn run_points(run: &Path) -> Result<(String, usize, Vec<Point>)> {
 }
 
 /// Writes `<metric>_vs_hours.png`, `<metric>_vs_samples.png` and `curves.md` into `out`.
-pub fn curves(runs: &[PathBuf], out: &Path) -> Result<()> {
+pub fn run(runs: &[PathBuf], out: &Path) -> Result<()> {
     let mut all = Vec::new();
     for run in runs {
         all.push(run_points(run)?);
@@ -164,7 +165,7 @@ pub fn curves(runs: &[PathBuf], out: &Path) -> Result<()> {
                 series,
                 log_y: false,
             };
-            crate::save_png(&plot.render(640, 400), &out.join(format!("{metric}_vs_{axis}.png")))?;
+            save_png(&plot.render(640, 400), &out.join(format!("{metric}_vs_{axis}.png")))?;
         }
     }
     println!("{} run(s) -> {}", all.len(), out.join("curves.md").display());

@@ -1,0 +1,83 @@
+//! `hierrel model`: trained models (inspect, pack a training run for shipping,
+//! quality-against-compute curves).
+
+use super::curves;
+use anyhow::{bail, Context, Result};
+use clap::Subcommand;
+use hierrel_model::model::{resolve_model, LayoutModel, CARD_FILE};
+use hierrel_model::train::{CONFIG_FILE, CURVE_FILE, LOG_FILE};
+use hierrel_scene::io as sio;
+use std::path::PathBuf;
+
+/// The subcommands of `hierrel model`.
+#[derive(Subcommand)]
+pub enum ModelCmd {
+    /// Print a model's card: room, classes, size, training.
+    Info { model: String },
+    /// Copy a training run's final checkpoint into a model folder (float16 weights,
+    /// card, config, log and loss curve), as the shipped models are made.
+    Pack {
+        run: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Keep float32 weights.
+        #[arg(long)]
+        full: bool,
+        /// The packed model's name (its card's `name`, which prefixes the ids of the
+        /// rooms it generates) [default: the run's name].
+        #[arg(long)]
+        name: Option<String>,
+    },
+    /// Quality against compute for training runs: each run's scored snapshots
+    /// (`<run>/eval/step-NNNNNNN/s<seed>/metrics.json`, from examples/study.sh) against
+    /// training hours and samples seen, as PNG plots and a markdown table.
+    Curves {
+        /// Run folders.
+        #[arg(required = true)]
+        runs: Vec<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+/// Runs a `hierrel model` subcommand.
+pub fn run(c: ModelCmd) -> Result<()> {
+    match c {
+        ModelCmd::Info { model } => {
+            let dir = resolve_model(&model)?;
+            let m = LayoutModel::load(&dir, tch::Device::Cpu)?;
+            let c = &m.card;
+            println!("{} ({})", c.name, dir.display());
+            println!("  room: {}, {} classes, {} slots × {} numbers", c.room_type, c.classes.len(), c.slots, c.dim);
+            println!(
+                "  network: {} parameters, preset {}, {:?}-prediction, {}",
+                c.parameters,
+                c.model.preset,
+                c.model.prediction,
+                if m.floor_conditioned() { "floor-conditioned" } else { "unconditional" }
+            );
+            println!("  trained: {} steps", c.step);
+            println!("  features: {:?}", c.feature_source);
+        }
+        ModelCmd::Curves { runs, out } => curves::run(&runs, &out)?,
+        ModelCmd::Pack { run, out, full, name } => {
+            let mut m = LayoutModel::load(&run, tch::Device::Cpu)?;
+            if let Some(n) = name {
+                if n.trim().is_empty() {
+                    bail!("--name: expected a model name, found an empty one");
+                }
+                m.card.name = n;
+            }
+            m.save(&out, !full)?;
+            for f in [CONFIG_FILE, LOG_FILE, CURVE_FILE] {
+                let src = run.join(f);
+                if src.is_file() {
+                    let bytes = std::fs::read(&src).with_context(|| format!("reading {}", src.display()))?;
+                    sio::atomic_write(&out.join(f), &bytes)?;
+                }
+            }
+            println!("{} (step {}) -> {} ({})", m.card.name, m.card.step, out.display(), out.join(CARD_FILE).display());
+        }
+    }
+    Ok(())
+}
