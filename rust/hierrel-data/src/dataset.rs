@@ -142,8 +142,11 @@ impl ClassCode {
 /// The slot layout of one room type.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SlotLayout {
+    /// The room type, which fixes the class list (C = 21 or 24).
     pub room: RoomType,
+    /// Object slots per room (the room type's maximum unless widened).
     pub slots: usize,
+    /// How the class one-hot is written.
     pub classes: ClassCode,
 }
 
@@ -160,6 +163,7 @@ impl SlotLayout {
     pub fn with_classes(self, classes: ClassCode) -> Self {
         Self { classes, ..self }
     }
+    /// Number of classes C of the room type (the "empty" class not counted).
     pub fn n_classes(&self) -> usize {
         self.room.classes().len()
     }
@@ -167,16 +171,22 @@ impl SlotLayout {
     pub fn dim(&self) -> usize {
         8 + self.n_classes() + 1 + FEATURE_DIM
     }
+    /// Where a slot holds its translation (x, y, z, in bound units [-1, 1]).
     pub const TRANSLATION: std::ops::Range<usize> = 0..3;
+    /// Where a slot holds its half-extents (x, y, z, in bound units [-1, 1]).
     pub const SIZE: std::ops::Range<usize> = 3..6;
+    /// Where a slot holds cos θ, sin θ of its yaw (raw).
     pub const ANGLE: std::ops::Range<usize> = 6..8;
+    /// Where a slot holds its class one-hot: the C classes, then "empty".
     pub fn class_range(&self) -> std::ops::Range<usize> {
         8..9 + self.n_classes()
     }
+    /// Where a slot holds its 32-d feature (in feature-bound units [-1, 1]).
     pub fn feature_range(&self) -> std::ops::Range<usize> {
         let s = 9 + self.n_classes();
         s..s + FEATURE_DIM
     }
+    /// Index of the "empty" class entry (the last of [`SlotLayout::class_range`]).
     pub fn empty_index(&self) -> usize {
         8 + self.n_classes()
     }

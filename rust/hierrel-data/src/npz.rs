@@ -13,29 +13,42 @@ use std::path::Path;
 /// The elements of an array, flattened in C order.
 #[derive(Debug, Clone, PartialEq)]
 pub enum NpyData {
+    /// `<f4`.
     F32(Vec<f32>),
+    /// `<f8`.
     F64(Vec<f64>),
+    /// `<i4`.
     I32(Vec<i32>),
+    /// `<i8`.
     I64(Vec<i64>),
+    /// `|u1`.
     U8(Vec<u8>),
+    /// `|b1`.
     Bool(Vec<bool>),
+    /// `<U<n>` (UTF-32, each string up to its first NUL) or `|S<n>` (bytes as lossy
+    /// UTF-8, trailing NULs dropped); written as `<U<n>`, `n` the longest length.
     Str(Vec<String>),
 }
 
 /// An n-dimensional array.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NpyArray {
+    /// The dimensions (empty for a 0-d array); their product is the element count.
     pub shape: Vec<usize>,
+    /// The elements, flattened in C order.
     pub data: NpyData,
 }
 
 impl NpyArray {
+    /// An `f32` array of this shape (`v` in C order, as many elements as the shape holds).
     pub fn f32(shape: Vec<usize>, v: Vec<f32>) -> Self {
         Self { shape, data: NpyData::F32(v) }
     }
+    /// An `f64` array of this shape (`v` in C order, as many elements as the shape holds).
     pub fn f64(shape: Vec<usize>, v: Vec<f64>) -> Self {
         Self { shape, data: NpyData::F64(v) }
     }
+    /// A 1-d string array.
     pub fn strings(v: Vec<String>) -> Self {
         Self { shape: vec![v.len()], data: NpyData::Str(v) }
     }
@@ -44,6 +57,7 @@ impl NpyArray {
         Self { shape: vec![], data: NpyData::Str(vec![s.to_string()]) }
     }
 
+    /// Number of elements.
     pub fn len(&self) -> usize {
         match &self.data {
             NpyData::F32(v) => v.len(),
@@ -56,6 +70,7 @@ impl NpyArray {
         }
     }
 
+    /// Whether the array has no elements.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }

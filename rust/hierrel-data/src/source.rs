@@ -16,7 +16,13 @@ pub enum DataSource {
     Folder(PathBuf),
     /// The procedural generator. With `variants`, every object is one of its class's
     /// variants (model id and shape feature); without, features are zero.
-    Generator { config: SynthConfig, variants: Option<ShapeVariants> },
+    Generator {
+        /// The generator's settings: room type, count, seed, test share.
+        config: SynthConfig,
+        /// The shape variants objects are built from (`None`: zero features, no
+        /// model ids).
+        variants: Option<ShapeVariants>,
+    },
 }
 
 impl DataSource {
@@ -63,12 +69,8 @@ impl DataSource {
     /// type, each with its objects in the canonical slot order
     /// ([`crate::dataset::canonical_order`]) whatever order the source lists them in.
     pub fn training_rooms(&self, room: RoomType) -> Result<Vec<Scene>, DataError> {
-        let mut train: Vec<Scene> = self
-            .load()?
-            .scenes
-            .into_iter()
-            .filter(|s| s.split != Some(Split::Test) && s.room_type == room)
-            .collect();
+        let mut train: Vec<Scene> =
+            self.load()?.scenes.into_iter().filter(|s| s.split != Some(Split::Test) && s.room_type == room).collect();
         train.iter_mut().for_each(crate::dataset::canonicalize);
         if train.is_empty() {
             return Err(DataError::Invalid(format!("{}: no {room} training rooms (non-test) found", self.describe())));

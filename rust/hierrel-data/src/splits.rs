@@ -28,10 +28,12 @@ impl SplitTable {
         self.split_of(instanceid).or_else(|| self.split_of(room_id))
     }
 
+    /// Number of rooms listed with a train, val or test split.
     pub fn len(&self) -> usize {
         self.rooms.len()
     }
 
+    /// Whether no room is listed (a parsed table never is: see [`parse_splits`]).
     pub fn is_empty(&self) -> bool {
         self.rooms.is_empty()
     }

@@ -78,11 +78,11 @@ fn ordered<'a>(a: &'a str, b: &'a str) -> (&'a str, &'a str) {
     }
 }
 
-/// Distances of every instance pair per class pair, over all rooms (normalised as
-/// in the module docs), and the number of rooms each pair co-occurs in.
 /// A class pair, names in order.
 pub type ClassPair = (String, String);
 
+/// Distances of every instance pair per class pair, over all rooms (normalised as
+/// in the module docs, so unitless), and the number of rooms each pair co-occurs in.
 pub fn pair_distances(scenes: &[Scene], b: &Bounds) -> (BTreeMap<ClassPair, Vec<f64>>, BTreeMap<ClassPair, usize>) {
     let mut dist: BTreeMap<(String, String), Vec<f64>> = BTreeMap::new();
     let mut rooms: BTreeMap<(String, String), usize> = BTreeMap::new();
@@ -116,11 +116,15 @@ pub fn pair_distances(scenes: &[Scene], b: &Bounds) -> (BTreeMap<ClassPair, Vec<
 /// One row of the Table-1 comparison.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PairRow {
+    /// The first class of the pair (the lesser name).
     pub a: String,
+    /// The second class of the pair (equal to `a` for instance pairs of one class).
     pub b: String,
     /// Share of rooms holding both classes.
     pub share: f64,
+    /// Expected (mean) normalised distance of the pair in these rooms.
     pub ours: f64,
+    /// The paper's Table-1 value for the pair (`None`: not in its table).
     pub paper: Option<f64>,
 }
 
