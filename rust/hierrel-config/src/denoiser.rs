@@ -7,8 +7,10 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum DenoiserKind {
+    /// DiffuScene's UNet-1D over the object slots (`unet`, the default).
     #[default]
     Unet,
+    /// A DiT-style transformer over the slots, one token per slot (`transformer`).
     Transformer,
 }
 
@@ -172,6 +174,8 @@ impl DenoiserConfig {
         Ok(())
     }
 
+    /// The preset called `name` (one of [`DenoiserConfig::PRESETS`]); `None` for any
+    /// other name.
     pub fn preset(name: &str) -> Option<Self> {
         match name {
             "paper" => Some(Self::paper()),

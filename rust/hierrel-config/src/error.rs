@@ -4,8 +4,16 @@ use std::path::{Path, PathBuf};
 /// (where there is one), the field and what was expected.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ConfigError {
+    /// A problem with one file: it could not be read, or a field is wrong.
     #[error("{path}: {message}")]
-    File { path: PathBuf, message: String },
+    File {
+        /// The file at fault.
+        path: PathBuf,
+        /// The field and what was expected, or the system's error reading the file.
+        message: String,
+    },
+    /// A setting out of range where no file is at hand (settings built in code, such
+    /// as a [`crate::model::ModelConfig`]): the field and what was expected.
     #[error("{0}")]
     Invalid(String),
 }
@@ -33,7 +41,8 @@ pub(crate) fn from_json_value<T: serde::de::DeserializeOwned>(
 }
 
 impl ConfigError {
-    pub fn file(path: &Path, message: impl Into<String>) -> Self {
+    /// A [`ConfigError::File`] naming `path`.
+    pub(crate) fn file(path: &Path, message: impl Into<String>) -> Self {
         ConfigError::File { path: path.to_path_buf(), message: message.into() }
     }
 }

@@ -24,9 +24,12 @@ pub enum GuidanceMode {
 }
 
 impl GuidanceMode {
+    /// Whether the collision penalty guides sampling (`collision` and `all`).
     pub fn collision(self) -> bool {
         matches!(self, GuidanceMode::Collision | GuidanceMode::All)
     }
+    /// Whether the out-of-floor and door-clearance penalties guide sampling (`floor`
+    /// and `all`; they act only where the room has a floor).
     pub fn floor(self) -> bool {
         matches!(self, GuidanceMode::Floor | GuidanceMode::All)
     }
@@ -61,6 +64,8 @@ impl std::fmt::Display for GuidanceMode {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GuidanceConfig {
+    /// Which penalties guide sampling (default: all); `none` also turns the settle
+    /// step off unless `settle` says otherwise.
     pub mode: GuidanceMode,
     /// Weight of the collision penalty (dimensionless; the terms are all m², and a
     /// weight sets how they trade off where several act on one object; 0 switches it off).
@@ -78,6 +83,7 @@ pub struct GuidanceConfig {
     pub clip_m: Option<f64>,
     /// Run the settle step after sampling (default: on unless `mode` is `none`).
     pub settle: Option<bool>,
+    /// How the settle step works when it runs ([`GuidanceConfig::settles`]).
     pub settle_options: SettleOptions,
 }
 

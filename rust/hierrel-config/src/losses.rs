@@ -35,15 +35,27 @@ fn yes() -> bool {
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RelationLossConfig {
+    /// Weight of the O2R (object-to-region) triplet loss (paper: 0.025; 0 = off).
+    /// Required in a `[losses]` table, like `o2o` and `c2c`.
     pub o2r: f64,
+    /// Weight of the O2O (object-to-object) triplet loss (paper: 0.05; 0 = off).
     pub o2o: f64,
+    /// Weight of the C2C (corner-to-corner) triplet loss (paper: 0.04; 0 = off).
     pub c2c: f64,
+    /// How each rebuilt triangle is compared with its ground truth (absent: `iou`).
     #[serde(default)]
     pub form: LossForm,
+    /// How `form = "iou"` computes the IoU (absent: `raster`); the other forms
+    /// ignore it.
     #[serde(default)]
     pub iou: IouMethod,
+    /// Side of the soft-render grid, pixels (`res × res`; absent: 128, the paper's;
+    /// 4 to [`crate::train::MAX_LOSS_RES`]), for the raster IoU and the MSE form.
     #[serde(default = "default_res")]
     pub res: i64,
+    /// SoftRas blur of the soft renders: the sigmoid's scale on the squared distance
+    /// to a triangle's edge, as a fraction of the squared half-size of the render
+    /// window (absent: 1e-4; in (0, 1]); smaller is sharper.
     #[serde(default = "default_sigma")]
     pub sigma_ndc: f64,
     /// Centre O2O and C2C triangles before comparing (translation invariance; the
@@ -120,10 +132,13 @@ impl RelationLossConfig {
         Self { o2r: 0.0, o2o: 0.0, c2c: 0.0, ..Self::default() }
     }
 
+    /// The three triplet-loss weights in kind order: `[o2r, o2o, c2c]`.
     pub fn weights(&self) -> [f64; 3] {
         [self.o2r, self.o2o, self.c2c]
     }
 
+    /// Whether any triplet loss is on (a non-zero weight in [`Self::weights`]); the
+    /// `collision` and `floor` regularisers do not count.
     pub fn any(&self) -> bool {
         self.weights().iter().any(|w| *w != 0.0)
     }

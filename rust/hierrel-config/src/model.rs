@@ -24,6 +24,7 @@ pub enum Prediction {
     X0,
 }
 
+/// Value of a model card's `format` field; [`ModelCard::from_json`] refuses any other.
 pub const MODEL_FORMAT: &str = "hierrel.model";
 /// 2: floor-conditioned models have the per-slot floor context (version-1 floor
 /// models, with the global floor vector only, must be retrained; unconditional
@@ -37,6 +38,7 @@ pub const MODEL_VERSION: u32 = 3;
 /// What a card's version says about the numbers a model works on.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Encoding {
+    /// How the class one-hot is coded: ±1 from version 3, 0/1 before.
     pub classes: ClassCode,
     /// `x̄0` is clamped to `±x0_clip` at every sampling step.
     pub x0_clip: f64,
@@ -48,6 +50,9 @@ pub struct Encoding {
 }
 
 impl Encoding {
+    /// The encoding of a card of `version`: from 3 on, ±1 classes, `x̄0` clamped to
+    /// ±1 and the floor read under `x̄0`; before, 0/1 classes, a ±3 clamp, the floor
+    /// read under `x_t` and the version-2 `small` network.
     pub fn of_version(version: u32) -> Self {
         if version >= 3 {
             Self { classes: ClassCode::Signed, x0_clip: 1.0, floor_under_x0: true, legacy_small: false }
@@ -56,7 +61,9 @@ impl Encoding {
         }
     }
 }
+/// File name of a model folder's weights (safetensors, beside [`CARD_FILE`]).
 pub const WEIGHTS_FILE: &str = "model.safetensors";
+/// File name of a model folder's card ([`ModelCard`], JSON).
 pub const CARD_FILE: &str = "model.json";
 
 /// The architecture and diffusion settings of a model.
@@ -67,8 +74,10 @@ pub struct ModelConfig {
     /// overrides it when given.
     #[serde(default = "default_preset")]
     pub preset: String,
+    /// Explicit network sizes; `None` (the default) takes the preset's.
     #[serde(default)]
     pub denoiser: Option<DenoiserConfig>,
+    /// What the network predicts (absent: ε, the paper's).
     #[serde(default)]
     pub prediction: Prediction,
     /// Condition on the 64×64 floor mask.
@@ -173,19 +182,30 @@ impl ModelConfig {
 /// `model.json`: what a model folder holds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ModelCard {
+    /// The file kind, [`MODEL_FORMAT`].
     pub format: String,
+    /// The card version it was written as, at most [`MODEL_VERSION`]; it fixes the
+    /// [`Encoding`] ([`ModelCard::encoding`]).
     pub version: u32,
     /// Short name (`bedroom-uncond`, ...).
     pub name: String,
+    /// The room type the model generates.
     pub room_type: RoomType,
     /// The class list in one-hot order (the empty class follows).
     pub classes: Vec<String>,
+    /// Object slots per room: the most objects a generated room holds.
     pub slots: usize,
+    /// Numbers per slot: 3 + 3 + 2 + (classes + 1) + 32 ([`SlotLayout::dim`]).
     pub dim: usize,
+    /// Normalisation bounds of the training rooms, which map positions, sizes,
+    /// angles and features to the network's numbers.
     pub bounds: Bounds,
+    /// The architecture and diffusion settings.
     pub model: ModelConfig,
     /// Training steps done.
     pub step: u64,
+    /// Number of trainable parameters of the network (a record; not checked on
+    /// loading).
     pub parameters: i64,
     /// Where the training rooms' object features came from (generated rooms carry it).
     #[serde(default)]

@@ -51,7 +51,9 @@ pub enum SamplerKind {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct FloorSpec {
+    /// The floor plan to furnish (ground-plane polygons, metres).
     pub floor: FloorPlan,
+    /// Its doors (absent: none).
     #[serde(default)]
     pub doors: Vec<Door>,
 }
@@ -146,6 +148,7 @@ pub struct GenerateRequest {
     pub format: String,
     /// The request version (this build: 1).
     pub version: u32,
+    /// What is generated (default: new rooms).
     pub task: TaskKind,
     /// The room type (checked against the model's). Without `model`, it names the
     /// shipped model: `<room>-uncond`, or `<room>-floor` when floors are given.
@@ -159,6 +162,7 @@ pub struct GenerateRequest {
     pub count: usize,
     /// Room `i` of the request is the same for the same seed, whatever `batch`.
     pub seed: u64,
+    /// The denoising sampler (default: DDIM; `steps` and `eta` are DDIM's).
     pub sampler: SamplerKind,
     /// DDIM steps.
     #[schemars(range(min = 1, max = MAX_STEPS))]
@@ -169,6 +173,7 @@ pub struct GenerateRequest {
     /// Rooms sampled together (speed and memory only: the rooms do not depend on it).
     #[schemars(range(min = 1, max = MAX_BATCH))]
     pub batch: usize,
+    /// Changes to the model card's guidance and settle settings (default: none).
     pub guidance: GuidanceOverrides,
     /// Floor plans (floor-conditioned models need them, unconditional ones refuse
     /// them): room `i` is generated in `floors[i % floors.len()]`.

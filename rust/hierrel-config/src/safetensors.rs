@@ -41,12 +41,15 @@ const DTYPES: [(&str, usize); 15] = [
 /// One tensor of the header.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct TensorEntry {
+    /// The tensor's name: its key in the header.
     pub name: String,
     /// The dtype as the file spells it (`F32`, `F16`, `BF16`, `I64`, ...).
     pub dtype: String,
+    /// Its dimensions, outermost first (at most [`MAX_RANK`]; empty for a scalar).
     pub shape: Vec<usize>,
-    /// Byte range within the data section.
+    /// First byte of its data, counted from the start of the data section.
     pub begin: u64,
+    /// End of its data (exclusive), counted likewise: it holds bytes `begin..end`.
     pub end: u64,
 }
 
@@ -60,13 +63,16 @@ impl TensorEntry {
 /// A checked header: tensors sorted by name, and the metadata.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct Header {
+    /// Every tensor of the file, sorted by name.
     pub tensors: Vec<TensorEntry>,
+    /// The `__metadata__` strings by key; empty when the file has none.
     pub metadata: BTreeMap<String, String>,
     /// Byte offset of the data section in the file (`8 + N`).
     pub data_start: u64,
 }
 
 impl Header {
+    /// The tensor called `name`, if the file has one.
     pub fn get(&self, name: &str) -> Option<&TensorEntry> {
         self.tensors.binary_search_by(|t| t.name.as_str().cmp(name)).ok().map(|i| &self.tensors[i])
     }

@@ -10,6 +10,7 @@ use hierrel_scene::RoomType;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
+/// File name of the copy of the training configuration in a run folder.
 pub const CONFIG_FILE: &str = "config.toml";
 /// Largest `train.batch` (rooms per step): beyond it one step's tensors outgrow any
 /// machine this runs on.
@@ -18,8 +19,11 @@ pub const MAX_BATCH: usize = 65_536;
 pub const MAX_LOSS_RES: i64 = 1024;
 /// Largest `model.diffusion_steps`.
 pub const MAX_DIFFUSION_STEPS: usize = 100_000;
+/// File name of a run folder's training log, one JSON object per line.
 pub const LOG_FILE: &str = "log.jsonl";
+/// File name of a run folder's loss-curve plot (PNG).
 pub const CURVE_FILE: &str = "loss.png";
+/// File name of a checkpoint's Adam state (safetensors), for resuming.
 pub const OPTIMIZER_FILE: &str = "optimizer.safetensors";
 /// The raw (non-averaged) training weights of a checkpoint whose model weights are the EMA.
 pub const TRAINING_WEIGHTS_FILE: &str = "training_weights.safetensors";
@@ -30,6 +34,8 @@ pub const SNAPSHOT_DIR: &str = "snapshots";
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DataConfig {
+    /// The room type trained on: the generator's, and the only type kept from
+    /// `dataset`.
     pub room: RoomType,
     /// A scene file or folder (relative paths are relative to the config file).
     /// Without it, rooms come from the built-in generator.
@@ -38,6 +44,7 @@ pub struct DataConfig {
     /// Generator: number of rooms (default: the paper's count for the room type).
     #[serde(default)]
     pub synth_count: Option<usize>,
+    /// Generator: seed of the whole set (default 0).
     #[serde(default)]
     pub synth_seed: u64,
     /// Generator: object features from the mesh library (`library`) or zeros (`zero`).
@@ -65,12 +72,20 @@ fn yes() -> bool {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrainParams {
+    /// Optimisation steps of the run (default 10 000).
     pub steps: u64,
+    /// Rooms per step, drawn at random from the training entries (default 128; 1 to
+    /// [`MAX_BATCH`]).
     pub batch: usize,
+    /// Adam's learning rate before the warm-up and decay (default 2e-4; above 0).
     pub lr: f64,
     /// Gradients are scaled down to this global norm when above it (0: no clipping).
     pub grad_clip: f64,
+    /// Seed of the network's initialisation and of every step's rooms, time steps
+    /// and noise (default 0).
     pub seed: u64,
+    /// A checkpoint is written every this many steps, and at the end (default 500;
+    /// at least 1).
     pub checkpoint_every: u64,
     /// Cosine decay of the learning rate from `lr` to `lr · lr_final_ratio` over
     /// `steps` (1 = constant, DiffuScene's choice).
@@ -163,14 +178,18 @@ impl Default for TrainParams {
 pub struct TrainConfig {
     /// The model's name (`bedroom-uncond`, ...).
     pub name: String,
+    /// `[data]`: where the training rooms come from.
     pub data: DataConfig,
+    /// `[model]`: the architecture and diffusion settings (absent: the defaults).
     #[serde(default)]
     pub model: ModelConfig,
+    /// `[train]`: optimisation settings (absent: the defaults).
     #[serde(default)]
     pub train: TrainParams,
     /// Triplet-loss weights and form; `[losses]` absent = the paper's three losses.
     #[serde(default)]
     pub losses: RelationLossConfig,
+    /// `[triplets]`: triplet extraction parameters (absent: the paper's).
     #[serde(default)]
     pub triplets: TripletConfig,
     /// Sampling-time guidance and settle settings written into the model card
@@ -188,6 +207,7 @@ impl TrainConfig {
         Ok(cfg)
     }
 
+    /// Reads and checks the configuration file `path` ([`TrainConfig::from_toml`]).
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
         let text = crate::read_text(path)?;
         Self::from_toml(path, &text)

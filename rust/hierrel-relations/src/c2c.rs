@@ -32,6 +32,7 @@ use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
 /// The C2C tessellation of one object triple.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct TripleC2c {
+    /// The C2C triangles kept (module docs), all of the triple's region.
     pub triplets: Vec<Triplet>,
     /// Crossing vertices inserted (segments split where they cross).
     pub crossings: usize,

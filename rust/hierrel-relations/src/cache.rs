@@ -7,7 +7,9 @@ use hierrel_scene::Scene;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
+/// File name of the triplet cache in a data-set folder (beside `scenes.json`).
 pub const TRIPLETS_FILE: &str = "triplets.json";
+/// Value of a cache's `format` field; a file with any other is rebuilt.
 pub const TRIPLETS_FORMAT: &str = "hierrel.triplets";
 /// Bumped whenever the extraction's output changes for the same input.
 /// 2: C2C keeps every inner-ring edge, split at crossing vertices.
@@ -16,8 +18,13 @@ pub const TRIPLETS_VERSION: u32 = 2;
 /// The cached triplets of a data set.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TripletSet {
+    /// The file kind, [`TRIPLETS_FORMAT`].
     pub format: String,
+    /// [`TRIPLETS_VERSION`] of the build that wrote it; a cache of another version is
+    /// rebuilt.
     pub version: u32,
+    /// The parameters the triplets were extracted with; a cache made with others is
+    /// rebuilt.
     pub config: TripletConfig,
     /// FNV-1a 64 of the data set's `scenes.json`, hex.
     pub data_hash: String,
@@ -28,7 +35,9 @@ pub struct TripletSet {
 /// What [`load_or_build`] did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CacheStatus {
+    /// The cache was current (same data, parameters and version) and was read.
     Hit,
+    /// There was no cache (or it could not be read as text): extracted and written.
     Built,
     /// A cache existed but was stale (other data, parameters or version).
     Rebuilt,
@@ -68,8 +77,11 @@ pub fn load_or_build_rooms(
     rooms: &[Scene],
     cfg: &TripletConfig,
 ) -> Result<(Vec<RoomTriplets>, CacheStatus), IoError> {
-    let json = serde_json::to_vec(rooms)
-        .map_err(|e| IoError::Field { path: file.to_path_buf(), field: "rooms".into(), msg: e.to_string() })?;
+    let json = serde_json::to_vec(rooms).map_err(|e| IoError::Field {
+        path: file.to_path_buf(),
+        field: "rooms".into(),
+        msg: e.to_string(),
+    })?;
     let hash = format!("{:016x}", fnv1a64(&json));
     match cached(file, &hash, cfg) {
         Ok(set) => Ok((set.rooms, CacheStatus::Hit)),
@@ -96,7 +108,13 @@ fn cached(file: &Path, hash: &str, cfg: &TripletConfig) -> Result<TripletSet, Ca
 
 /// Extracts the triplets of `scenes` and writes them to `file` atomically; an
 /// extraction error is reported against `data_path`.
-fn build(file: &Path, hash: String, scenes: &[Scene], cfg: &TripletConfig, data_path: &Path) -> Result<TripletSet, IoError> {
+fn build(
+    file: &Path,
+    hash: String,
+    scenes: &[Scene],
+    cfg: &TripletConfig,
+    data_path: &Path,
+) -> Result<TripletSet, IoError> {
     let set = TripletSet {
         format: TRIPLETS_FORMAT.into(),
         version: TRIPLETS_VERSION,
@@ -108,8 +126,11 @@ fn build(file: &Path, hash: String, scenes: &[Scene], cfg: &TripletConfig, data_
             msg,
         })?,
     };
-    let json = serde_json::to_string(&set)
-        .map_err(|e| IoError::Field { path: file.to_path_buf(), field: "rooms".into(), msg: e.to_string() })?;
+    let json = serde_json::to_string(&set).map_err(|e| IoError::Field {
+        path: file.to_path_buf(),
+        field: "rooms".into(),
+        msg: e.to_string(),
+    })?;
     atomic_write(file, json.as_bytes())?;
     Ok(set)
 }

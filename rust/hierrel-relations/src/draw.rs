@@ -13,7 +13,9 @@ use image::RgbImage;
 const REGION_TINTS: [[u8; 3]; 6] =
     [[255, 200, 80], [120, 200, 255], [180, 240, 140], [250, 150, 200], [200, 170, 255], [150, 230, 220]];
 
-pub fn kind_color(k: Kind) -> [u8; 3] {
+/// Outline colour of a kind's triangles and legend line: O2R orange, O2O blue, C2C
+/// green.
+pub(crate) fn kind_color(k: Kind) -> [u8; 3] {
     match k {
         Kind::O2R => [235, 120, 0],
         Kind::O2O => [20, 60, 220],

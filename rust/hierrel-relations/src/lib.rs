@@ -76,9 +76,13 @@ pub struct TripletConfig {
     /// Use the squared centroid distance in the metric (the paper's formula writes
     /// `‖p_i − p_j‖²`, its text says "Euclidean distance"; default: the distance).
     pub squared_distance: bool,
+    /// How each region's O2O triangles are built (paper: weighted Delaunay with point
+    /// links).
     pub o2o: O2oMethod,
     /// O2R triangles with an interior angle above this are dropped (paper: 160°).
     pub max_o2r_angle_deg: f64,
+    /// Extract C2C triplets, between the object triples of each region's O2O
+    /// triangles; `false` leaves C2C out.
     pub c2c: bool,
 }
 
@@ -99,12 +103,21 @@ impl Default for TripletConfig {
 /// Counters of the degenerate and special cases met in one room.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Counters {
+    /// Objects DBSCAN put in no region (the length of [`RoomTriplets::noise`]).
     pub noise_objects: usize,
+    /// Regions whose rectangle was padded because their centroids span under
+    /// [`DEGENERATE_EXTENT`] along an axis.
     pub padded_regions: usize,
+    /// O2R triangles dropped over all regions: an interior angle above
+    /// `max_o2r_angle_deg`, or an area under [`MIN_AREA`].
     pub o2r_dropped: usize,
+    /// The O2O construction's counters, summed over the regions (flattened into this
+    /// object in JSON).
     #[serde(flatten)]
     pub o2o: o2o::O2oCounters,
+    /// Distinct object triples taken from the O2O triangles for C2C (0 with `c2c` off).
     pub c2c_triples: usize,
+    /// Of those, triples without C2C triplets because two of their footprints overlap.
     pub c2c_overlapping_triples: usize,
     /// C2C crossing vertices: inner-ring edges split where they cross a box edge
     /// (or another inner-ring edge).
@@ -116,18 +129,24 @@ pub struct Counters {
 /// All triplets of one room.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RoomTriplets {
+    /// Id of the room ([`Scene::id`]).
     pub room: String,
+    /// Its functional regions; [`Triplet::region`] indexes this list.
     pub regions: Vec<Region>,
     /// Objects in no region (DBSCAN noise).
     pub noise: Vec<u16>,
+    /// Every triplet, sorted by kind (O2R, O2O, C2C), then by region.
     pub triplets: Vec<Triplet>,
+    /// The degenerate and special cases met while extracting them.
     pub counters: Counters,
 }
 
 impl RoomTriplets {
+    /// The triplets of one kind, in stored order.
     pub fn of_kind(&self, kind: Kind) -> impl Iterator<Item = &Triplet> {
         self.triplets.iter().filter(move |t| t.kind == kind)
     }
+    /// Number of triplets of one kind.
     pub fn count(&self, kind: Kind) -> usize {
         self.of_kind(kind).count()
     }

@@ -30,12 +30,26 @@ pub enum Vertex {
     RegionCorner(u16, u8),
     /// Apex of the equilateral triangle on centroids `a`→`b`, on the left of the
     /// direction a→b when `left`, else on the right.
-    Virtual { a: u16, b: u16, left: bool },
+    Virtual {
+        /// Object whose centroid starts the base segment.
+        a: u16,
+        /// Object whose centroid ends it.
+        b: u16,
+        /// `true`: the apex lies towards `(−d.z, d.x)` of the direction `d` = a→b (the
+        /// left in the `(x, z)` plane drawn with z up); `false`: the other side.
+        left: bool,
+    },
     /// Where the segment between footprint corners `a` (object, corner) crosses the
     /// segment between corners `b` (in C2C: an inner-ring edge and a box edge, as a
     /// rule): rebuilt from any layout by [`crossing_point`], so it moves with the
     /// four corners.
-    Crossing { a: [(u16, u8); 2], b: [(u16, u8); 2] },
+    Crossing {
+        /// The first segment's ends as (object, footprint corner); the point is held
+        /// to this segment.
+        a: [(u16, u8); 2],
+        /// The second segment's ends as (object, footprint corner).
+        b: [(u16, u8); 2],
+    },
 }
 
 /// A functional region: DBSCAN cluster of objects.
@@ -55,9 +69,11 @@ pub struct Region {
 /// One triangle of the hierarchy.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub struct Triplet {
+    /// Its level of the hierarchy.
     pub kind: Kind,
     /// The region it belongs to.
     pub region: u16,
+    /// Its three vertices, by reference ([`Layout::triangle`] places them).
     pub v: [Vertex; 3],
 }
 
@@ -65,11 +81,16 @@ pub struct Triplet {
 /// vertex resolves against.
 #[derive(Debug, Clone)]
 pub struct Layout {
+    /// Ground-plane centroid `(x, z)` of each object, metres, in object order.
     pub centroids: Vec<DVec2>,
+    /// Footprint corners of each object, metres, in
+    /// [`OrientedBox::corners`](hierrel_scene::OrientedBox::corners) order
+    /// (counter-clockwise from local (−x, −z)).
     pub corners: Vec<[DVec2; 4]>,
 }
 
 impl Layout {
+    /// The layout of `objects` (entry `i` is object `i`'s footprint).
     pub fn from_objects(objects: &[SceneObject]) -> Self {
         Self {
             centroids: objects.iter().map(|o| o.footprint().center).collect(),
@@ -77,6 +98,7 @@ impl Layout {
         }
     }
 
+    /// The layout of a room's objects ([`Layout::from_objects`]).
     pub fn from_scene(scene: &Scene) -> Self {
         Self::from_objects(&scene.objects)
     }

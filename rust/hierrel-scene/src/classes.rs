@@ -8,9 +8,14 @@ use std::str::FromStr;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum RoomType {
+    /// Bedrooms (`bedroom`): the 21 classes of [`BEDROOM_CLASSES`], at most 12 objects.
     Bedroom,
+    /// Living rooms (`livingroom`): the 24 classes of [`LIVING_DINING_CLASSES`], at
+    /// most 21 objects.
     #[serde(rename = "livingroom")]
     LivingRoom,
+    /// Dining rooms (`diningroom`): the same 24 classes as living rooms, at most 21
+    /// objects.
     #[serde(rename = "diningroom")]
     DiningRoom,
 }
@@ -69,6 +74,7 @@ pub const LIVING_DINING_CLASSES: [&str; 24] = [
 ];
 
 impl RoomType {
+    /// Every room type, in declaration order: bedroom, living room, dining room.
     pub const ALL: [RoomType; 3] = [RoomType::Bedroom, RoomType::LivingRoom, RoomType::DiningRoom];
 
     /// The command-line and JSON name: `bedroom`, `livingroom`, `diningroom`.

@@ -14,12 +14,19 @@ pub const EPS: f64 = 1e-12;
 /// axes, and yaw about the up axis.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OrientedBox {
+    /// Centre on the ground plane, `(x, z)`, metres.
     pub center: DVec2,
+    /// Half-extents along the box's local x and z axes, metres (the sides are twice
+    /// these; zero gives a degenerate box of no area).
     pub half: DVec2,
+    /// Yaw about the up (+y) axis, radians, ATISS convention (module docs): 0 puts the
+    /// front (local +z) along world +z, π/2 along world +x. Not wrapped.
     pub yaw: f64,
 }
 
 impl OrientedBox {
+    /// A box with centre `center` and half-extents `half` (metres) turned by `yaw`
+    /// (radians); the values are stored as given, unchecked.
     pub fn new(center: DVec2, half: DVec2, yaw: f64) -> Self {
         Self { center, half, yaw }
     }
@@ -58,6 +65,7 @@ impl OrientedBox {
         ]
     }
 
+    /// Area of the box, square metres (`4 · half.x · half.y`).
     pub fn area(&self) -> f64 {
         4.0 * self.half.x * self.half.y
     }

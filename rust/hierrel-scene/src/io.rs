@@ -12,7 +12,11 @@ use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+/// Value of the `format` key of a single-scene file; [`scene_from_json`] refuses any
+/// other.
 pub const SCENE_FORMAT: &str = "hierrel.scene";
+/// Value of the `format` key of a scene-set file; [`load_scenes`] tells the two kinds
+/// of file apart by it.
 pub const SCENE_SET_FORMAT: &str = "hierrel.scene_set";
 /// File name of the scene set inside a data-set folder.
 pub const SCENE_SET_FILE: &str = "scenes.json";
@@ -20,22 +24,73 @@ pub const SCENE_SET_FILE: &str = "scenes.json";
 /// file, so folder loading skips it.
 pub const SETTLE_REPORT_FILE: &str = "settle.json";
 
+/// Why a scene or scene-set file (or an output folder) could not be read or written.
+/// Every variant holds the file or folder in `path`, and its message starts with it.
 #[derive(Debug, thiserror::Error)]
 pub enum IoError {
+    /// The system refused to read, create, write or rename a file or folder.
     #[error("{}: {source}", path.display())]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        /// The file or folder the operation was on.
+        path: PathBuf,
+        /// The system's error.
+        source: std::io::Error,
+    },
+    /// The text is not JSON, not a JSON object, or not UTF-8.
     #[error("{}: not valid JSON: {msg}", path.display())]
-    Syntax { path: PathBuf, msg: String },
+    Syntax {
+        /// The file being parsed.
+        path: PathBuf,
+        /// The parser's message (with line and column where it has them).
+        msg: String,
+    },
+    /// A field is missing or has the wrong type or value, or a set's room repeats
+    /// another's id or is of another room type.
     #[error("{}: field '{field}': {msg}", path.display())]
-    Field { path: PathBuf, field: String, msg: String },
+    Field {
+        /// The file.
+        path: PathBuf,
+        /// Path of the field at fault, e.g. `objects[0].yaw` or `scenes[2].id`.
+        field: String,
+        /// What is wrong with it.
+        msg: String,
+    },
+    /// The `format` key is missing or names another kind of file.
     #[error("{}: field 'format': expected {expected}, found {found}", path.display())]
-    Format { path: PathBuf, expected: String, found: String },
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// The format the reader wanted ([`SCENE_FORMAT`] or [`SCENE_SET_FORMAT`]).
+        expected: String,
+        /// The file's `format` value as JSON text (a string keeps its quotes), or
+        /// `nothing` when the key is absent.
+        found: String,
+    },
+    /// The `version` key is missing or is not [`FORMAT_VERSION`].
     #[error("{}: field 'version': this hierrel reads version {FORMAT_VERSION}, the file has {found}", path.display())]
-    Version { path: PathBuf, found: String },
+    Version {
+        /// The file.
+        path: PathBuf,
+        /// The file's `version` value as JSON text, or `no version` when absent.
+        found: String,
+    },
+    /// A room read (or about to be written) fails [`Scene::validate`].
     #[error("{}: {source}", path.display())]
-    Invalid { path: PathBuf, source: FieldError },
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// The room, field and expectation at fault.
+        source: FieldError,
+    },
+    /// An output folder is held by another command's [`FolderLock`], or a stale lock
+    /// could not be taken over.
     #[error("{}: {msg}", path.display())]
-    Busy { path: PathBuf, msg: String },
+    Busy {
+        /// The locked folder.
+        path: PathBuf,
+        /// Who holds it and what to do.
+        msg: String,
+    },
 }
 
 /// The lock file [`FolderLock`] keeps in an output folder while a command writes it.
@@ -212,12 +267,18 @@ pub fn scene_to_json(scene: &Scene) -> String {
     serde_json::to_string_pretty(&with_envelope(scene, SCENE_FORMAT)).unwrap_or_default()
 }
 
+/// Writes `scene` to `path` as a scene file ([`scene_to_json`]), atomically
+/// ([`atomic_write`]). A room that fails [`Scene::validate`] is refused
+/// ([`IoError::Invalid`]) and nothing is written.
 pub fn save_scene(path: &Path, scene: &Scene) -> Result<(), IoError> {
     // Only rooms that read back: no number out of range leaves the engine.
     scene.validate().map_err(|source| IoError::Invalid { path: path.into(), source })?;
     atomic_write(path, scene_to_json(scene).as_bytes())
 }
 
+/// Writes `set` to `path` as a compact scene-set file, atomically ([`atomic_write`]),
+/// once every room validates and no two rooms share an id; otherwise nothing is
+/// written. (That every room is of the set's room type is checked on reading only.)
 pub fn save_scene_set(path: &Path, set: &SceneSet) -> Result<(), IoError> {
     unique_ids(path, &set.scenes)?;
     for s in &set.scenes {
@@ -313,10 +374,13 @@ fn read(path: &Path) -> Result<String, IoError> {
     fs::read_to_string(path).map_err(io_err(path))
 }
 
+/// Reads and validates the scene file `path` ([`scene_from_json`]); a scene-set file
+/// is refused with [`IoError::Format`] ([`load_scenes`] reads either).
 pub fn load_scene(path: &Path) -> Result<Scene, IoError> {
     scene_from_json(path, &read(path)?)
 }
 
+/// Reads and validates the scene-set file `path` ([`scene_set_from_json`]).
 pub fn load_scene_set(path: &Path) -> Result<SceneSet, IoError> {
     scene_set_from_json(path, &read(path)?)
 }

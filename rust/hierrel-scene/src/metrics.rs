@@ -35,8 +35,14 @@ pub const DISTANCE_MAX: f64 = 2.0 * std::f64::consts::SQRT_2;
 /// Col_obj and Col_scene of a set of rooms, plus the colliding object indices per room.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Collisions {
+    /// Col_obj: share of all objects of all rooms that collide with at least one
+    /// other, in `[0, 1]` (0 when there are no objects).
     pub col_obj: f64,
+    /// Col_scene: share of rooms with at least one colliding pair, in `[0, 1]` (0 for
+    /// no rooms).
     pub col_scene: f64,
+    /// Per room, in input order: the indices of its objects that collide with at
+    /// least one other, ascending (empty for a room without collision).
     pub colliding: Vec<Vec<usize>>,
     /// Of every colliding pair, how deep the two footprints interpenetrate (metres,
     /// [`crate::geometry::penetration_depth`]): centimetres say a contact the model
@@ -44,6 +50,8 @@ pub struct Collisions {
     pub depths_m: Vec<f64>,
 }
 
+/// Col_obj and Col_scene of `scenes` under the box rule at [`COLLISION_TOL`] (module
+/// docs), with each room's colliding objects and every colliding pair's depth.
 pub fn collisions(scenes: &[Scene]) -> Collisions {
     let (mut objs, mut hit_objs, mut hit_scenes) = (0usize, 0usize, 0usize);
     let mut colliding = Vec::with_capacity(scenes.len());
@@ -139,11 +147,16 @@ pub fn scott_bandwidth(x: &[f64]) -> f64 {
 /// A Gaussian KDE of a 1-D sample with Scott's bandwidth.
 #[derive(Debug, Clone)]
 pub struct Kde {
+    /// The sample points, each the centre of one kernel (for D_obj: normalised
+    /// centroid distances).
     pub samples: Vec<f64>,
+    /// Standard deviation of every Gaussian kernel, in the samples' unit.
     pub bandwidth: f64,
 }
 
 impl Kde {
+    /// The KDE of `samples` with Scott's bandwidth ([`scott_bandwidth`]: 1 for fewer
+    /// than two samples), floored at 1e-6 so that equal samples still give a density.
     pub fn new(samples: Vec<f64>) -> Self {
         let bandwidth = scott_bandwidth(&samples).max(1e-6);
         Self { samples, bandwidth }
@@ -183,7 +196,9 @@ impl Kde {
 /// Per-axis normalisation of ground-plane positions to [−1, 1].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlaneNorm {
+    /// Values mapped to −1: the smallest x (`[0]`) and z (`[1]`), metres.
     pub lo: [f64; 2],
+    /// Values mapped to +1: the largest x (`[0]`) and z (`[1]`), metres.
     pub hi: [f64; 2],
 }
 
@@ -277,11 +292,18 @@ pub fn pair_distances(scenes: &[Scene], pair: &ClassPair, norm: &PlaneNorm) -> V
 /// One frequent pair's distance distributions.
 #[derive(Debug, Clone)]
 pub struct PairStats {
+    /// The frequent class pair.
     pub pair: ClassPair,
+    /// KDE of the pair's normalised centroid distances in the reference rooms; `None`
+    /// when they hold no instance pair.
     pub reference: Option<Kde>,
+    /// The same over the generated rooms; `None` when they hold no instance pair.
     pub generated: Option<Kde>,
-    /// KDE expectations (NaN where a side has no instance).
+    /// Expected distance under `reference` over `[0, DISTANCE_MAX]`, normalised
+    /// units; NaN when `reference` is `None`.
     pub expected_reference: f64,
+    /// Expected distance under `generated` over `[0, DISTANCE_MAX]`, normalised
+    /// units; NaN when `generated` is `None`.
     pub expected_generated: f64,
 }
 
@@ -348,10 +370,15 @@ pub fn wall_counts(scenes: &[Scene]) -> BTreeMap<String, (usize, usize)> {
 /// One wall class: the share of its instances with the back to a wall.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct WallRow {
+    /// The wall class's name.
     pub class: String,
+    /// Share of its reference instances with the back within [`WALL_DISTANCE_M`] of a
+    /// wall, in `[WALL_CLASS_SHARE, 1]`.
     pub reference: f64,
-    /// `None` when the generated rooms hold no instance.
+    /// The same share over the generated instances; `None` when the generated rooms
+    /// hold no instance.
     pub generated: Option<f64>,
+    /// Instances of the class in the generated rooms.
     pub generated_count: usize,
 }
 

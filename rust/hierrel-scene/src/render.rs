@@ -25,6 +25,9 @@ pub struct Viewport {
 }
 
 impl Viewport {
+    /// Pixel position of the ground-plane point `p` (`(x, z)`, metres): x grows to
+    /// the right, z downwards, in fractional pixels (pixel `(i, j)` covers
+    /// `[i, i + 1) × [j, j + 1)`).
     pub fn to_px(&self, p: DVec2) -> DVec2 {
         (p - self.origin) * self.scale
     }
@@ -125,6 +128,8 @@ pub struct ViewOptions {
     pub highlight: Vec<(usize, [u8; 3])>,
     /// A title line drawn at the top left.
     pub title: Option<String>,
+    /// Add a legend on the right: the room type, then each class present with its
+    /// colour and count (the image grows by 296 pixels in width).
     pub legend: bool,
 }
 
@@ -274,7 +279,8 @@ mod tests {
     #[test]
     fn sheets_average_what_they_scale_down() {
         // A 1-pixel checkerboard halved becomes an even grey, not one of its colours.
-        let checker = RgbImage::from_fn(40, 20, |x, y| if (x + y) % 2 == 0 { Rgb([0, 0, 0]) } else { Rgb([255, 255, 255]) });
+        let checker =
+            RgbImage::from_fn(40, 20, |x, y| if (x + y) % 2 == 0 { Rgb([0, 0, 0]) } else { Rgb([255, 255, 255]) });
         let sheet = contact_sheet(&[checker.clone(), checker], 2, 40);
         assert_eq!(sheet.dimensions(), (40, 10));
         assert!(sheet.pixels().all(|p| p.0 == [128, 128, 128]), "{:?}", sheet.get_pixel(0, 0));

@@ -27,7 +27,10 @@ pub enum FeatureSource {
     #[default]
     Zero,
     /// Computed from the procedural mesh library's variant meshes.
-    MeshLibrary { library: String },
+    MeshLibrary {
+        /// Name of the library (e.g. `hierrel-procedural-v1`, the procedural one).
+        library: String,
+    },
     /// DiffuScene's per-model latents (`raw_model_norm_pc_lat32.npz`).
     DiffusceneLatent,
     /// Read from a preprocessed data set that did not say.
@@ -38,8 +41,11 @@ pub enum FeatureSource {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Split {
+    /// Training rooms (`train`).
     Train,
+    /// Validation rooms (`val`): training takes them too; only `test` is held out.
     Val,
+    /// Held-out rooms (`test`): never trained on.
     Test,
 }
 
@@ -112,8 +118,12 @@ impl SceneObject {
 /// the unit normal pointing into the room (ground plane).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Door {
+    /// Centre of the opening on the floor-plan boundary, `[x, z]`, metres.
     pub center: [f32; 2],
+    /// Width of the opening along the wall, metres (above 0, at most [`MAX_EXTENT`]).
     pub width: f32,
+    /// Normal `[x, z]` pointing into the room; normalised wherever it is used, so only
+    /// its direction counts.
     pub inward: [f32; 2],
 }
 
@@ -144,10 +154,13 @@ impl Door {
 /// floor (a synthetic room has one; a 3D-FRONT room has its floor mesh's triangles).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct FloorPlan {
+    /// The polygons, each a ring of `[x, z]` vertices in metres (the last joins the
+    /// first; either winding, [`FloorPlan::ccw`] makes them counter-clockwise).
     pub polygons: Vec<Vec<[f32; 2]>>,
 }
 
 impl FloorPlan {
+    /// The floor of the one polygon `poly` (`(x, z)` vertices, metres), stored in `f32`.
     pub fn from_polygon(poly: &[DVec2]) -> Self {
         Self { polygons: vec![poly.iter().map(|p| [p.x as f32, p.y as f32]).collect()] }
     }
@@ -271,17 +284,29 @@ impl FloorPlan {
 /// One room.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Scene {
+    /// The room's id: non-empty, unique within a set, and the stem of its files
+    /// ([`crate::io::file_stem`]).
     pub id: String,
+    /// The room type; every object's class must be one of its classes.
     pub room_type: RoomType,
+    /// The floor plan, metres, in the frame of the objects' positions.
     pub floor: FloorPlan,
+    /// The doors, whose clearance zones furniture keeps free; empty (the default in a
+    /// file) when none are known.
     #[serde(default)]
     pub doors: Vec<Door>,
     /// Ceiling height, metres.
     #[serde(default = "default_ceiling")]
     pub ceiling_height: f32,
+    /// The furniture; metrics, settle reports and highlights name objects by their
+    /// index here. May be empty.
     pub objects: Vec<SceneObject>,
+    /// Where the objects' shape features come from (absent in a file:
+    /// [`FeatureSource::Zero`]).
     #[serde(default)]
     pub feature_source: FeatureSource,
+    /// The data-set split of the room; `None` (omitted in files) for a room in no
+    /// split, such as a generated one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub split: Option<Split>,
 }
@@ -297,8 +322,11 @@ fn default_ceiling() -> f32 {
 /// A problem with one field of one room.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FieldError {
+    /// Id of the room at fault.
     pub room: String,
+    /// Path of the field within the room, e.g. `objects[2].size` or `floor.polygons[0]`.
     pub field: String,
+    /// What the field must hold, usually with what was found.
     pub expected: String,
 }
 
@@ -429,12 +457,16 @@ impl Scene {
 /// Many rooms of one type, as written by `hierrel data synth` and importers.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SceneSet {
+    /// The room type of every scene in the set (checked on reading).
     pub room_type: RoomType,
+    /// Where the set's object features come from (absent in a file:
+    /// [`FeatureSource::Zero`]); each scene records its own as well.
     #[serde(default)]
     pub feature_source: FeatureSource,
     /// How the set was made (generator and seed, import source...), free text.
     #[serde(default)]
     pub provenance: String,
+    /// The rooms, each with an id of its own.
     pub scenes: Vec<Scene>,
 }
 

@@ -7,7 +7,8 @@
 //! overlapping by more than 1e-4 m² *and* vertical extents by more than 1e-4 m, so a
 //! pendant lamp above a bed is left where it is); an object is out when more than
 //! [`SETTLE_OUT_TOL`] m² of its footprint lies off the floor; an object below
-//! [`DOOR_HEIGHT_M`] may not overlap a door's clearance zone ([`Door::clearance_zone`]).
+//! [`DOOR_HEIGHT_M`] may not overlap a door's clearance zone
+//! ([`Door::clearance_zone`](crate::scene::Door::clearance_zone)).
 //!
 //! Each iteration visits every conflict and, for the objects it involves, tries a
 //! small set of candidate moves — along each of the separating-axis directions of a
@@ -76,14 +77,19 @@ pub struct SettleReport {
     pub moved_m: Vec<f64>,
     /// Objects whose yaw was snapped to the nearest multiple of 90°.
     pub snapped: Vec<usize>,
-    /// Mean and largest of `moved_m` (0 for an empty room).
+    /// Mean of `moved_m`, metres (0 for an empty room).
     pub mean_moved_m: f64,
+    /// Largest of `moved_m`, metres (0 for an empty room).
     pub max_moved_m: f64,
     /// Passes made.
     pub iterations: usize,
-    /// Conflicts left: colliding pairs, objects off the floor, objects in a door zone.
+    /// Colliding pairs left ([`SceneObject::collides`] at [`COLLISION_TOL`]).
     pub collisions_left: usize,
+    /// Objects left with more than [`SETTLE_OUT_TOL`] m² of footprint off the floor
+    /// (0 when `keep_on_floor` is off).
     pub outside_left: usize,
+    /// Objects below [`DOOR_HEIGHT_M`] left overlapping door clearance zones by more
+    /// than [`COLLISION_TOL`] m² (0 when `keep_doors_free` is off).
     pub door_left: usize,
 }
 
@@ -98,14 +104,16 @@ impl SettleReport {
 /// `settle` in `hierrel eval`'s metrics).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SettleSummary {
-    /// Mean and largest ground-plane move over all objects of all rooms (m).
+    /// Mean ground-plane move over all objects of all rooms, metres (0 for none).
     pub mean_moved_m: f64,
+    /// Largest ground-plane move of any object of any room, metres (0 for none).
     pub max_moved_m: f64,
     /// Rooms the settle step could not clear of every conflict.
     pub unresolved_rooms: usize,
 }
 
 impl SettleSummary {
+    /// The summary of many rooms' reports; every object weighs the same in the mean.
     pub fn of(reports: &[SettleReport]) -> Self {
         let moved = || reports.iter().flat_map(|r| r.moved_m.iter().copied());
         Self {
