@@ -19,8 +19,15 @@ use tch::{Device, Kind, Tensor};
 /// Errors naming the weights file and what was expected.
 #[derive(Debug, thiserror::Error)]
 pub enum BackboneError {
+    /// The backbone could not be opened or its weights are unusable.
     #[error("{path}: {message}")]
-    Weights { path: PathBuf, message: String },
+    Weights {
+        /// The weights or TorchScript file (the spec itself for an unknown backbone).
+        path: PathBuf,
+        /// What is missing or wrong, e.g. a missing tensor or a bad shape.
+        message: String,
+    },
+    /// libtorch failed while running the network.
     #[error(transparent)]
     Torch(#[from] tch::TchError),
 }
@@ -168,8 +175,17 @@ impl EfficientNetLite0 {
 
 /// A feature extractor for renders.
 pub enum Backbone {
+    /// The built-in EfficientNet-Lite0 port (1280-d features at 224²).
     EfficientNetLite0(EfficientNetLite0),
-    TorchScript { module: tch::CModule, path: PathBuf, size: i64 },
+    /// A traced TorchScript extractor.
+    TorchScript {
+        /// The loaded module, mapping `[N, 3, size, size]` in [0, 1] to `[N, D]`.
+        module: tch::CModule,
+        /// The file it was loaded from (named in reports).
+        path: PathBuf,
+        /// Side in pixels the renders are resized to before the module (default 299).
+        size: i64,
+    },
 }
 
 /// Where the converted EfficientNet-Lite0 weights are looked for by default:

@@ -21,11 +21,17 @@ use tch::Device;
 pub struct EvalOptions {
     /// Report R_out (floor-conditioned generation).
     pub floor_conditioned: bool,
+    /// Random train/test splits SCA averages over (at least 1; default 10).
     pub sca_runs: usize,
+    /// Random subsets KID averages over (at least 1; default 100).
     pub kid_subsets: usize,
+    /// Rooms per side in each KID subset, capped at the smaller set (default 1000).
     pub kid_subset_size: usize,
+    /// Seed of the KID subsets and the SCA splits and initialisation.
     pub seed: u64,
+    /// Where the backbone runs.
     pub device: Device,
+    /// Renders per backbone forward pass (at least 1; default 64).
     pub batch: usize,
     /// Skip the image metrics (no backbone needed).
     pub geometric_only: bool,
@@ -54,60 +60,87 @@ impl Default for EvalOptions {
 /// One frequent pair's row.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PairRow {
+    /// First class of the pair.
     pub a: String,
+    /// Second class of the pair (equal to `a` for two instances of one class).
     pub b: String,
     /// The KDE expectation of the pair's distance; `None` (null) where that side has
     /// no instance of the pair (NaN would be written as null and not read back).
     pub expected_reference: Option<f64>,
+    /// The same expectation over the generated rooms; `None` as for `expected_reference`.
     pub expected_generated: Option<f64>,
 }
 
 /// Seconds per stage.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Timings {
+    /// Rendering the FID-protocol images (0 without image metrics).
     pub render: f64,
+    /// Running the backbone on the renders (0 without image metrics).
     pub features: f64,
+    /// FID, KID and SCA from the features (0 without image metrics).
     pub image_metrics: f64,
+    /// Collisions, R_out, D_obj and CKL.
     pub geometric_metrics: f64,
 }
 
 /// Every number of one evaluation (`metrics.json`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EvalReport {
+    /// Room type of the reference rooms (else of the generated ones; bedroom when both are empty).
     pub room: RoomType,
+    /// Number of generated rooms scored.
     pub n_generated: usize,
+    /// Number of reference rooms scored against.
     pub n_reference: usize,
+    /// The backbone's [`Backbone::name`]; `None` when the image metrics were skipped.
     pub backbone: Option<String>,
+    /// FID of the backbone features, generated vs reference; `None` without image metrics.
     pub fid: Option<f64>,
     /// KID × 1000.
     pub kid_x1000: Option<f64>,
+    /// SCA test accuracy in [0, 1], 0.5 ideal (NaN, written as null, for fewer than
+    /// 5 rooms a side); `None` without image metrics.
     pub sca: Option<f64>,
     /// CKL × 100.
     pub ckl_x100: f64,
+    /// Col_obj: share of generated objects colliding with another, in [0, 1].
     pub col_obj: f64,
+    /// Col_scene: share of generated rooms with at least one collision, in [0, 1].
     pub col_scene: f64,
-    /// How deep colliding footprints interpenetrate, metres: median and 90th
-    /// percentile over the colliding pairs (absent: no collision, or an older report).
+    /// How deep colliding footprints interpenetrate, metres: median over the
+    /// colliding pairs (absent: no collision, or an older report).
     #[serde(default)]
     pub col_depth_median_m: Option<f64>,
+    /// 90th percentile of the interpenetration depths, metres; `None` as for the median.
     #[serde(default)]
     pub col_depth_p90_m: Option<f64>,
+    /// R_out: share of generated objects leaving the floor polygon, in [0, 1];
+    /// `None` unless the evaluation is floor-conditioned.
     pub r_out: Option<f64>,
+    /// D_obj: mean absolute difference of the frequent pairs' expected normalised
+    /// distances, generated vs reference (0 ideal, at most 2√2).
     pub d_obj: f64,
+    /// Mean object count of a generated room (0 for no rooms).
     pub objects_per_room_generated: f64,
+    /// Mean object count of a reference room (0 for no rooms).
     pub objects_per_room_reference: f64,
+    /// One row per frequent pair of the reference rooms.
     pub pairs: Vec<PairRow>,
     /// Wall adherence per wall class (floor-conditioned evaluations).
     #[serde(default)]
     pub wall: Option<Vec<metrics::WallRow>>,
-    /// Share of chairs facing their nearest table, generated and reference.
+    /// Share of generated chairs facing their nearest table (within
+    /// [`metrics::FACING_DEGREES`]); `None` when no chair stands in a room with a table.
     #[serde(default)]
     pub facing_generated: Option<f64>,
+    /// The same share over the reference rooms.
     #[serde(default)]
     pub facing_reference: Option<f64>,
     /// What the settle step moved (from the generated folder's settle.json).
     #[serde(default)]
     pub settle: Option<SettleSummary>,
+    /// Wall-clock seconds per stage.
     pub timings: Timings,
 }
 
@@ -115,8 +148,12 @@ pub use hierrel_scene::settle::SettleSummary;
 
 /// What the report pictures need beyond the numbers.
 pub struct EvalDetails {
+    /// Per frequent pair, the distance KDEs of both sides and their expectations.
     pub pairs: Vec<PairStats>,
+    /// Per generated room, in input order: the indices of its colliding objects.
     pub colliding: Vec<Vec<usize>>,
+    /// Per generated room, in input order: the indices of its objects leaving the
+    /// floor polygon (computed whether or not the evaluation is floor-conditioned).
     pub out_of_floor: Vec<Vec<usize>>,
 }
 

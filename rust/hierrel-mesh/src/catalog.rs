@@ -19,15 +19,25 @@ pub const MATERIALS: [(&str, [f32; 4], f32, f32); 10] = [
     ("linen", [0.95, 0.94, 0.90, 1.0], 0.0, 0.9),
 ];
 
+/// Index into [`MATERIALS`] of light wood.
 pub const WOOD_L: usize = 0;
+/// Index into [`MATERIALS`] of dark wood.
 pub const WOOD_D: usize = 1;
+/// Index into [`MATERIALS`] of grey fabric.
 pub const GREY: usize = 2;
+/// Index into [`MATERIALS`] of beige fabric.
 pub const BEIGE: usize = 3;
+/// Index into [`MATERIALS`] of blue fabric.
 pub const BLUE: usize = 4;
+/// Index into [`MATERIALS`] of metal (metallic 1).
 pub const METAL: usize = 5;
+/// Index into [`MATERIALS`] of white.
 pub const WHITE: usize = 6;
+/// Index into [`MATERIALS`] of black.
 pub const BLACK: usize = 7;
+/// Index into [`MATERIALS`] of translucent glass (alpha 0.35, exported with alpha blending).
 pub const GLASS: usize = 8;
+/// Index into [`MATERIALS`] of off-white linen (bedding).
 pub const LINEN: usize = 9;
 
 /// A part: a solid and its material index into [`MATERIALS`].

@@ -22,6 +22,8 @@ pub const DOOR_HEIGHT: f32 = 2.1;
 pub struct ExportReport {
     /// Model id used per object, `None` for a fallback box.
     pub models: Vec<Option<String>>,
+    /// Why objects were drawn as grey boxes (no model of the class in the library,
+    /// or a model whose mesh could not be read), each naming the object's index and class.
     pub warnings: Vec<String>,
 }
 

@@ -6,6 +6,8 @@ use crate::shapes::{Shape, TriMesh};
 use glam::Vec3;
 use hierrel_scene::FEATURE_DIM;
 
+/// Cells of the feature grid along x, y and z; their product is [`FEATURE_DIM`].
+/// Feature index `(i * GRID[1] + j) * GRID[2] + k` is cell `(i, j, k)`, x outermost.
 pub const GRID: [usize; 3] = [4, 2, 4];
 const SUB: usize = 4;
 

@@ -12,22 +12,34 @@ use serde_json::{json, Value};
 /// A PBR material.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Material {
+    /// Material name; the room exporter shares one glTF material per name.
     pub name: String,
+    /// Base colour factor, linear RGBA in [0, 1]; alpha below 1 is written with alpha blending.
     pub base_color: [f32; 4],
+    /// Metallic factor in [0, 1] (0 dielectric, 1 metal).
     pub metallic: f32,
+    /// Perceptual roughness factor in [0, 1] (0 mirror-smooth, 1 fully rough).
     pub roughness: f32,
 }
 
 /// One node of the scene graph.
 #[derive(Debug, Clone, Default)]
 pub struct Node {
+    /// Node name written to the glTF.
     pub name: String,
+    /// Mesh index from [`GlbBuilder::add_mesh`]; `None` for a pure grouping node.
     pub mesh: Option<usize>,
+    /// Translation in the parent's frame, metres.
     pub translation: [f32; 3],
-    /// Quaternion `[x, y, z, w]`.
+    /// Unit quaternion `[x, y, z, w]`; `Default` leaves all zeros, so set it
+    /// (identity `[0, 0, 0, 1]`).
     pub rotation: [f32; 4],
+    /// Per-axis scale factors; `Default` leaves zeros, which collapse the node, so set
+    /// it (`[1.0; 3]` for none).
     pub scale: [f32; 3],
+    /// Child node indices from [`GlbBuilder::add_node`]; add children before their parent.
     pub children: Vec<usize>,
+    /// JSON written as the node's glTF `extras`; `None` writes none.
     pub extras: Option<Value>,
 }
 
@@ -43,6 +55,7 @@ pub struct GlbBuilder {
 }
 
 impl GlbBuilder {
+    /// An empty builder: no buffer data, meshes, materials or nodes.
     pub fn new() -> Self {
         Self::default()
     }
@@ -74,6 +87,7 @@ impl GlbBuilder {
         self.accessors.len() - 1
     }
 
+    /// Adds a double-sided PBR material and returns its index for [`GlbBuilder::add_mesh`].
     pub fn add_material(&mut self, m: &Material) -> usize {
         let mut v = json!({
             "name": m.name,
@@ -106,6 +120,8 @@ impl GlbBuilder {
         self.meshes.len() - 1
     }
 
+    /// Adds a node and returns its index, for a parent's `children` or the roots of
+    /// [`GlbBuilder::finish`].
     pub fn add_node(&mut self, n: &Node) -> usize {
         let mut v = json!({"name": n.name, "translation": n.translation, "rotation": n.rotation, "scale": n.scale});
         if let Some(m) = n.mesh {

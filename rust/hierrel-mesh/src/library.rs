@@ -12,7 +12,9 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
+/// File name of a library folder's index (a [`LibraryIndex`] as JSON).
 pub const INDEX_FILE: &str = "index.json";
+/// Value of a library index's `format` field; [`Library::open`] rejects any other.
 pub const LIBRARY_FORMAT: &str = "hierrel.library";
 /// Name of the procedural library (recorded as the synthetic data's feature source).
 pub const PROCEDURAL_NAME: &str = "hierrel-procedural-v1";
@@ -20,22 +22,35 @@ pub const PROCEDURAL_NAME: &str = "hierrel-procedural-v1";
 /// One model of a library index.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ModelEntry {
+    /// Id unique in the library: `hp-<class>-<variant>` for procedural models, the
+    /// model folder's name for 3D-FUTURE.
     pub model_id: String,
+    /// Scene object class the model furnishes (see `hierrel_scene::classes`).
     pub class: String,
+    /// Variant name for procedural models, the raw 3D-FUTURE category for real ones;
+    /// empty when the index gives none.
     #[serde(default)]
     pub variant: String,
     /// Full extents of the model's own bounding box, metres (procedural: the unit box).
     pub extents: [f32; 3],
+    /// Shape feature retrieval compares ([`crate::feature`]; DiffuScene's latent for
+    /// a 3D-FUTURE model that has one).
     pub feature: [f32; FEATURE_DIM],
     /// The mesh file, relative to the library folder.
     pub file: String,
 }
 
+/// A library folder's `index.json`: what [`build_procedural`] writes and
+/// [`Library::open`] reads.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LibraryIndex {
+    /// Always [`LIBRARY_FORMAT`].
     pub format: String,
+    /// Version of the index layout; [`build_procedural`] writes 1 (not checked on reading).
     pub version: u32,
+    /// Library name, shown in reports and recorded in exported rooms.
     pub name: String,
+    /// Every model of the library, mesh files relative to the folder.
     pub models: Vec<ModelEntry>,
 }
 
@@ -62,7 +77,10 @@ impl MeshSlot {
 /// A loaded library.
 #[derive(Debug, Clone, Default)]
 pub struct Library {
+    /// Library name ([`PROCEDURAL_NAME`], the index's name, or `3D-FUTURE <folder>`).
     pub name: String,
+    /// The models that loaded; a model's position here is its index `k` in
+    /// [`Library::mesh`], [`Library::find`] and [`Library::retrieve`].
     pub models: Vec<ModelEntry>,
     meshes: Vec<MeshSlot>,
     by_class: HashMap<String, Vec<usize>>,
@@ -70,10 +88,15 @@ pub struct Library {
 
 /// A procedural model: class, variant, id, normalised meshes, feature.
 pub struct ProceduralModel {
+    /// Scene object class.
     pub class: &'static str,
+    /// Variant name within the class (see [`crate::catalog::variants`]).
     pub variant: &'static str,
+    /// `hp-<class>-<variant>`.
     pub model_id: String,
+    /// One primitive per material, positions in the unit box.
     pub mesh: ModelMesh,
+    /// Occupancy feature of the variant's solids.
     pub feature: [f32; FEATURE_DIM],
 }
 
@@ -318,6 +341,7 @@ impl Library {
         self.by_class.get(class).map(|v| v.as_slice()).unwrap_or(&[])
     }
 
+    /// Index of the model with id `model_id`, `None` when the library has none.
     pub fn find(&self, model_id: &str) -> Option<usize> {
         self.models.iter().position(|m| m.model_id == model_id)
     }

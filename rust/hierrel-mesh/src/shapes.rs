@@ -9,15 +9,31 @@ use glam::Vec3;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Shape {
     /// Axis-aligned box from `min` to `max`.
-    Cuboid { min: Vec3, max: Vec3 },
+    Cuboid {
+        /// Corner with the smallest x, y and z (unit-box coordinates).
+        min: Vec3,
+        /// Corner with the largest x, y and z (unit-box coordinates).
+        max: Vec3,
+    },
     /// Vertical cylinder (or cone frustum) on `base`, radii at bottom and top.
-    Cylinder { base: Vec3, height: f32, r_bottom: f32, r_top: f32 },
+    Cylinder {
+        /// Centre of the bottom disc (unit-box coordinates).
+        base: Vec3,
+        /// Distance along +y from `base` to the top disc (unit-box units).
+        height: f32,
+        /// Radius of the bottom disc.
+        r_bottom: f32,
+        /// Radius of the top disc (0 makes a cone).
+        r_top: f32,
+    },
 }
 
 impl Shape {
+    /// A [`Shape::Cuboid`] from its min and max corners as `[x, y, z]`.
     pub fn cuboid(min: [f32; 3], max: [f32; 3]) -> Self {
         Shape::Cuboid { min: Vec3::from(min), max: Vec3::from(max) }
     }
+    /// A [`Shape::Cylinder`] on the bottom-disc centre `base`, rising `height` along +y.
     pub fn cylinder(base: [f32; 3], height: f32, r_bottom: f32, r_top: f32) -> Self {
         Shape::Cylinder { base: Vec3::from(base), height, r_bottom, r_top }
     }
@@ -42,8 +58,12 @@ impl Shape {
 /// An indexed triangle mesh with per-vertex normals (flat shaded).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct TriMesh {
+    /// Vertex positions `[x, y, z]` in the mesh's own frame (unit-box coordinates
+    /// for procedural models, metres for 3D-FUTURE OBJs and room geometry).
     pub positions: Vec<[f32; 3]>,
+    /// One unit normal per vertex, parallel to `positions` (zero for a degenerate face).
     pub normals: Vec<[f32; 3]>,
+    /// Triangles as index triples into `positions`, counter-clockwise seen from the front.
     pub indices: Vec<u32>,
 }
 

@@ -152,11 +152,15 @@ pub struct Context {
 /// The denoising network `ε_φ(x_t, t)` over `[B, slots, dim]`: a UNet-1D or a
 /// transformer.
 pub enum Denoiser {
+    /// DiffuScene's UNet-1D ([`DenoiserKind::Unet`]).
     Unet(Box<Unet1d>),
+    /// The DiT-style set transformer ([`DenoiserKind::Transformer`]).
     Transformer(Box<crate::transformer::SetTransformer>),
 }
 
 impl Denoiser {
+    /// The network `cfg.kind` names, its parameters freshly initialised under `p`
+    /// (names as in saved checkpoints), sized for `layout`'s slots and width.
     pub fn new(p: &nn::Path, layout: SlotLayout, cfg: &DenoiserConfig) -> Self {
         match cfg.kind {
             DenoiserKind::Unet => Denoiser::Unet(Box::new(Unet1d::new(p, layout, cfg))),
@@ -255,6 +259,8 @@ pub fn timestep_embedding(t: &Tensor, dim: i64) -> Tensor {
 }
 
 impl Unet1d {
+    /// The UNet with its parameters freshly initialised under `p`: one level per
+    /// `cfg.mults` entry (width `mult × base`), `cfg.blocks` ResNet blocks a level.
     pub fn new(p: &nn::Path, layout: SlotLayout, cfg: &DenoiserConfig) -> Self {
         let (pd, e, g) = (cfg.part_dim, cfg.embed, cfg.groups);
         let cond = 2 * e;

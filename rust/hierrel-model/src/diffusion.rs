@@ -16,6 +16,7 @@ pub struct NoiseSource {
 }
 
 impl NoiseSource {
+    /// A stream seeded with `seed` (the same seed always gives the same samples).
     pub fn new(seed: u64) -> Self {
         Self { rng: rand_chacha::ChaCha8Rng::seed_from_u64(seed) }
     }
@@ -58,7 +59,9 @@ pub use hierrel_config::model::Prediction;
 /// A discrete noise schedule over `T` steps, indexed 0..T (step 0 is the least noisy).
 #[derive(Debug, Clone, PartialEq)]
 pub struct NoiseSchedule {
+    /// `β_t` per step `t` in `0..T` (the paper's: linear from 1e-4 to 0.02).
     pub betas: Vec<f64>,
+    /// `ᾱ_t = Π_{i ≤ t}(1 − β_i)` per step, parallel to `betas`.
     pub alphas_cumprod: Vec<f64>,
 }
 
@@ -97,6 +100,7 @@ impl NoiseSchedule {
         Self::linear(1000, 1e-4, 0.02)
     }
 
+    /// The number of steps `T`.
     pub fn steps(&self) -> usize {
         self.betas.len()
     }
@@ -176,9 +180,11 @@ pub trait Sampler {
 
 /// The state one sampler step works on.
 pub struct Step<'a> {
+    /// The current step, in `0..T`.
     pub t: usize,
     /// The next step, −1 after the last.
     pub t_prev: i64,
+    /// The noisy layout at step `t`, `[B, slots, dim]`.
     pub x_t: &'a Tensor,
     /// The predicted `x̄0`.
     pub x0: &'a Tensor,
@@ -216,7 +222,9 @@ impl Sampler for Ddpm {
 /// DDIM over `steps` evenly spaced steps; `eta` = 0 is deterministic.
 #[derive(Debug, Clone, Copy)]
 pub struct Ddim {
+    /// Steps visited, clamped to `1..=T` (fewer if two round to the same step).
     pub steps: usize,
+    /// Stochasticity: 0 deterministic, 1 the DDPM posterior variance.
     pub eta: f64,
 }
 

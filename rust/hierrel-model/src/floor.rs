@@ -175,7 +175,9 @@ impl FloorEncoder {
 /// The floor plans of a batch as padded segment lists: `segments [B, E, 4]`
 /// (x0, z0, x1, z1, metres) and `valid [B, E]` (padding is invalid).
 pub struct FloorEdges {
+    /// `[B, E, 4]` f32 edge endpoints (x0, z0, x1, z1), metres; zeros where padded.
     pub segments: Tensor,
+    /// `[B, E]` bool, true for a real edge, false for padding.
     pub valid: Tensor,
 }
 
@@ -191,6 +193,8 @@ impl FloorEdges {
             .collect()
     }
 
+    /// Pads each room's edges (from [`FloorEdges::segments_of`]) to the longest list
+    /// (at least one slot, so a room without edges is all padding) on `device`.
     pub fn new(rooms: &[&[[f32; 4]]], device: Device) -> Self {
         let e = rooms.iter().map(|r| r.len()).max().unwrap_or(0).max(1);
         let mut seg = vec![0f32; rooms.len() * e * 4];

@@ -34,12 +34,18 @@ pub enum SamplerChoice {
     Ddpm,
     /// DDIM over `steps` steps; `eta` 0 is deterministic, 1 is ancestral sampling on
     /// the respaced schedule.
-    Ddim { steps: usize, eta: f64 },
+    Ddim {
+        /// Steps visited (at least 1; capped at the schedule's length).
+        steps: usize,
+        /// Stochasticity `η` in [0, 1].
+        eta: f64,
+    },
 }
 
 /// What to generate.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Task {
+    /// Every slot generated (from the floor plan alone for floor-conditioned models).
     Unconditional,
     /// Re-place these objects (classes, sizes, features kept).
     Rearrange(Vec<SceneObject>),
@@ -50,8 +56,11 @@ pub enum Task {
 /// A generation request.
 #[derive(Debug, Clone)]
 pub struct Request {
+    /// Rooms to generate, 1 to [`MAX_COUNT`].
     pub count: usize,
+    /// Base seed: room `i` is sampled from the stream `room_seed(seed, i)`.
     pub seed: u64,
+    /// The reverse-process sampler (default DDIM-50 with `η` = 1).
     pub sampler: SamplerChoice,
     /// Floor plans (required by floor-conditioned models, refused by the others):
     /// room `i` gets `floors[i % floors.len()]`.
@@ -60,6 +69,7 @@ pub struct Request {
     /// their clearance zones are kept free by guidance and the settle step, and the
     /// rooms carry them.
     pub doors: Vec<Vec<Door>>,
+    /// What is known in advance: nothing, or the objects to re-place or complete.
     pub task: Task,
     /// Physical guidance during sampling and the settle step after it (on by default;
     /// [`GuidanceConfig::none`] gives the raw samples).
@@ -266,7 +276,9 @@ pub fn footprint_rectangle(objects: &[SceneObject]) -> FloorPlan {
 /// Generated rooms with what the settle step did to each (empty when it did not run).
 #[derive(Debug, Clone)]
 pub struct Generation {
+    /// The rooms, ids `<id_prefix>_0000` onwards, in request order.
     pub scenes: Vec<Scene>,
+    /// One report per room, parallel to `scenes`; empty when the settle step was off.
     pub settle: Vec<SettleReport>,
 }
 
@@ -279,7 +291,7 @@ pub fn generate(
     Ok(generate_reported(model, req, progress)?.scenes)
 }
 
-/// [`generate`] with the settle reports.
+/// The sampler a request names.
 fn sampler_of(req: &Request) -> Box<dyn Sampler> {
     match req.sampler {
         SamplerChoice::Ddpm => Box::new(Ddpm),
@@ -301,6 +313,8 @@ pub fn check_request(model: &LayoutModel, req: &Request) -> Result<(), ModelErro
     req.guidance.validate(n_steps, model.floor_conditioned()).map_err(ModelError::Invalid)
 }
 
+/// [`generate`] with the settle reports: checks the request ([`check_request`]) and
+/// the floors against the model, then samples, decodes and settles each room.
 pub fn generate_reported(
     model: &LayoutModel,
     req: &Request,

@@ -129,6 +129,8 @@ impl GuideGeometry {
         Self { floor, doors }
     }
 
+    /// True when the batch has floor plans (built by [`GuideGeometry::new`] from at
+    /// least one room), so the floor and door penalties can act.
     pub fn has_floor(&self) -> bool {
         self.floor.is_some()
     }
@@ -264,8 +266,11 @@ fn penalties(
 /// The penalty totals of one layout (m², weighted), for reports and tests.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PenaltyValues {
+    /// Collision term over every overlapping pair of the batch, m² × weight.
     pub collision: f64,
+    /// Out-of-floor term (area outside plus the corner pull) over the batch, m² × weight.
     pub floor: f64,
+    /// Door-clearance term over the batch, m² × weight.
     pub door: f64,
 }
 
@@ -275,6 +280,7 @@ pub struct PenaltyValues {
 pub struct Penalties(Tensor);
 
 impl Penalties {
+    /// The three totals read back to the host (this waits for the device).
     pub fn values(&self) -> PenaltyValues {
         let v = |k: i64| self.0.double_value(&[k]);
         PenaltyValues { collision: v(0), floor: v(1), door: v(2) }

@@ -21,12 +21,21 @@ pub use hierrel_config::model::{
 /// expected.
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
+    /// A model, card, weights or configuration file is missing or wrong.
     #[error("{path}: {message}")]
-    File { path: PathBuf, message: String },
+    File {
+        /// The file (or folder) concerned.
+        path: PathBuf,
+        /// What was expected and what was found, naming the field where there is one.
+        message: String,
+    },
+    /// A request or configuration is invalid; the message names the field.
     #[error("{0}")]
     Invalid(String),
+    /// libtorch failed.
     #[error(transparent)]
     Torch(#[from] tch::TchError),
+    /// Reading or writing a file failed.
     #[error(transparent)]
     Io(#[from] hierrel_scene::io::IoError),
 }
@@ -42,6 +51,7 @@ impl From<ConfigError> for ModelError {
 }
 
 impl ModelError {
+    /// A [`ModelError::File`] for `path`.
     pub fn file(path: &Path, message: impl Into<String>) -> Self {
         ModelError::File { path: path.to_path_buf(), message: message.into() }
     }
@@ -49,11 +59,18 @@ impl ModelError {
 
 /// A denoiser with its card, on a device.
 pub struct LayoutModel {
+    /// Every weight (the denoiser under `denoiser`, the floor encoder under `floor`),
+    /// on the model's device.
     pub vs: nn::VarStore,
+    /// The denoising network.
     pub net: Denoiser,
+    /// The floor-plan encoder; `None` for an unconditional model.
     pub floor: Option<FloorEncoder>,
+    /// The model card (`model.json`): room type, classes, bounds, configuration, step.
     pub card: ModelCard,
+    /// The noise schedule the card's configuration names.
     pub schedule: NoiseSchedule,
+    /// The slot layout (slots, classes, width `dim`) the network reads and writes.
     pub layout: SlotLayout,
 }
 
@@ -135,10 +152,12 @@ impl LayoutModel {
         Ok(Self { vs, net, floor, schedule: NoiseSchedule::of_model(cfg), layout, card })
     }
 
+    /// True when the model takes a floor plan (it has a floor encoder).
     pub fn floor_conditioned(&self) -> bool {
         self.floor.is_some()
     }
 
+    /// What the network predicts (ε, v or `x0`), from the card.
     pub fn prediction(&self) -> Prediction {
         self.card.model.prediction
     }
@@ -148,6 +167,7 @@ impl LayoutModel {
         Encoding::of_version(self.card.version)
     }
 
+    /// The device the weights live on.
     pub fn device(&self) -> Device {
         self.vs.device()
     }

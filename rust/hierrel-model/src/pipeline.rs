@@ -36,22 +36,29 @@ impl RowNoise {
 
 /// Known values for inpainting: `values` where `mask` is 1 (same shape as the sample).
 pub struct Known<'a> {
+    /// Clean (un-noised) layout values `[B, slots, dim]`, read where `mask` is 1.
     pub values: &'a Tensor,
+    /// `[B, slots, dim]` floats, 1 for a known entry and 0 for one to generate.
     pub mask: &'a Tensor,
 }
 
 /// What to sample: the tensor shape `[B, slots, dim]`, where, from which seed, what
 /// the network predicts, the clamp of `x̄0`, and optional known values.
 pub struct SampleSpec<'a> {
+    /// Shape of the sample, `[B, slots, dim]` (must have a batch axis first).
     pub shape: Vec<i64>,
+    /// Device the sample and its noise live on.
     pub device: Device,
     /// The request's seed; row `i` is room `first_room + i` of it ([`room_seed`]).
     pub seed: u64,
+    /// Index in the request of the batch's first room.
     pub first_room: u64,
+    /// What the denoiser's output is (ε, v or `x0`).
     pub prediction: Prediction,
     /// `x̄0` is clamped to `±x0_clip` at every step (DiffuScene: 1, the data's range;
     /// [`crate::model::LayoutModel::encoding`] says a model's).
     pub x0_clip: f64,
+    /// Values to inpaint; `None` generates every entry.
     pub known: Option<Known<'a>>,
 }
 
@@ -72,10 +79,13 @@ pub fn sample(
 
 /// What a guidance hook sees at one step of [`sample_guided`].
 pub struct GuideStep<'a> {
-    /// Index of the step (0 for the noisiest) and the number of steps.
+    /// Index of the step among those visited (0 for the noisiest).
     pub index: usize,
+    /// Number of steps the sampler visits.
     pub steps: usize,
+    /// The schedule step `t` of this step, in `0..T`.
     pub t: usize,
+    /// The schedule step the sampler moves to, −1 after the last.
     pub t_prev: i64,
     /// The denoised layout `x̄0` predicted at this step (clamped), with the known
     /// values (inpainting) in place.

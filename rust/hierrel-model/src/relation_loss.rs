@@ -32,9 +32,11 @@ pub struct TripletBatch {
     cross: Tensor,
     /// Virtual apexes: (room, a, b, left).
     virt: Tensor,
-    /// Per kind: vertex bank indices `[T, 3]`.
+    /// O2R triangles: vertex bank indices `[T, 3]` (int64).
     pub o2r: Tensor,
+    /// O2O triangles: vertex bank indices `[T, 3]` (int64).
     pub o2o: Tensor,
+    /// C2C triangles: vertex bank indices `[T, 3]` (int64).
     pub c2c: Tensor,
     /// Per kind: the batch room of each triangle `[T]`.
     pub rooms: [Tensor; 3],

@@ -15,7 +15,9 @@ use tch::{Device, Kind, Tensor};
 /// Positions and half-extents of a layout tensor `[B, slots, dim]` in metres
 /// (`[B, slots, 3]` each; half-extents at least 0.1 mm).
 pub struct MetricBoxes {
+    /// Box centres `[B, slots, 3]` (x, y, z), metres.
     pub position: Tensor,
+    /// Half-extents `[B, slots, 3]` along the box's local x, y, z, metres (≥ 1e-4).
     pub half: Tensor,
 }
 
@@ -93,14 +95,19 @@ pub fn default_device() -> Device {
 /// One batch of rooms.
 #[derive(Debug)]
 pub struct RoomBatch {
+    /// Encoded rooms `[B, slots, dim]` (f32, the [`SlotLayout`] encoding: unit
+    /// coordinates in `[-1, 1]`, empty slots carrying the empty class).
     pub x: Tensor,
+    /// `[B, slots]` bool, true where a slot holds a real object.
     pub mask: Tensor,
 }
 
 /// Encoded rooms ready for batching.
 #[derive(Debug, Clone)]
 pub struct TensorDataset {
+    /// The slot layout every room is encoded with (slots per room, width `dim`).
     pub layout: SlotLayout,
+    /// The normalisation bounds mapping metres to the unit coordinates of `x`.
     pub bounds: Bounds,
     data: Vec<f32>,
     mask: Vec<bool>,
@@ -136,10 +143,12 @@ impl TensorDataset {
         Ok(Self { layout, bounds, data, mask, ids, turns })
     }
 
+    /// Number of entries: rooms × [`TensorDataset::turns`].
     pub fn len(&self) -> usize {
         self.ids.len()
     }
 
+    /// True when the dataset holds no room.
     pub fn is_empty(&self) -> bool {
         self.ids.is_empty()
     }

@@ -133,6 +133,9 @@ pub struct SetTransformer {
 }
 
 impl SetTransformer {
+    /// The transformer with its parameters freshly initialised under `p`: token width
+    /// `cfg.base`, `cfg.blocks` layers (at least 1) of `cfg.heads` heads, and the pair
+    /// MLP when `cfg.relative_geometry`.
     pub fn new(p: &nn::Path, layout: SlotLayout, cfg: &DenoiserConfig) -> Self {
         let (w, e) = (cfg.base, cfg.embed);
         Self {
@@ -156,6 +159,8 @@ impl SetTransformer {
         (self.embed, self.width)
     }
 
+    /// `x_t` `[B, slots, dim]`, steps `[B]` (int64) and an optional [`Context`] (the
+    /// floor plan's) → network output of the same shape as `x_t`.
     pub fn forward(&self, x: &Tensor, t: &Tensor, context: Option<&Context>) -> Tensor {
         let s = x.size()[1];
         let mut temb = self.time_mlp.forward(&timestep_embedding(t, self.embed));

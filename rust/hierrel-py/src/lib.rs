@@ -4,7 +4,7 @@
 //! Every Rust error becomes `hierrel.HierrelError` carrying the Rust message (which
 //! names the file, room and field); bad arguments raise `ValueError`.
 
-use hierrel_data::{atiss, front, future, synth};
+use hierrel_data::{atiss, front, synth};
 use hierrel_mesh::{Library as RsLibrary, RetrievalMode};
 use hierrel_relations::triplet::{Kind, Layout};
 use hierrel_relations::{O2oMethod, RoomTriplets, TripletConfig};
@@ -56,16 +56,20 @@ impl Scene {
         sio::save_scene(&path, &self.inner).map_err(err)
     }
 
+    /// The room's id, unique within its set and the stem of its files.
     #[getter]
     fn id(&self) -> String {
         self.inner.id.clone()
     }
 
+    /// The room type: "bedroom", "livingroom" or "diningroom".
     #[getter]
     fn room_type(&self) -> &'static str {
         self.inner.room_type.name()
     }
 
+    /// The data-set split, "train", "val" or "test"; None for a room in no split
+    /// (a generated one).
     #[getter]
     fn split(&self) -> Option<&'static str> {
         self.inner.split.map(|s| match s {
@@ -75,6 +79,7 @@ impl Scene {
         })
     }
 
+    /// Floor-to-ceiling height, metres.
     #[getter]
     fn ceiling_height(&self) -> f32 {
         self.inner.ceiling_height
@@ -99,14 +104,14 @@ impl Scene {
 
     /// Object centroids (N, 3), y up, metres.
     #[getter]
-    fn positions<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f32>> {
+    fn positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
         let rows: Vec<Vec<f32>> = self.inner.objects.iter().map(|o| o.position.to_vec()).collect();
         rows2(py, rows, 3)
     }
 
     /// Half-extents (N, 3), metres.
     #[getter]
-    fn sizes<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f32>> {
+    fn sizes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
         rows2(py, self.inner.objects.iter().map(|o| o.size.to_vec()).collect(), 3)
     }
 
@@ -118,13 +123,13 @@ impl Scene {
 
     /// Shape features (N, 32).
     #[getter]
-    fn features<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f32>> {
+    fn features<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
         rows2(py, self.inner.objects.iter().map(|o| o.feature.to_vec()).collect(), 32)
     }
 
     /// Floor polygons as a list of (V, 2) arrays of ground-plane (x, z).
     #[getter]
-    fn floor<'py>(&self, py: Python<'py>) -> Vec<Bound<'py, PyArray2<f32>>> {
+    fn floor<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyArray2<f32>>>> {
         self.inner.floor.polygons.iter().map(|p| rows2(py, p.iter().map(|v| v.to_vec()).collect(), 2)).collect()
     }
 
@@ -164,10 +169,12 @@ impl Scene {
     }
 }
 
-fn rows2(py: Python<'_>, rows: Vec<Vec<f32>>, cols: usize) -> Bound<'_, PyArray2<f32>> {
+/// Rows of `cols` values each as an (N, cols) array; an error when the values do not
+/// fill N × cols (never expected: every caller passes fixed-length rows).
+fn rows2(py: Python<'_>, rows: Vec<Vec<f32>>, cols: usize) -> PyResult<Bound<'_, PyArray2<f32>>> {
     let n = rows.len();
     let flat: Vec<f32> = rows.into_iter().flatten().collect();
-    PyArray1::from_vec(py, flat).reshape([n, cols]).expect("shape matches the data")
+    PyArray1::from_vec(py, flat).reshape([n, cols])
 }
 
 fn wrap(scenes: Vec<RsScene>) -> Vec<Scene> {
@@ -426,11 +433,13 @@ impl Library {
         Ok(Library { inner, warnings })
     }
 
+    /// The library's name (recorded in exported rooms).
     #[getter]
     fn name(&self) -> String {
         self.inner.name.clone()
     }
 
+    /// Number of models that loaded.
     fn __len__(&self) -> usize {
         self.inner.models.len()
     }

@@ -10,19 +10,27 @@ use std::path::Path;
 /// One step's numbers (one line of `log.jsonl`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StepLog {
+    /// Steps done, this one included (1 for the first step of a run).
     pub step: u64,
     /// The weighted total.
     pub loss: f64,
+    /// The diffusion term: mean squared error of the network output against its
+    /// target, over all entries or summed per part (box, class, feature).
     pub diffusion: f64,
-    /// Unweighted triplet losses (0 when off).
+    /// Unweighted O2R triplet loss (0 when off).
     pub o2r: f64,
+    /// Unweighted O2O triplet loss (0 when off).
     pub o2o: f64,
+    /// Unweighted C2C triplet loss (0 when off).
     pub c2c: f64,
+    /// Unweighted box-IoU collision term (0 when off).
     pub collision: f64,
     /// The out-of-floor term, metres (0 when off).
     #[serde(default)]
     pub floor: f64,
+    /// Wall-clock seconds the step took.
     pub seconds: f64,
+    /// Learning rate of the step (0 in logs written before it was recorded).
     #[serde(default)]
     pub lr: f64,
 }

@@ -103,8 +103,11 @@ pub fn training_scenes(cfg: &TrainConfig, config_dir: &Path) -> Result<Vec<Scene
 
 /// A training run in progress.
 pub struct Trainer {
+    /// The run's configuration (`config.toml`).
     pub cfg: TrainConfig,
+    /// The model being trained (its training weights, not the EMA).
     pub model: LayoutModel,
+    /// The run folder.
     pub dir: PathBuf,
     /// Steps done.
     pub step: u64,
@@ -180,7 +183,8 @@ impl Trainer {
         let scenes = training_scenes(&cfg, config_dir)?;
         let refs: Vec<&Scene> = scenes.iter().collect();
         // Extracted once per run (and per change of rooms or settings), kept beside the checkpoint.
-        let (triplets, _) = hierrel_relations::cache::load_or_build_rooms(&dir.join(TRIPLETS_FILE), &scenes, &cfg.triplets)?;
+        let (triplets, _) =
+            hierrel_relations::cache::load_or_build_rooms(&dir.join(TRIPLETS_FILE), &scenes, &cfg.triplets)?;
         let (mut model, step) = if has_ckpt {
             let m = LayoutModel::load(&ckpt, device)?;
             if m.card.version < crate::model::MODEL_VERSION {
