@@ -30,6 +30,9 @@ pub enum BackboneError {
     /// libtorch failed while running the network.
     #[error(transparent)]
     Torch(#[from] tch::TchError),
+    /// One of the two sets to compare holds no rooms (`generated` or `reference`).
+    #[error("no {0} rooms to score: image metrics compare two non-empty sets")]
+    NoRooms(&'static str),
 }
 
 fn werr(path: &Path, message: impl Into<String>) -> BackboneError {

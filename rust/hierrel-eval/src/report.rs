@@ -165,6 +165,11 @@ pub fn evaluate(
     opts: &EvalOptions,
     mut progress: impl FnMut(&str, usize, usize),
 ) -> Result<(EvalReport, EvalDetails), BackboneError> {
+    for (set, what) in [(generated, "generated"), (reference, "reference")] {
+        if set.is_empty() {
+            return Err(BackboneError::NoRooms(what));
+        }
+    }
     let room = reference.first().or(generated.first()).map_or(RoomType::Bedroom, |s| s.room_type);
     let mut timings = Timings::default();
     let (mut f, mut k, mut s) = (None, None, None);
@@ -512,7 +517,25 @@ pub fn write_side_by_side(
 
 #[cfg(test)]
 mod tests {
-    use super::PairRow;
+    use super::{evaluate, EvalOptions, PairRow};
+
+    /// An empty set is an error naming it, not a panic.
+    #[test]
+    fn empty_sets_are_refused() {
+        let table = hierrel_data::future::shipped_extent_table().expect("table");
+        let cfg = hierrel_data::synth::SynthConfig {
+            room: hierrel_scene::RoomType::Bedroom,
+            count: 2,
+            seed: 1,
+            test_fraction: 0.0,
+        };
+        let rooms = hierrel_data::synth::synthesize(&cfg, &table).expect("synth").scenes;
+        let opts = EvalOptions::default();
+        let e = evaluate(&[], &rooms, None, &opts, |_, _, _| {}).err().expect("refused");
+        assert!(e.to_string().contains("no generated rooms"), "{e}");
+        let e = evaluate(&rooms, &[], None, &opts, |_, _, _| {}).err().expect("refused");
+        assert!(e.to_string().contains("no reference rooms"), "{e}");
+    }
 
     /// A pair that the generated rooms never hold has no expectation: it is written as
     /// null and must read back (NaN in an f64 field made metrics.json unreadable).

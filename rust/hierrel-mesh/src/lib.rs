@@ -35,7 +35,9 @@ mod tests {
     #[test]
     fn shipped_variant_table_is_the_meshes_own() {
         let computed = super::shape_variants();
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").join(hierrel_data::synth::PROCEDURAL_VARIANTS_FILE);
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../..")
+            .join(hierrel_data::synth::PROCEDURAL_VARIANTS_FILE);
         if std::env::var("HIERREL_BLESS").as_deref() == Ok("1") {
             let text = serde_json::to_string(&computed).expect("serialise") + "\n";
             hierrel_scene::io::atomic_write(&path, text.as_bytes()).expect("write");

@@ -217,8 +217,9 @@ fn penalties(
                 pen.per_object.index_add(0, &(&r * s + &i), &half_pair).index_add(0, &(&r * s + &j), &half_pair);
         }
     }
-    if cfg.mode.floor() && cfg.floor_weight > 0.0 {
-        if let Some((poly, count, edges)) = &geo.floor {
+    if cfg.mode.floor() {
+        // The floor and the doors are weighted apart: either may be switched off alone.
+        if let (Some((poly, count, edges)), true) = (&geo.floor, cfg.floor_weight > 0.0) {
             let idx = real.nonzero(); // [N, 2]
             let n = idx.size()[0];
             if n > 0 {
@@ -470,6 +471,12 @@ mod tests {
         let only = GuidanceConfig { mode: GuidanceMode::Collision, ..cfg.clone() };
         let (d, _) = guidance_delta(&only, 0.2, &x, &movable, &geo, &bounds(), &lay);
         assert_eq!(d.abs().sum(Kind::Float).double_value(&[]), 0.0);
+        // The door term does not hang on the floor's weight.
+        let doors_only = GuidanceConfig { floor_weight: 0.0, ..cfg.clone() };
+        let (d, pen) = guidance_delta(&doors_only, 0.2, &x, &movable, &geo, &bounds(), &lay);
+        let pen = pen.values();
+        assert!(pen.floor == 0.0 && pen.door > 0.0, "{pen:?}");
+        assert!(metres(&d, 2, 0).0 > 1e-3 && metres(&d, 1, 0).0.abs() < 1e-9);
     }
 
     #[test]

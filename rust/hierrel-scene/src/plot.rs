@@ -214,8 +214,7 @@ impl LinePlot {
         if log_ticks.is_some() {
             mesh.disable_y_mesh().set_tick_mark_size(LabelAreaPosition::Left, 0);
         }
-        mesh
-            .x_labels(X_TICKS)
+        mesh.x_labels(X_TICKS)
             .y_labels(Y_TICKS)
             .x_label_formatter(&blank)
             .y_label_formatter(&blank)
@@ -320,7 +319,8 @@ mod tests {
         assert_eq!(e.dimensions(), (200, 150));
         assert!(e.pixels().all(|p| p.0 != [160, 0, 0]), "no failure message");
         // Labels are set in the bundled font: grey anti-aliased pixels in the title row.
-        let grey = (0..img.width()).filter(|&x| (1..=14).any(|y| (40..200).contains(&img.get_pixel(x, y).0[0]))).count();
+        let grey =
+            (0..img.width()).filter(|&x| (1..=14).any(|y| (40..200).contains(&img.get_pixel(x, y).0[0]))).count();
         assert!(grey > 10, "{grey}");
         let mut ticks = log_ticks(-2.0, 0.0).into_iter().map(|(_, v)| v);
         assert!(ticks.any(|v| (v - 0.05).abs() < 1e-12));

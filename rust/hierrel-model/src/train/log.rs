@@ -94,8 +94,8 @@ pub fn write_curve(dir: &Path) -> Result<(), ModelError> {
     let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let plot = LinePlot {
         title: format!("{name}: training losses (EMA 0.98, unweighted)"),
-        x_label: "step".into(),
-        y_label: "loss".into(),
+        x_label: "training step (batches)".into(),
+        y_label: "loss (unitless, log scale)".into(),
         series,
         log_y: true,
     };

@@ -179,7 +179,10 @@ pub fn run_request(
             }
         }
         if !views.is_empty() {
-            save_png(&render::contact_sheet(&views, render::SHEET_COLUMNS, render::SHEET_MAX_WIDTH), &out.join("sheet.png"))?;
+            save_png(
+                &render::contact_sheet(&views, render::SHEET_COLUMNS, render::SHEET_MAX_WIDTH),
+                &out.join("sheet.png"),
+            )?;
         }
     }
     let objs: usize = scenes.iter().map(|s| s.objects.len()).sum();
