@@ -3,7 +3,7 @@
 //! it (round tables in a circle, long tables along both sides and maybe at the heads)
 //! and a pendant lamp above.
 
-use super::LivingDiningRecipe;
+use super::{wall_pieces, LivingDiningRecipe};
 use crate::synth::floorplan::FloorRecipe;
 use crate::synth::placement::{pick, Item, Room, Zone};
 use glam::DVec2;
@@ -19,19 +19,8 @@ pub(super) const FLOOR: FloorRecipe = FloorRecipe { width_m: 3.4..9.0, depth_m: 
 pub(super) const RECIPE: LivingDiningRecipe = LivingDiningRecipe {
     // Many dining rooms also have a sofa corner.
     second_area_p: 0.6,
-    wall_pieces: [
-        ("console_table", 0.3, 0.3),
-        ("cabinet", 0.22, 0.4),
-        // Commoner than in a living room.
-        ("wine_cabinet", 0.28, 0.4),
-        ("bookshelf", 0.2, 0.4),
-        ("shelf", 0.15, 0.3),
-        // Wardrobes need their doors' swing kept free.
-        ("wardrobe", 0.05, 0.55),
-        ("cabinet", 0.08, 0.4),
-        ("console_table", 0.08, 0.3),
-        ("shelf", 0.06, 0.3),
-    ],
+    // Wine cabinets are commoner than in a living room.
+    wall_pieces: wall_pieces(0.28),
 };
 
 /// Table sizes and layouts tried for the group; after [`CROWDED_AFTER_TRIES`] of

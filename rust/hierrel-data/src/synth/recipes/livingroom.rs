@@ -3,7 +3,7 @@
 //! coffee table, with side tables at the sofa's ends, armchairs turned towards the
 //! coffee table and a lamp above.
 
-use super::{Lamp, LivingDiningRecipe};
+use super::{wall_pieces, Lamp, LivingDiningRecipe};
 use crate::synth::floorplan::FloorRecipe;
 use crate::synth::placement::{add_free_standing, pick, Item, Room, Zone, WALL_GAP_M};
 use glam::DVec2;
@@ -19,19 +19,8 @@ pub(super) const FLOOR: FloorRecipe = FloorRecipe { width_m: 4.2..10.5, depth_m:
 pub(super) const RECIPE: LivingDiningRecipe = LivingDiningRecipe {
     // Most 3D-FRONT living rooms are LivingDiningRooms, so a dining area is likely.
     second_area_p: 0.62,
-    wall_pieces: [
-        ("console_table", 0.3, 0.3),
-        ("cabinet", 0.22, 0.4),
-        // Rarer than in a dining room.
-        ("wine_cabinet", 0.12, 0.4),
-        ("bookshelf", 0.2, 0.4),
-        ("shelf", 0.15, 0.3),
-        // Wardrobes need their doors' swing kept free.
-        ("wardrobe", 0.05, 0.55),
-        ("cabinet", 0.08, 0.4),
-        ("console_table", 0.08, 0.3),
-        ("shelf", 0.06, 0.3),
-    ],
+    // Wine cabinets are rarer than in a dining room.
+    wall_pieces: wall_pieces(0.12),
 };
 
 /// The sofa of the group: mostly a multi-seat sofa.

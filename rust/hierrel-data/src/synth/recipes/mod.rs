@@ -121,8 +121,25 @@ struct LivingDiningRecipe {
     /// Chance of a second area with the other room type's group.
     second_area_p: f64,
     /// Storage against walls, `(class, probability, front clearance m)`, drawn in
-    /// this order with sizes up to [`WALL_PIECE_MAX_M`].
+    /// this order with sizes up to [`WALL_PIECE_MAX_M`] ([`wall_pieces`]).
     wall_pieces: [(&'static str, f64, f64); 9],
+}
+
+/// The storage pieces living and dining rooms place against walls, in the order
+/// they are drawn: the same in both but for the wine cabinet's chance.
+const fn wall_pieces(wine_cabinet_p: f64) -> [(&'static str, f64, f64); 9] {
+    [
+        ("console_table", 0.3, 0.3),
+        ("cabinet", 0.22, 0.4),
+        ("wine_cabinet", wine_cabinet_p, 0.4),
+        ("bookshelf", 0.2, 0.4),
+        ("shelf", 0.15, 0.3),
+        // Wardrobes need their doors' swing kept free.
+        ("wardrobe", 0.05, 0.55),
+        ("cabinet", 0.08, 0.4),
+        ("console_table", 0.08, 0.3),
+        ("shelf", 0.06, 0.3),
+    ]
 }
 
 /// The floor sizes of `kind`, from its recipe.
