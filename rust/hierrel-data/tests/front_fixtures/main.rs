@@ -233,4 +233,3 @@ fn setup(name: &str) -> PathBuf {
     future_folder(&root.join("future"));
     root
 }
-
