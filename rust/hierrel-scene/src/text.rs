@@ -2,7 +2,7 @@
 //! plots, rasterised anti-aliased from the bundled Open Sans
 //! (`assets/fonts/OpenSans-Regular.ttf`, Apache 2.0) with `ab_glyph`.
 
-use ab_glyph::{point, Font, FontRef, PxScale, ScaleFont};
+use ab_glyph::{point, Font, FontRef, GlyphId, PxScale, ScaleFont};
 use image::RgbImage;
 
 /// The bundled font's bytes.
@@ -16,38 +16,37 @@ pub fn font() -> &'static FontRef<'static> {
     FONT.get_or_init(|| FontRef::try_from_slice(FONT_BYTES).expect("the bundled font parses"))
 }
 
-/// The width in pixels of `text` set at `size` pixels (the em height).
-pub fn text_width(text: &str, size: f32) -> f32 {
+/// Where each glyph of `text` set at `size` pixels starts along the line, the pen
+/// starting at `start` (advances and kerning), and where the pen ends.
+fn layout(text: &str, size: f32, start: f32) -> (Vec<(GlyphId, f32)>, f32) {
     let f = font().as_scaled(PxScale::from(size));
-    let mut w = 0.0;
+    let mut pen = start;
     let mut prev = None;
+    let mut glyphs = Vec::with_capacity(text.len());
     for ch in text.chars() {
         let id = f.glyph_id(ch);
         if let Some(p) = prev {
-            w += f.kern(p, id);
+            pen += f.kern(p, id);
         }
-        w += f.h_advance(id);
+        glyphs.push((id, pen));
+        pen += f.h_advance(id);
         prev = Some(id);
     }
-    w
+    (glyphs, pen)
+}
+
+/// The width in pixels of `text` set at `size` pixels (the em height).
+pub fn text_width(text: &str, size: f32) -> f32 {
+    layout(text, size, 0.0).1
 }
 
 /// Writes `text` at `size` pixels with its line box's top-left corner at pixel
 /// `(x, y)`, blending each glyph's coverage over what is there.
 pub fn draw_text(img: &mut RgbImage, x: i64, y: i64, text: &str, size: f32, color: [u8; 3]) {
-    let f = font().as_scaled(PxScale::from(size));
-    let baseline = y as f32 + f.ascent();
-    let mut caret = x as f32;
-    let mut prev = None;
+    let baseline = y as f32 + font().as_scaled(PxScale::from(size)).ascent();
     let (w, h) = (img.width() as i64, img.height() as i64);
-    for ch in text.chars() {
-        let id = f.glyph_id(ch);
-        if let Some(p) = prev {
-            caret += f.kern(p, id);
-        }
-        let glyph = id.with_scale_and_position(PxScale::from(size), point(caret, baseline));
-        caret += f.h_advance(id);
-        prev = Some(id);
+    for (id, pen) in layout(text, size, x as f32).0 {
+        let glyph = id.with_scale_and_position(PxScale::from(size), point(pen, baseline));
         let Some(outlined) = font().outline_glyph(glyph) else { continue };
         let b = outlined.px_bounds();
         outlined.draw(|gx, gy, coverage| {

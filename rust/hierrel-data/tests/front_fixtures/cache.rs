@@ -154,11 +154,7 @@ fn bad_input_a_malformed_entry_drops_only_its_room() {
     f.push(json!({"uid": "f-valid-yes", "jid": "ns", "valid": "yes"}));
     f.push(json!({"uid": "f-jid-num", "jid": 42, "valid": true}));
     f.push(json!({"jid": "ns", "valid": true})); // no uid: no room can use it
-    let with = |c: serde_json::Value| {
-        let mut v = bedroom_children();
-        v.push(c);
-        v
-    };
+    let with = bedroom_children_and;
     house(
         &root.join("scenes"),
         "h.json",

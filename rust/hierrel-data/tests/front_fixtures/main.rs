@@ -187,6 +187,13 @@ fn bedroom_children() -> Vec<serde_json::Value> {
     ]
 }
 
+/// The good bedroom's children with one more.
+fn bedroom_children_and(extra: serde_json::Value) -> Vec<serde_json::Value> {
+    let mut v = bedroom_children();
+    v.push(extra);
+    v
+}
+
 /// A good living/dining room's children: a sofa, a coffee table, a TV stand.
 fn living_children() -> Vec<serde_json::Value> {
     vec![put("f-sofa", 0, [2.0, 0.0, 0.6]), put("f-ct", 1, [2.0, 0.0, 2.0]), put("f-tv", 2, [2.0, 0.0, 3.7])]

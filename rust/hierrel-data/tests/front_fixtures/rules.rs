@@ -52,11 +52,7 @@ fn rule1_scale_bounds_are_checked_over_every_valid_item() {
     let scaled = |uid: &str, s: f64| json!({"ref": uid, "instanceid": "furniture/9", "pos": [1.0, 0.0, 1.0], "rot": [0, 0, 0, 1], "scale": [1.0, s, 1.0]});
     let mut f = all_furniture();
     f.push(json!({"uid": "f-lamp-invalid", "jid": "lamp", "valid": false}));
-    let with = |c: serde_json::Value| {
-        let mut v = bedroom_children();
-        v.push(c);
-        v
-    };
+    let with = bedroom_children_and;
     house(
         &root.join("scenes"),
         "h.json",
