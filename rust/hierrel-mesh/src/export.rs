@@ -105,13 +105,7 @@ pub fn export_glb(scene: &Scene, library: &Library, mode: RetrievalMode) -> (Vec
         &Material { name: "fallback-box".into(), base_color: [0.5, 0.5, 0.5, 1.0], metallic: 0.0, roughness: 0.7 },
     );
     let mut children = Vec::new();
-    let identity = |name: &str, mesh: usize| Node {
-        name: name.into(),
-        mesh: Some(mesh),
-        rotation: [0.0, 0.0, 0.0, 1.0],
-        scale: [1.0; 3],
-        ..Default::default()
-    };
+    let identity = |name: &str, mesh: usize| Node { name: name.into(), mesh: Some(mesh), ..Default::default() };
     let fm = b.add_mesh("floor", &[(floor_mesh(scene), floor_mat)]);
     children.push(b.add_node(&identity("floor", fm)));
     let wm = b.add_mesh("walls", &[(wall_mesh(scene), wall_mat)]);
@@ -186,8 +180,6 @@ pub fn export_glb(scene: &Scene, library: &Library, mode: RetrievalMode) -> (Vec
     }
     let root = b.add_node(&Node {
         name: scene.id.clone(),
-        rotation: [0.0, 0.0, 0.0, 1.0],
-        scale: [1.0; 3],
         children,
         extras: Some(json!({"room_type": scene.room_type.name(), "library": library.name})),
         ..Default::default()

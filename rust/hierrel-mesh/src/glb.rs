@@ -22,8 +22,9 @@ pub struct Material {
     pub roughness: f32,
 }
 
-/// One node of the scene graph.
-#[derive(Debug, Clone, Default)]
+/// One node of the scene graph; `Node::default()` is an unnamed grouping node with the
+/// identity transform.
+#[derive(Debug, Clone)]
 pub struct Node {
     /// Node name written to the glTF.
     pub name: String,
@@ -31,16 +32,28 @@ pub struct Node {
     pub mesh: Option<usize>,
     /// Translation in the parent's frame, metres.
     pub translation: [f32; 3],
-    /// Unit quaternion `[x, y, z, w]`; `Default` leaves all zeros, so set it
-    /// (identity `[0, 0, 0, 1]`).
+    /// Unit quaternion `[x, y, z, w]` (`Default`: the identity `[0, 0, 0, 1]`).
     pub rotation: [f32; 4],
-    /// Per-axis scale factors; `Default` leaves zeros, which collapse the node, so set
-    /// it (`[1.0; 3]` for none).
+    /// Per-axis scale factors (`Default`: `[1, 1, 1]`).
     pub scale: [f32; 3],
     /// Child node indices from [`GlbBuilder::add_node`]; add children before their parent.
     pub children: Vec<usize>,
     /// JSON written as the node's glTF `extras`; `None` writes none.
     pub extras: Option<Value>,
+}
+
+impl Default for Node {
+    fn default() -> Self {
+        Node {
+            name: String::new(),
+            mesh: None,
+            translation: [0.0; 3],
+            rotation: [0.0, 0.0, 0.0, 1.0],
+            scale: [1.0; 3],
+            children: Vec::new(),
+            extras: None,
+        }
+    }
 }
 
 /// Builds a `.glb` in memory.

@@ -160,8 +160,6 @@ pub fn build_procedural(dir: &Path) -> Result<LibraryIndex, String> {
         let node = b.add_node(&Node {
             name: m.model_id.clone(),
             mesh: Some(mesh),
-            rotation: [0.0, 0.0, 0.0, 1.0],
-            scale: [1.0; 3],
             extras: Some(serde_json::json!({"class": m.class, "variant": m.variant, "feature": m.feature.to_vec()})),
             ..Default::default()
         });

@@ -234,3 +234,16 @@ fn full_size_future_folder_opens_again_from_the_cache_under_2_s() {
     assert!(second < 2.0, "second open took {second:.2} s");
     let _ = fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_default_node_is_a_grouping_node_with_the_identity_transform() {
+    let mut b = hierrel_mesh::glb::GlbBuilder::new();
+    let leaf = b.add_node(&hierrel_mesh::glb::Node { name: "leaf".into(), ..Default::default() });
+    let root = b.add_node(&hierrel_mesh::glb::Node { children: vec![leaf], ..Default::default() });
+    let g = gltf::Gltf::from_slice(&b.finish(&[root])).expect("valid glb");
+    for n in g.document.nodes() {
+        let (t, r, s) = n.transform().decomposed();
+        assert_eq!((t, r, s), ([0.0; 3], [0.0, 0.0, 0.0, 1.0], [1.0; 3]), "node {:?}", n.name());
+        assert!(n.mesh().is_none());
+    }
+}
