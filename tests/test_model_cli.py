@@ -76,6 +76,9 @@ def test_kill_minus_9_then_resume_continues_the_curve(hierrel, bedrooms, tmp_pat
     assert (run / "checkpoint" / "model.safetensors").stat().st_size > 0
     # With a weight EMA (the shipped configs' setting) the raw weights that resume continues from are there too.
     assert (run / "checkpoint" / "training_weights.safetensors").stat().st_size > 0
+    # A pack of the killed run carries the log up to its checkpoint, not the steps after it.
+    hierrel("model", "pack", run, "--out", tmp_path / "packed")
+    assert log_steps(tmp_path / "packed") == list(range(1, killed_at + 1))
     # Without --resume the folder is protected.
     r = hierrel("train", "--config", cfg, "--out", run, check=False)
     assert r.returncode != 0 and "--resume" in r.stderr

@@ -5,7 +5,7 @@ use super::curves;
 use anyhow::{bail, Context, Result};
 use clap::Subcommand;
 use hierrel_model::model::{resolve_model, LayoutModel, CARD_FILE};
-use hierrel_model::train::{CONFIG_FILE, CURVE_FILE, LOG_FILE};
+use hierrel_model::train::{read_log, CONFIG_FILE, CURVE_FILE, LOG_FILE};
 use hierrel_scene::io as sio;
 use std::path::PathBuf;
 
@@ -69,12 +69,23 @@ pub fn run(c: ModelCmd) -> Result<()> {
                 m.card.name = n;
             }
             m.save(&out, !full)?;
-            for f in [CONFIG_FILE, LOG_FILE, CURVE_FILE] {
+            for f in [CONFIG_FILE, CURVE_FILE] {
                 let src = run.join(f);
                 if src.is_file() {
                     let bytes = std::fs::read(&src).with_context(|| format!("reading {}", src.display()))?;
                     sio::atomic_write(&out.join(f), &bytes)?;
                 }
+            }
+            // The log up to the packed checkpoint: the steps a killed run logged after its
+            // last checkpoint are not in the weights (a resume drops them too).
+            let log = run.join(LOG_FILE);
+            if log.is_file() {
+                let mut text = String::new();
+                for r in read_log(&log)?.into_iter().filter(|r| r.step <= m.card.step) {
+                    text.push_str(&serde_json::to_string(&r)?);
+                    text.push('\n');
+                }
+                sio::atomic_write(&out.join(LOG_FILE), text.as_bytes())?;
             }
             println!("{} (step {}) -> {} ({})", m.card.name, m.card.step, out.display(), out.join(CARD_FILE).display());
         }
