@@ -92,7 +92,15 @@ fn interrupted_training_resumes_to_the_same_weights_and_log() {
     let other = write(&d, "other.toml", &tiny("t", 6, false, "").replace("lr = 1e-3", "lr = 5e-4"));
     let e = Trainer::open(&other, &d.join("b"), true, Device::Cpu).err().expect("refused");
     assert!(e.to_string().contains("differs"), "{e}");
-    let mut b = Trainer::open(&full, &d.join("b"), true, Device::Cpu).expect("resume b");
+    // When to save and how many threads may change: they do not shape the trajectory.
+    let threads = write(&d, "threads.toml", &tiny("t", 6, false, "").replace("threads = 1", "threads = 2"));
+    drop(Trainer::open(&threads, &d.join("b"), true, Device::Cpu).expect("resume on more threads"));
+    let bookkeeping = write(
+        &d,
+        "bookkeeping.toml",
+        &tiny("t", 6, false, "").replace("checkpoint_every = 2", "checkpoint_every = 3\nsnapshots = [6]"),
+    );
+    let mut b = Trainer::open(&bookkeeping, &d.join("b"), true, Device::Cpu).expect("resume b");
     assert_eq!(b.step, 2);
     b.run(|_| {}).expect("run b");
     assert_eq!(weights(&a.model), weights(&b.model), "resumed weights differ from the uninterrupted run");
@@ -103,6 +111,7 @@ fn interrupted_training_resumes_to_the_same_weights_and_log() {
         assert_eq!(x.loss, y.loss, "step {}", x.step);
     }
     assert!(d.join("a/loss.png").is_file());
+    assert!(d.join("b/snapshots/step-0000006/model.json").is_file(), "the snapshot the resume added");
     // The checkpoint loads as a model (run folder or checkpoint folder) with its card;
     // its weights are the EMA of the training weights, not the training weights.
     let m = LayoutModel::load(&d.join("a"), Device::Cpu).expect("load");

@@ -199,13 +199,23 @@ impl Trainer {
             }
             let stored: TrainConfig = toml::from_str(&m.card.training)
                 .map_err(|e| ModelError::file(&ckpt.join(CARD_FILE), format!("field 'training': {e}")))?;
-            let comparable =
-                |c: &TrainConfig| TrainConfig { train: TrainParams { steps: 0, ..c.train.clone() }, ..c.clone() };
+            // What a resume may change: when to stop, when to save and how many threads to
+            // use; everything that shapes the trajectory must stay.
+            let comparable = |c: &TrainConfig| TrainConfig {
+                train: TrainParams {
+                    steps: 0,
+                    snapshots: Vec::new(),
+                    checkpoint_every: 1,
+                    threads: 0,
+                    ..c.train.clone()
+                },
+                ..c.clone()
+            };
             if comparable(&stored) != comparable(&cfg) {
                 return Err(ModelError::file(
                     config_path,
                     format!(
-                        "differs from the configuration the checkpoint in {} was trained with (only train.steps may change on --resume)",
+                        "differs from the configuration the checkpoint in {} was trained with (only train.steps, train.snapshots, train.checkpoint_every and train.threads may change on --resume)",
                         ckpt.display()
                     ),
                 ));
