@@ -6,6 +6,7 @@ import json
 import os
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -261,3 +262,21 @@ def test_study_snapshots_and_curves(hierrel, bedrooms, tmp_path):
     assert not (out / "FID_vs_hours.png").exists()  # geometric-only: no image metrics to plot
     bad = hierrel("model", "curves", tmp_path / "nowhere", "--out", out, check=False)
     assert bad.returncode == 1 and "nowhere" in bad.stderr and "config.toml" in bad.stderr, bad.stderr
+
+
+def test_results_table_means_over_seeds(tmp_path):
+    # Folders differing only in -s<seed> become one row: the mean ± the spread (max - min).
+    base = {"n_generated": 10, "backbone": "b", "kid_x1000": 1.0, "sca": 0.5, "ckl_x100": 0.1, "col_scene": 0.2,
+            "r_out": None, "d_obj": 0.01, "facing_generated": 0.5,
+            "wall": [{"class": "a", "generated": 0.5}, {"class": "b", "generated": 1.0}]}
+    paths = []
+    for seed, fid, col in [(1, 4.0, 0.3), (2, 6.0, 0.5)]:
+        d = tmp_path / f"m-s{seed}"
+        d.mkdir()
+        (d / "metrics.json").write_text(json.dumps({**base, "fid": fid, "col_obj": col}))
+        paths.append(str(d / "metrics.json"))
+    p = subprocess.run([sys.executable, str(ROOT / "examples" / "results_table.py"), "--seeds", *paths],
+                       capture_output=True, text=True, check=True)
+    row = next(ln for ln in p.stdout.splitlines() if ln.startswith("| m |"))
+    assert "| 2 | 5.00 ± 2.00 |" in row and "0.400 ± 0.200" in row and "0.750 ± 0.000" in row, row
+    assert "| – |" in row  # R_out absent in every seed
