@@ -4,7 +4,7 @@
 # Resumable: a killed run continues from its last checkpoint when this is rerun.
 # Order matters: a <room>-uncond[-baseline] config with `init_from` continues from the
 # stage-1 run out/train/<room>-pretrain (trained here, not shipped; the version-3 bedroom
-# pair trains from scratch and needs none), and the floor-conditioned models warm-start
+# and living-room pairs train from scratch and need none), and the floor-conditioned models warm-start
 # from the packed unconditional ones.
 #   examples/train_shipped.sh                      # all twelve, in dependency order
 #   examples/train_shipped.sh bedroom-uncond ...   # some

@@ -132,6 +132,7 @@ pub fn run(runs: &[PathBuf], out: &Path) -> Result<()> {
             md.push('\n');
         }
     }
+    md += "\n± is the sample standard deviation over the seeds (docs/results.md's tables give max − min).\n";
     sio::atomic_write(&out.join("curves.md"), md.as_bytes())?;
     type Axis = (&'static str, &'static str, fn(&Point) -> f64);
     let axes: [Axis; 2] = [
