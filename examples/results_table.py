@@ -24,8 +24,9 @@ def fmt(v, d):
 
 
 def wall(m):
-    w = m.get("wall")
-    return None if not w else sum(c["generated"] for c in w) / len(w)
+    # Classes the model never generated have no share and do not count.
+    v = [c["generated"] for c in m.get("wall") or [] if c.get("generated") is not None]
+    return sum(v) / len(v) if v else None
 
 
 def per_seed(paths):

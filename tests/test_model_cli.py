@@ -268,7 +268,8 @@ def test_results_table_means_over_seeds(tmp_path):
     # Folders differing only in -s<seed> become one row: the mean ± the spread (max - min).
     base = {"n_generated": 10, "backbone": "b", "kid_x1000": 1.0, "sca": 0.5, "ckl_x100": 0.1, "col_scene": 0.2,
             "r_out": None, "d_obj": 0.01, "facing_generated": 0.5,
-            "wall": [{"class": "a", "generated": 0.5}, {"class": "b", "generated": 1.0}]}
+            "wall": [{"class": "a", "generated": 0.5}, {"class": "b", "generated": 1.0},
+                     {"class": "never generated", "generated": None}]}
     paths = []
     for seed, fid, col in [(1, 4.0, 0.3), (2, 6.0, 0.5)]:
         d = tmp_path / f"m-s{seed}"
