@@ -9,16 +9,9 @@ import json
 import sys
 from pathlib import Path
 
+from results_table import fmt, wall_mean
+
 ORDER = ["raw", "collision", "floor", "all", "settle-only", "settle-square", "all-settle", "all-settle-square"]
-
-
-def fmt(v, d=3):
-    return "–" if v is None else f"{v:.{d}f}"
-
-
-def wall_mean(m):
-    rows = [w["generated"] for w in (m.get("wall") or []) if w["generated"] is not None]
-    return sum(rows) / len(rows) if rows else None
 
 
 def main(root):

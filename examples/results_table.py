@@ -19,12 +19,13 @@ COLUMNS = [("FID ↓", "fid", 2), ("KID×1000 ↓", "kid_x1000", 2), ("SCA (0.5)
            ("D_obj ↓", "d_obj", 3)]
 
 
-def fmt(v, d):
+def fmt(v, d=3):
     return "–" if v is None else f"{v:.{d}f}"
 
 
-def wall(m):
-    # Classes the model never generated have no share and do not count.
+def wall_mean(m):
+    """Mean over the wall classes of a metrics.json of the share of instances against a
+    wall; classes the model never generated have no share and do not count."""
     v = [c["generated"] for c in m.get("wall") or [] if c.get("generated") is not None]
     return sum(v) / len(v) if v else None
 
@@ -43,7 +44,7 @@ def over_seeds(paths):
     for p in paths:
         name = re.sub(r"-s\d+$", "", Path(p).parent.name)
         groups.setdefault(name, []).append(json.loads(Path(p).read_text()))
-    cols = COLUMNS + [("wall", wall, 3), ("facing", "facing_generated", 3)]
+    cols = COLUMNS + [("wall", wall_mean, 3), ("facing", "facing_generated", 3)]
     print("| model | seeds | " + " | ".join(c[0] for c in cols) + " |")
     print("|---|---:|" + "---:|" * len(cols))
     for name, ms in groups.items():

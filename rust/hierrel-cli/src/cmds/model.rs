@@ -5,7 +5,7 @@ use super::curves;
 use anyhow::{bail, Context, Result};
 use clap::Subcommand;
 use hierrel_model::model::{resolve_model, LayoutModel, CARD_FILE};
-use hierrel_model::train::{read_log, CONFIG_FILE, CURVE_FILE, LOG_FILE};
+use hierrel_model::train::{log_up_to, CONFIG_FILE, CURVE_FILE, LOG_FILE};
 use hierrel_scene::io as sio;
 use std::path::PathBuf;
 
@@ -80,12 +80,7 @@ pub fn run(c: ModelCmd) -> Result<()> {
             // last checkpoint are not in the weights (a resume drops them too).
             let log = run.join(LOG_FILE);
             if log.is_file() {
-                let mut text = String::new();
-                for r in read_log(&log)?.into_iter().filter(|r| r.step <= m.card.step) {
-                    text.push_str(&serde_json::to_string(&r)?);
-                    text.push('\n');
-                }
-                sio::atomic_write(&out.join(LOG_FILE), text.as_bytes())?;
+                sio::atomic_write(&out.join(LOG_FILE), log_up_to(&log, m.card.step)?.as_bytes())?;
             }
             println!("{} (step {}) -> {} ({})", m.card.name, m.card.step, out.display(), out.join(CARD_FILE).display());
         }

@@ -44,15 +44,21 @@ pub fn read_log(path: &Path) -> Result<Vec<StepLog>, ModelError> {
     Ok(text.lines().filter_map(|l| serde_json::from_str(l).ok()).collect())
 }
 
-/// Keeps only the log lines of steps up to `step` (atomically).
-pub(super) fn truncate_log(path: &Path, step: u64) -> Result<(), ModelError> {
+/// The text of `log.jsonl` at `path` with only the lines of steps up to `step`: the
+/// log of the checkpoint at `step` (a killed run logs steps its checkpoint lacks).
+pub fn log_up_to(path: &Path, step: u64) -> Result<String, ModelError> {
     let kept: Vec<String> =
         read_log(path)?.into_iter().filter(|r| r.step <= step).filter_map(|r| serde_json::to_string(&r).ok()).collect();
     let mut text = kept.join("\n");
     if !text.is_empty() {
         text.push('\n');
     }
-    atomic_write(path, text.as_bytes())?;
+    Ok(text)
+}
+
+/// Keeps only the log lines of steps up to `step` (atomically).
+pub(super) fn truncate_log(path: &Path, step: u64) -> Result<(), ModelError> {
+    atomic_write(path, log_up_to(path, step)?.as_bytes())?;
     Ok(())
 }
 
