@@ -4,22 +4,38 @@
 #   examples/paper_ablation.sh o2o ROOM      # 2nn / dt / wdt / point-links (Table: O2O triangulation)
 #   examples/paper_ablation.sh form ROOM     # IoU / MSE / pairwise         (Table: IoU vs MSE vs pairwise)
 #   examples/paper_ablation.sh align ROOM    # translation / rotation / none alignment (Table: invariance)
-# Every variant trains from scratch with examples/configs/ROOM-pretrain.toml (same
-# data, 4000 steps, optimiser, no weight EMA) and changes only its [losses] /
-# [triplets]; STEPS=N overrides the step count. Runs resume when rerun. Results:
-# out/paper/<kind>/<variant>/metrics.*  PAPER_DRY=1 only writes and checks the
-# configurations. losses/none is the ROOM-pretrain run itself (training is
-# deterministic), so VARIANTS="o2r o2o c2c all" completes the table with that.
+# Every variant trains with the base configuration BASE (default
+# examples/configs/ROOM-pretrain.toml: 4000 steps from scratch, no weight EMA; the
+# version-3 protocol is BASE=examples/ablation/bedroom-finetune.toml, a continuation
+# of the shipped baseline) and changes only its [losses] / [triplets]: the base's other
+# [losses] keys (the box-IoU term, the alpha-bar_t weighting) stay in every variant,
+# and a relative train.init_from is resolved against the base's folder. STEPS=N
+# overrides the step count. Runs resume when rerun. Each variant is scored with the
+# seeds in SEEDS (default "1"). Results: out/paper/<kind>/<base name>/<variant>/run and
+# out/paper/<kind>/<base name>/<variant>-s<seed>/metrics.* (results_table.py --seeds
+# makes one row of each variant). PAPER_DRY=1 only writes and checks the
+# configurations. With the default base, losses/none is the ROOM-pretrain run itself
+# (training is deterministic), so VARIANTS="o2r o2o c2c all" completes the table with that.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 bin=target/release/hierrel
 kind=$1
 room=$2
 n=${PAPER_COUNT:-1000}
-base=examples/configs/$room-pretrain.toml
+base=${BASE:-examples/configs/$room-pretrain.toml}
+seeds=(${SEEDS:-1})
+[ -f "$base" ] || { echo "no base configuration $base" >&2; exit 2; }
+base_room=$(sed -n 's/^room = "\(.*\)"/\1/p' "$base" | head -1)
+[ "$base_room" = "$room" ] || { echo "$base: field 'data.room' is '$base_room', expected '$room' (the ablation's room)" >&2; exit 2; }
+root=out/paper/$kind/$(basename "$base" .toml)
+# The base's [losses] keys other than the ones a variant sets, kept in every variant.
+extra=$(sed -n '/^\[losses\]/,/^\[/p' "$base" | grep -Ev '^\[|^(o2r|o2o|c2c|iou|form|res|align_[a-z]+) *=|^#|^ *$' || true)
+# A relative init_from names a folder relative to the base's; the variants live elsewhere.
+init=$(sed -n 's/^init_from = "\(.*\)"/\1/p' "$base" | head -1)
+[ -n "$init" ] && case $init in /*) ;; *) init=$(realpath -m "$(dirname "$base")/$init") ;; esac
 data=out/paper/data/$room
 [ -n "${PAPER_DRY:-}" ] || [ -f "$data/scenes.json" ] || "$bin" data synth --room "$room" --seed 0 --out "$data"
-losses() { printf '[losses]\no2r = %s\no2o = %s\nc2c = %s\niou = "exact"\n%s\n' "$1" "$2" "$3" "${4:-}"; }
+losses() { printf '[losses]\no2r = %s\no2o = %s\nc2c = %s\niou = "exact"\n%s\n' "$1" "$2" "$3" "${4:-}"; [ -z "$extra" ] || printf '%s\n' "$extra"; }
 case $kind in
   losses) variants=(none o2r o2o c2c all) ;;
   o2o) variants=(2nn dt wdt point-links) ;;
@@ -31,11 +47,13 @@ esac
 [ -n "${VARIANTS:-}" ] && read -r -a variants <<< "$VARIANTS"
 for v in "${variants[@]}"; do
   name=$room-$kind-$v
-  dir=out/paper/$kind/$v-$room
+  dir=$root/$v
   mkdir -p "$dir"
   cfg=$dir/config.toml
-  # The base config up to its [losses] table, with its name and (optionally) steps replaced.
+  # The base config up to its [losses] table, with its name, init_from and
+  # (optionally) steps replaced.
   sed -n '/^\[losses\]/q;p' "$base" | sed "s/^name = .*/name = \"$name\"/" > "$cfg"
+  [ -n "$init" ] && sed -i "s|^init_from = .*|init_from = \"$init\"|" "$cfg"
   [ -n "${STEPS:-}" ] && sed -i "s/^steps = .*/steps = $STEPS/" "$cfg"
   case $kind/$v in
     losses/none) losses 0 0 0 ;;
@@ -55,7 +73,12 @@ res = 64' ;;
   if [ -n "${PAPER_DRY:-}" ]; then "$bin" train --config "$cfg" --check; continue; fi
   # The data path of the base config is the generator: same rooms for every variant.
   "$bin" train --config "$cfg" --out "$dir/run" --resume
-  rm -rf "$dir/rooms"
-  "$bin" generate --overwrite --guidance "$guidance" --model "$dir/run" --count "$n" --seed 1 --eta 1 --no-render --out "$dir/rooms"
-  "$bin" eval --generated "$dir/rooms" --reference "$data" --out "$dir"
+  for seed in "${seeds[@]}"; do
+    ev=$root/$v-s$seed
+    [ -f "$ev/metrics.json" ] && continue
+    rm -rf "$ev/rooms"
+    "$bin" generate --overwrite --guidance "$guidance" --model "$dir/run" --count "$n" --seed "$seed" --eta 1 --no-render --out "$ev/rooms"
+    "$bin" eval --generated "$ev/rooms" --reference "$data" --out "$ev"
+    rm -rf "$ev/rooms"
+  done
 done

@@ -7,6 +7,13 @@ With `--seeds` the folders that differ only in a trailing `-s<seed>` are one row
 mean over the seeds ± the spread (max − min), as docs/results.md reports them, with
 the wall adherence (mean over the wall classes of the share of instances with their
 back within 10 cm of a wall; data 1.0) and the chairs facing a table.
+
+    .venv/bin/python examples/results_table.py --pairs out/ship/M-none-s[123]/metrics.json out/ship/M-baseline-none-s[123]/metrics.json
+
+With `--pairs` the seed groups, in the order they first appear, are taken two by two
+(triplet model, then its baseline): one row per pair with the relative change of each
+metric, triplet against baseline, marked * where the difference of the means is beyond
+twice the larger of the two seed spreads (the test docs/results.md applies).
 """
 
 import json
@@ -39,11 +46,50 @@ def per_seed(paths):
         print(f"| {Path(p).parent.name} | {m['n_generated']} | {cells} |")
 
 
-def over_seeds(paths):
+def seed_groups(paths):
+    """metrics.json paths → {folder name without its -s<seed>: [metrics, ...]}, in the
+    order the names first appear."""
     groups = {}
     for p in paths:
         name = re.sub(r"-s\d+$", "", Path(p).parent.name)
         groups.setdefault(name, []).append(json.loads(Path(p).read_text()))
+    return groups
+
+
+PAIR_COLUMNS = [("FID", "fid"), ("SCA", "sca"), ("Col_obj", "col_obj"), ("Col_scene", "col_scene"),
+                ("R_out", "r_out"), ("D_obj", "d_obj")]
+
+
+def pair_change(a, b):
+    """Relative change of the mean of seeds `a` against that of `b` (floats, Nones
+    dropped) as '+x %', with ' *' when |mean a − mean b| > 2 × the larger seed spread;
+    '–' where either side has no value or b's mean is 0."""
+    a = [x for x in a if x is not None]
+    b = [x for x in b if x is not None]
+    if not a or not b:
+        return "–"
+    ma, mb = sum(a) / len(a), sum(b) / len(b)
+    if mb == 0:
+        return "–"
+    spread = max(max(a) - min(a), max(b) - min(b))
+    beyond = len(a) > 1 and len(b) > 1 and abs(ma - mb) > 2 * spread
+    return f"{100 * (ma - mb) / mb:+.0f} %" + (" *" if beyond else "")
+
+
+def pairs(paths):
+    groups = list(seed_groups(paths).items())
+    if len(groups) % 2:
+        sys.exit(f"--pairs: {len(groups)} seed groups ({', '.join(n for n, _ in groups)}): expected an even number "
+                 "(each triplet model followed by its baseline)")
+    print("| model vs baseline | seeds | " + " | ".join(c[0] for c in PAIR_COLUMNS) + " |")
+    print("|---|---:|" + "---:|" * len(PAIR_COLUMNS))
+    for (na, ma), (nb, mb) in zip(groups[::2], groups[1::2]):
+        cells = [pair_change([m.get(k) for m in ma], [m.get(k) for m in mb]) for _, k in PAIR_COLUMNS]
+        print(f"| {na} vs {nb} | {len(ma)} / {len(mb)} | " + " | ".join(cells) + " |")
+
+
+def over_seeds(paths):
+    groups = seed_groups(paths)
     cols = COLUMNS + [("wall", wall_mean, 3), ("facing", "facing_generated", 3)]
     print("| model | seeds | " + " | ".join(c[0] for c in cols) + " |")
     print("|---|---:|" + "---:|" * len(cols))
@@ -57,9 +103,10 @@ def over_seeds(paths):
 
 
 def main(args):
-    seeds = "--seeds" in args
-    paths = [a for a in args if a != "--seeds"]
-    (over_seeds if seeds else per_seed)(paths)
+    modes = {"--seeds": over_seeds, "--pairs": pairs}
+    chosen = [modes[a] for a in args if a in modes]
+    paths = [a for a in args if a not in modes]
+    (chosen[-1] if chosen else per_seed)(paths)
     backbones = {json.loads(Path(p).read_text())["backbone"] for p in paths}
     print(f"\nBackbone: {', '.join(sorted(b or 'none' for b in backbones))}.")
 

@@ -226,11 +226,25 @@ def test_shipped_models_load_and_generate(hierrel, tmp_path):
 
 def test_ablation_configs_are_valid():
     # Every variant of every ablation script writes a configuration the trainer accepts.
+    script = str(ROOT / "examples" / "paper_ablation.sh")
+    v3 = {**os.environ, "PAPER_DRY": "1", "BASE": "examples/ablation/bedroom-finetune.toml"}
     for kind in ("losses", "o2o", "form", "align"):
-        p = subprocess.run(["bash", str(ROOT / "examples" / "paper_ablation.sh"), kind, "livingroom"],
+        p = subprocess.run(["bash", script, kind, "livingroom"],
                            capture_output=True, text=True, env={**os.environ, "PAPER_DRY": "1"})
         assert p.returncode == 0, p.stderr
         assert p.stdout.count(": ok (") >= 3, p.stdout
+        # The version-3 base: its box-IoU term and warm start reach every variant.
+        p = subprocess.run(["bash", script, kind, "bedroom"], capture_output=True, text=True, env=v3)
+        assert p.returncode == 0 and p.stdout.count(": ok (") >= 3, p.stderr
+    cfg = (ROOT / "out" / "paper" / "form" / "bedroom-finetune" / "mse" / "config.toml").read_text()
+    assert 'form = "mse"' in cfg and "collision = 0.5" in cfg and "alpha_bar_weight = true" in cfg, cfg
+    init = next(ln for ln in cfg.splitlines() if ln.startswith("init_from"))
+    assert init == f'init_from = "{ROOT / "assets" / "models" / "bedroom-uncond-baseline"}"', init
+    wrong = subprocess.run(["bash", script, "losses", "livingroom"], capture_output=True, text=True, env=v3)
+    assert wrong.returncode == 2 and "field 'data.room' is 'bedroom', expected 'livingroom'" in wrong.stderr, wrong.stderr
+    for cfg_path in sorted((ROOT / "examples" / "ablation").glob("*.toml")):
+        r = subprocess.run([str(BIN), "train", "--config", str(cfg_path), "--check"], capture_output=True, text=True)
+        assert r.returncode == 0 and ": ok (" in r.stdout, r.stderr
     for cfg in sorted((ROOT / "examples" / "configs").glob("*.toml")):
         r = subprocess.run([str(BIN), "train", "--config", str(cfg), "--check"], capture_output=True, text=True)
         assert r.returncode == 0 and ": ok (" in r.stdout, r.stderr
@@ -281,3 +295,22 @@ def test_results_table_means_over_seeds(tmp_path):
     row = next(ln for ln in p.stdout.splitlines() if ln.startswith("| m |"))
     assert "| 2 | 5.00 ± 2.00 |" in row and "0.400 ± 0.200" in row and "0.750 ± 0.000" in row, row
     assert "| – |" in row  # R_out absent in every seed
+
+
+def test_results_table_pairs_relative_change(tmp_path):
+    # Seed groups two by two: triplet model against its baseline, marked * beyond twice
+    # the larger seed spread; an odd number of groups is refused with the names.
+    def write(name, seed, fid, col):
+        d = tmp_path / f"{name}-s{seed}"
+        d.mkdir()
+        (d / "metrics.json").write_text(json.dumps({"n_generated": 10, "backbone": "b", "fid": fid, "sca": 0.5,
+                                                    "col_obj": col, "col_scene": None, "r_out": None, "d_obj": 0.0}))
+        return str(d / "metrics.json")
+    paths = [write("t", 1, 9.0, 0.30), write("t", 2, 11.0, 0.32), write("b", 1, 10.0, 0.40), write("b", 2, 10.0, 0.42)]
+    script = str(ROOT / "examples" / "results_table.py")
+    p = subprocess.run([sys.executable, script, "--pairs", *paths], capture_output=True, text=True, check=True)
+    row = next(ln for ln in p.stdout.splitlines() if ln.startswith("| t vs b |"))
+    # FID: same mean, within the spread; Col_obj: -24 %, 0.10 apart against a spread of 0.02.
+    assert "| 2 / 2 | +0 % | +0 % | -24 % * | – | – | – |" in row, row
+    odd = subprocess.run([sys.executable, script, "--pairs", *paths[:2]], capture_output=True, text=True)
+    assert odd.returncode != 0 and "1 seed groups (t)" in odd.stderr and "expected an even number" in odd.stderr, odd.stderr
