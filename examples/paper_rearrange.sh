@@ -1,10 +1,13 @@
 #!/usr/bin/env bash
 # The paper's rearrangement table on our data: every held-out test room's objects
 # (classes, sizes, features) re-placed by the shipped unconditional models with and
-# without triplet losses, scored against the training rooms.
+# without triplet losses, scored against the training rooms. Each seed in SEEDS
+# (default "1") re-places every room once with that seed.
 #   examples/paper_rearrange.sh [room ...]          (PAPER_COUNT: rooms per set, default 200)
+# Writes out/paper/rearrange/<model>-s<seed>/metrics.* (results_table.py --seeds).
 source "$(dirname "${BASH_SOURCE[0]}")/paper_common.sh"
 n=${PAPER_COUNT:-200}
+seeds=(${SEEDS:-1})
 for room in "${rooms[@]}"; do
   data=$(paper_data "$room")
   given=out/paper/rearrange/$room-given
@@ -17,15 +20,20 @@ for r in [r for r in s["scenes"] if r.get("split") == "test"][: int(sys.argv[3])
     json.dump({**r, "format": "hierrel.scene", "version": 1}, open(os.path.join(sys.argv[2], r["id"] + ".json"), "w"))
 PY
   for model in "$room-uncond-baseline" "$room-uncond"; do
-    gen=out/paper/rearrange/$model/rooms
-    rm -rf "$gen"
-    mkdir -p "$gen"
-    for f in "$given"/*.json; do
-      id=$(basename "$f" .json)
-      "$bin" generate --overwrite --guidance "$guidance" --model "$model" --objects "$f" --count 1 --seed 1 --no-render --out "$gen/.tmp" > /dev/null
-      find "$gen/.tmp" -name '*.json' ! -name settle.json -exec mv {} "$gen/$id.json" \;
-      rm -rf "$gen/.tmp"
+    for seed in "${seeds[@]}"; do
+      out=out/paper/rearrange/$model-s$seed
+      [ -f "$out/metrics.json" ] && continue
+      gen=$out/rooms
+      rm -rf "$gen"
+      mkdir -p "$gen"
+      for f in "$given"/*.json; do
+        id=$(basename "$f" .json)
+        "$bin" generate --overwrite --guidance "$guidance" --model "$model" --objects "$f" --count 1 --seed "$seed" --no-render --out "$gen/.tmp" > /dev/null
+        find "$gen/.tmp" -name '*.json' ! -name settle.json -exec mv {} "$gen/$id.json" \;
+        rm -rf "$gen/.tmp"
+      done
+      "$bin" eval --generated "$gen" --reference "$data" --out "$out" > /dev/null
+      rm -rf "$gen"
     done
-    "$bin" eval --generated "$gen" --reference "$data" --out "out/paper/rearrange/$model"
   done
 done
