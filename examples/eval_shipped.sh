@@ -25,12 +25,7 @@ for model in "${models[@]}"; do
     fl=(--floor "$(paper_test_floors "$room")"); ev=(--floor-conditioned)
   fi
   for seed in "${seeds[@]}"; do
-    dir=out/ship/$name-$guidance-s$seed
-    [ -f "$dir/metrics.json" ] && continue
-    rm -rf "$dir/rooms"
-    "$bin" generate --overwrite --model "$model" "${fl[@]}" --count "$n" --seed "$seed" --guidance "$guidance" --no-render --out "$dir/rooms" | tail -1
-    "$bin" eval --generated "$dir/rooms" --reference "$data" "${ev[@]}" --out "$dir" > /dev/null
-    rm -rf "$dir/rooms"
+    paper_score "$model" "$seed" "out/ship/$name-$guidance-s$seed" "$data" "${fl[@]}" --guidance "$guidance" -- "${ev[@]}"
   done
 done
 .venv/bin/python examples/results_table.py $(for m in "${names[@]}"; do for s in "${seeds[@]}"; do echo "out/ship/$m-$guidance-s$s/metrics.json"; done; done)

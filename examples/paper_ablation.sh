@@ -16,16 +16,14 @@
 # makes one row of each variant). PAPER_DRY=1 only writes and checks the
 # configurations. With the default base, losses/none is the ROOM-pretrain run itself
 # (training is deterministic), so VARIANTS="o2r o2o c2c all" completes the table with that.
-set -euo pipefail
-cd "$(dirname "${BASH_SOURCE[0]}")/.."
-bin=target/release/hierrel
 kind=$1
 room=$2
+source "$(dirname "${BASH_SOURCE[0]}")/paper_common.sh"
 n=${PAPER_COUNT:-1000}
 base=${BASE:-examples/configs/$room-pretrain.toml}
 seeds=(${SEEDS:-1})
 [ -f "$base" ] || { echo "no base configuration $base" >&2; exit 2; }
-base_room=$(sed -n 's/^room = "\(.*\)"/\1/p' "$base" | head -1)
+base_room=$(config_room "$base")
 [ "$base_room" = "$room" ] || { echo "$base: field 'data.room' is '$base_room', expected '$room' (the ablation's room)" >&2; exit 2; }
 root=out/paper/$kind/$(basename "$base" .toml)
 # The base's [losses] keys other than the ones a variant sets, kept in every variant.
@@ -33,8 +31,7 @@ extra=$(sed -n '/^\[losses\]/,/^\[/p' "$base" | grep -Ev '^\[|^(o2r|o2o|c2c|iou|
 # A relative init_from names a folder relative to the base's; the variants live elsewhere.
 init=$(sed -n 's/^init_from = "\(.*\)"/\1/p' "$base" | head -1)
 [ -n "$init" ] && case $init in /*) ;; *) init=$(realpath -m "$(dirname "$base")/$init") ;; esac
-data=out/paper/data/$room
-[ -n "${PAPER_DRY:-}" ] || [ -f "$data/scenes.json" ] || "$bin" data synth --room "$room" --seed 0 --out "$data"
+[ -n "${PAPER_DRY:-}" ] || data=$(paper_data "$room")
 losses() { printf '[losses]\no2r = %s\no2o = %s\nc2c = %s\niou = "exact"\n%s\n' "$1" "$2" "$3" "${4:-}"; [ -z "$extra" ] || printf '%s\n' "$extra"; }
 case $kind in
   losses) variants=(none o2r o2o c2c all) ;;
@@ -74,11 +71,6 @@ res = 64' ;;
   # The data path of the base config is the generator: same rooms for every variant.
   "$bin" train --config "$cfg" --out "$dir/run" --resume
   for seed in "${seeds[@]}"; do
-    ev=$root/$v-s$seed
-    [ -f "$ev/metrics.json" ] && continue
-    rm -rf "$ev/rooms"
-    "$bin" generate --overwrite --guidance "$guidance" --model "$dir/run" --count "$n" --seed "$seed" --eta 1 --no-render --out "$ev/rooms"
-    "$bin" eval --generated "$ev/rooms" --reference "$data" --out "$ev"
-    rm -rf "$ev/rooms"
+    paper_score "$dir/run" "$seed" "$root/$v-s$seed" "$data" --guidance "$guidance" --eta 1
   done
 done

@@ -33,3 +33,22 @@ PY
   fi
   echo "$floors"
 }
+
+# config_room FILE: prints the room type (`data.room`) of a training configuration.
+config_room() { sed -n 's/^room = "\(.*\)"/\1/p' "$1" | head -1; }
+
+# paper_score MODEL SEED OUT DATA [GENERATE ARGS...] [-- EVAL ARGS...]: $n rooms of
+# MODEL with SEED scored against DATA into OUT (metrics.json, sheets); the rooms are
+# removed afterwards. Kept when OUT/metrics.json exists: rerun to fill in what is missing.
+paper_score() {
+  local model=$1 seed=$2 out=$3 data=$4 gen=() ev=()
+  shift 4
+  while [ $# -gt 0 ] && [ "$1" != -- ]; do gen+=("$1"); shift; done
+  [ $# -gt 0 ] && shift
+  ev=("$@")
+  [ -f "$out/metrics.json" ] && return 0
+  rm -rf "$out/rooms"
+  "$bin" generate --overwrite --model "$model" --count "$n" --seed "$seed" --no-render "${gen[@]}" --out "$out/rooms" | tail -1
+  "$bin" eval --generated "$out/rooms" --reference "$data" "${ev[@]}" --out "$out" > /dev/null
+  rm -rf "$out/rooms"
+}

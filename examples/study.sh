@@ -28,17 +28,13 @@ for name in "${names[@]}"; do
       "$bin" train --config "$cfg" --out "$run" "${resume[@]}"
       ;;
     eval)
-      room=$(sed -n 's/^room = "\(.*\)"/\1/p' "$cfg" | head -1)
-      data=$(paper_data "$room")
+      data=$(paper_data "$(config_room "$cfg")")
       for snap in "$run"/snapshots/step-*; do
         [ -f "$snap/model.json" ] || continue
         for seed in "${seeds[@]}"; do
           dir=$run/eval/$(basename "$snap")/s$seed
           [ -f "$dir/metrics.json" ] && continue
-          rm -rf "$dir/rooms"
-          "$bin" generate --model "$snap" --count "$n" --seed "$seed" --guidance none --no-render --out "$dir/rooms" | tail -1
-          "$bin" eval --generated "$dir/rooms" --reference "$data" --out "$dir" > /dev/null
-          rm -rf "$dir/rooms"
+          paper_score "$snap" "$seed" "$dir" "$data" --guidance none
           echo "$name $(basename "$snap") seed $seed: $(head -c 300 "$dir/metrics.md" | tr '\n' ' ')"
         done
       done
