@@ -14,6 +14,11 @@ With `--pairs` the seed groups, in the order they first appear, are taken two by
 (triplet model, then its baseline): one row per pair with the relative change of each
 metric, triplet against baseline, marked * where the difference of the means is beyond
 twice the larger of the two seed spreads (the test docs/results.md applies).
+
+    .venv/bin/python examples/results_table.py --against none out/paper/losses/B/*-s[123]/metrics.json
+
+With `--against NAME` every other seed group is compared with the control group NAME
+in the same way (the ablation tables: each variant against "none" or "all").
 """
 
 import json
@@ -76,16 +81,28 @@ def pair_change(a, b):
     return f"{100 * (ma - mb) / mb:+.0f} %" + (" *" if beyond else "")
 
 
+def change_rows(pairs_of_groups, head):
+    print(f"| {head} | seeds | " + " | ".join(c[0] for c in PAIR_COLUMNS) + " |")
+    print("|---|---:|" + "---:|" * len(PAIR_COLUMNS))
+    for (na, ma), (nb, mb) in pairs_of_groups:
+        cells = [pair_change([m.get(k) for m in ma], [m.get(k) for m in mb]) for _, k in PAIR_COLUMNS]
+        print(f"| {na} vs {nb} | {len(ma)} / {len(mb)} | " + " | ".join(cells) + " |")
+
+
 def pairs(paths):
     groups = list(seed_groups(paths).items())
     if len(groups) % 2:
         sys.exit(f"--pairs: {len(groups)} seed groups ({', '.join(n for n, _ in groups)}): expected an even number "
                  "(each triplet model followed by its baseline)")
-    print("| model vs baseline | seeds | " + " | ".join(c[0] for c in PAIR_COLUMNS) + " |")
-    print("|---|---:|" + "---:|" * len(PAIR_COLUMNS))
-    for (na, ma), (nb, mb) in zip(groups[::2], groups[1::2]):
-        cells = [pair_change([m.get(k) for m in ma], [m.get(k) for m in mb]) for _, k in PAIR_COLUMNS]
-        print(f"| {na} vs {nb} | {len(ma)} / {len(mb)} | " + " | ".join(cells) + " |")
+    change_rows(zip(groups[::2], groups[1::2]), "model vs baseline")
+
+
+def against(control, paths):
+    groups = seed_groups(paths)
+    if control not in groups:
+        sys.exit(f"--against {control}: no seed group named '{control}' among {', '.join(groups) or 'no paths'}")
+    change_rows([((n, ms), (control, groups[control])) for n, ms in groups.items() if n != control],
+                f"variant vs {control}")
 
 
 def over_seeds(paths):
@@ -103,7 +120,15 @@ def over_seeds(paths):
 
 
 def main(args):
-    modes = {"--seeds": over_seeds, "--pairs": pairs}
+    if "--against" in args:
+        i = args.index("--against")
+        if i + 1 >= len(args):
+            sys.exit("--against: expected the name of the control group (a folder name without its -s<seed>)")
+        control, args = args[i + 1], args[:i] + args[i + 2:]
+        modes = {"--against": lambda paths: against(control, paths)}
+        args = ["--against"] + args
+    else:
+        modes = {"--seeds": over_seeds, "--pairs": pairs}
     chosen = [modes[a] for a in args if a in modes]
     paths = [a for a in args if a not in modes]
     (chosen[-1] if chosen else per_seed)(paths)

@@ -314,3 +314,24 @@ def test_results_table_pairs_relative_change(tmp_path):
     assert "| 2 / 2 | +0 % | +0 % | -24 % * | – | – | – |" in row, row
     odd = subprocess.run([sys.executable, script, "--pairs", *paths[:2]], capture_output=True, text=True)
     assert odd.returncode != 0 and "1 seed groups (t)" in odd.stderr and "expected an even number" in odd.stderr, odd.stderr
+
+
+def test_results_table_against_a_control_group(tmp_path):
+    # --against NAME: every other seed group against the control group NAME, the same
+    # relative change and * test as --pairs; an unknown control is refused by name.
+    def write(name, seed, col):
+        d = tmp_path / f"{name}-s{seed}"
+        d.mkdir()
+        (d / "metrics.json").write_text(json.dumps({"n_generated": 10, "backbone": "b", "fid": 10.0, "sca": 0.5,
+                                                    "col_obj": col, "col_scene": None, "r_out": None, "d_obj": 0.0}))
+        return str(d / "metrics.json")
+    paths = [write("none", 1, 0.40), write("none", 2, 0.42), write("o2r", 1, 0.30), write("o2r", 2, 0.32),
+             write("c2c", 1, 0.41), write("c2c", 2, 0.43)]
+    script = str(ROOT / "examples" / "results_table.py")
+    p = subprocess.run([sys.executable, script, "--against", "none", *paths], capture_output=True, text=True,
+                       check=True)
+    rows = [ln for ln in p.stdout.splitlines() if " vs none | 2 / 2 |" in ln]
+    assert [r.split(" |")[0] for r in rows] == ["| o2r vs none", "| c2c vs none"], rows
+    assert "| 2 / 2 | +0 % | +0 % | -24 % * |" in rows[0] and "| +2 % |" in rows[1], rows
+    bad = subprocess.run([sys.executable, script, "--against", "all", *paths], capture_output=True, text=True)
+    assert bad.returncode != 0 and "no seed group named 'all'" in bad.stderr and "none, o2r, c2c" in bad.stderr
