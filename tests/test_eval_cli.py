@@ -105,6 +105,40 @@ def test_geometric_only_and_errors(hierrel, bedrooms, tmp_path):
     assert m["fid"] is None and m["backbone"] is None
     assert m["d_obj"] == 0.0 and m["ckl_x100"] == 0.0 and m["r_out"] == 0.0
     assert any(p["a"] == "double_bed" or p["b"] == "nightstand" for p in m["pairs"])
+    # The data against itself: no colliding pair, every contact's generated gaps the
+    # reference's, and the nightstand-bed contact's gaps those of an independent
+    # separating-axis computation.
+    assert m["col_by_pair"] == [] and m["contacts"]
+    assert all(c["generated"] == c["reference"] for c in m["contacts"])
+    row = next(c for c in m["contacts"] if (c["class"], c["neighbour"]) == ("nightstand", "double_bed"))
+    gaps = nearest_gaps(load_set(bedrooms)["scenes"], "nightstand", "double_bed")
+    assert row["reference"]["n"] == len(gaps) >= 20
+    k = round(0.5 * (len(gaps) - 1))  # nearest rank, as the report
+    assert abs(row["reference"]["median"] - sorted(gaps)[k]) < 1e-5
+    assert 0.02 < row["reference"]["median"] < 0.08 and row["reference"]["overlapping"] == 0.0
+    # Generated rooms with each nightstand pushed 0.3 m into its bed's side: the pair
+    # collides, is counted by class pair, and the contact's gap moves by the push.
+    rooms = load_set(bedrooms)
+    for sc in rooms["scenes"]:
+        beds = [o for o in sc["objects"] if o["class"] == "double_bed"]
+        for o in sc["objects"]:
+            if o["class"] == "nightstand" and beds:
+                b = beds[0]
+                dx, dz = b["position"][0] - o["position"][0], b["position"][2] - o["position"][2]
+                n = np.hypot(dx, dz)
+                gap = nearest_gaps([{"objects": [o, b]}], "nightstand", "double_bed")[0]
+                o["position"][0] += (gap + 0.3) * dx / n if n > 0 else 0.0
+                o["position"][2] += (gap + 0.3) * dz / n if n > 0 else 0.0
+    (tmp_path / "pushed").mkdir()
+    (tmp_path / "pushed" / "scenes.json").write_text(json.dumps(rooms))
+    hierrel("eval", "--generated", tmp_path / "pushed", "--reference", bedrooms, "--reference-split", "all",
+            "--geometric-only", "--out", tmp_path / "pushed-eval")
+    p = json.loads((tmp_path / "pushed-eval" / "metrics.json").read_text())
+    assert p["col_by_pair"][0]["a"] == "double_bed" and p["col_by_pair"][0]["b"] == "nightstand"
+    assert p["col_by_pair"][0]["share"] > 0.5
+    row = next(c for c in p["contacts"] if (c["class"], c["neighbour"]) == ("nightstand", "double_bed"))
+    assert row["generated"]["overlapping"] > 0.8 and row["generated"]["median"] < -0.1
+    assert "Colliding pairs by class pair" in (tmp_path / "pushed-eval" / "metrics.md").read_text()
     r = hierrel("eval", "--generated", tmp_path / "none", "--reference", bedrooms, "--out", out, check=False)
     assert r.returncode == 1 and "none" in r.stderr
     r = hierrel("eval", "--generated", bedrooms, "--reference", bedrooms, "--out", out, "--backbone", "alexnet",
@@ -113,6 +147,39 @@ def test_geometric_only_and_errors(hierrel, bedrooms, tmp_path):
     r = hierrel("eval", "--generated", bedrooms, "--reference", bedrooms, "--out", out, "--weights",
                 tmp_path / "w.npz", check=False)
     assert r.returncode == 1 and "w.npz" in r.stderr
+
+
+def nearest_gaps(scenes, cls, neighbour):
+    """Each `cls` object's separating-axis gap (the widest gap between the two
+    footprints' projections on the four box axes) to its nearest `neighbour` of
+    overlapping height, metres."""
+    def corners(o):
+        c, (hx, _, hz), t = np.array([o["position"][0], o["position"][2]]), o["size"], o["yaw"]
+        ax, az = np.array([np.cos(t), -np.sin(t)]), np.array([np.sin(t), np.cos(t)])
+        return np.array([c + sx * hx * ax + sz * hz * az for sx in (-1, 1) for sz in (-1, 1)])
+
+    def gap(a, b):
+        ca, cb = corners(a), corners(b)
+        axes = [ca[2] - ca[0], ca[1] - ca[0], cb[2] - cb[0], cb[1] - cb[0]]
+        out = -np.inf
+        for ax in axes:
+            ax = ax / np.linalg.norm(ax)
+            pa, pb = ca @ ax, cb @ ax
+            out = max(out, pb.min() - pa.max(), pa.min() - pb.max())
+        return out
+
+    def height(o):
+        return o["position"][1] - o["size"][1], o["position"][1] + o["size"][1]
+
+    gaps = []
+    for sc in scenes:
+        for o in (o for o in sc["objects"] if o["class"] == cls):
+            (a0, a1) = height(o)
+            cands = [gap(o, n) for n in sc["objects"] if n["class"] == neighbour and n is not o
+                     and min(a1, height(n)[1]) - max(a0, height(n)[0]) > 1e-4]
+            if cands:
+                gaps.append(min(cands))
+    return gaps
 
 
 # --- The FID Inception through scripts/export_inception.py and the TorchScript backbone,

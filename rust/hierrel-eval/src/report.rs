@@ -57,6 +57,9 @@ impl Default for EvalOptions {
     }
 }
 
+/// Rows of the colliding-pairs-by-class table kept in a report.
+pub const COLLIDING_PAIR_ROWS: usize = 12;
+
 /// One frequent pair's row.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PairRow {
@@ -115,6 +118,14 @@ pub struct EvalReport {
     /// 90th percentile of the interpenetration depths, metres; `None` as for the median.
     #[serde(default)]
     pub col_depth_p90_m: Option<f64>,
+    /// The colliding pairs by class pair, most frequent first (at most
+    /// [`COLLIDING_PAIR_ROWS`]; empty for no collision or an older report).
+    #[serde(default)]
+    pub col_by_pair: Vec<metrics::CollidingClassPair>,
+    /// Contacts: the nearest-neighbour gaps of the class pairs the reference rooms
+    /// stand side by side, generated beside reference ([`metrics::contacts`]).
+    #[serde(default)]
+    pub contacts: Vec<metrics::ContactRow>,
     /// R_out: share of generated objects leaving the floor polygon, in [0, 1];
     /// `None` unless the evaluation is floor-conditioned.
     pub r_out: Option<f64>,
@@ -241,6 +252,8 @@ pub fn evaluate(
         col_scene: col.col_scene,
         col_depth_median_m: metrics::quantile(&col.depths_m, 0.5),
         col_depth_p90_m: metrics::quantile(&col.depths_m, 0.9),
+        col_by_pair: col.by_class_pair.iter().take(COLLIDING_PAIR_ROWS).cloned().collect(),
+        contacts: metrics::contacts(generated, reference),
         r_out: opts.floor_conditioned.then_some(r_out),
         d_obj,
         objects_per_room_generated: per_room(generated),
@@ -331,6 +344,42 @@ pub fn markdown(r: &EvalReport) -> String {
             "Colliding pairs interpenetrate by {:.3} m (median), {:.3} m (90th percentile): the shortest move that parts two footprints.\n",
             m, p90
         );
+    }
+    if !r.col_by_pair.is_empty() {
+        s += "\nColliding pairs by class pair (most frequent first):\n\n| pair | pairs | share | depth median (m) |\n|---|---:|---:|---:|\n";
+        for p in &r.col_by_pair {
+            s += &format!("| {} – {} | {} | {:.3} | {:.3} |\n", p.a, p.b, p.pairs, p.share, p.depth_median_m);
+        }
+        s += "\n";
+    }
+    if !r.contacts.is_empty() {
+        s += "Contacts: each object's footprint gap to its nearest neighbour of the other class (m; negative: inside it), where the reference stands them side by side:\n\n";
+        s += "| object – neighbour | set | n | p5 | p25 | median | p75 | p95 | IQR | overlapping |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+        for c in &r.contacts {
+            for (set, q) in [("reference", Some(&c.reference)), ("generated", c.generated.as_ref())] {
+                match q {
+                    Some(q) => {
+                        s += &format!(
+                            "| {} – {} | {set} | {} | {:+.3} | {:+.3} | {:+.3} | {:+.3} | {:+.3} | {:.3} | {:.3} |\n",
+                            c.class,
+                            c.neighbour,
+                            q.n,
+                            q.p5,
+                            q.p25,
+                            q.median,
+                            q.p75,
+                            q.p95,
+                            q.iqr(),
+                            q.overlapping
+                        )
+                    }
+                    None => {
+                        s += &format!("| {} – {} | {set} | 0 | – | – | – | – | – | – | – |\n", c.class, c.neighbour)
+                    }
+                }
+            }
+        }
+        s += "\n";
     }
     s += &format!(
         "Chairs facing their nearest table (within {:.0}°): generated {}, reference {}.\n",

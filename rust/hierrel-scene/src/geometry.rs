@@ -190,25 +190,31 @@ pub fn box_intersection_area(a: &OrientedBox, b: &OrientedBox) -> f64 {
     convex_intersection_area(&a.corners(), &b.corners())
 }
 
-/// How deep two oriented boxes interpenetrate on the ground plane: over the four box
-/// axes (separating-axis test), the shortest move along one that parts their
-/// projections — the parting move, metres; 0 when they are apart.
-pub fn penetration_depth(a: &OrientedBox, b: &OrientedBox) -> f64 {
+/// The signed clearance between two oriented boxes on the ground plane, metres: over
+/// the four box axes (separating-axis test), the widest gap between their
+/// projections. Positive: the boxes are apart, and for boxes facing each other (a
+/// nightstand beside a bed) it is the gap between the facing sides; negative: they
+/// interpenetrate, and its magnitude is [`penetration_depth`].
+pub fn signed_gap(a: &OrientedBox, b: &OrientedBox) -> f64 {
     let (ca, cb) = (a.corners(), b.corners());
-    let mut depth = f64::INFINITY;
+    let mut gap = f64::NEG_INFINITY;
     for axis in [a.axis_x(), a.axis_z(), b.axis_x(), b.axis_z()] {
         let span = |c: &[DVec2; 4]| {
             c.iter().map(|p| p.dot(axis)).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)))
         };
         let ((a0, a1), (b0, b1)) = (span(&ca), span(&cb));
-        // The shorter of the two moves along this axis that part the projections
-        // (a contained box must leave by its own width too).
-        depth = depth.min((a1 - b0).min(b1 - a0));
-        if depth <= 0.0 {
-            return 0.0;
-        }
+        // The gap along this axis; negative, the shorter of the two moves that part
+        // the projections (a contained box must leave by its own width too).
+        gap = gap.max((b0 - a1).max(a0 - b1));
     }
-    depth
+    gap
+}
+
+/// How deep two oriented boxes interpenetrate on the ground plane: over the four box
+/// axes, the shortest move along one that parts their projections — the parting
+/// move, metres; 0 when they are apart (`max(0, −signed_gap)`).
+pub fn penetration_depth(a: &OrientedBox, b: &OrientedBox) -> f64 {
+    (-signed_gap(a, b)).max(0.0)
 }
 
 /// Rotated-box IoU on the ground plane, in `[0, 1]`; 0 when both boxes are empty.
@@ -359,6 +365,22 @@ mod tests {
         let s = 0.5f64.sqrt();
         let diamond = b(0.9 + s, 0.0, 0.5, 0.5, FRAC_PI_4);
         assert!((penetration_depth(&a, &diamond) - 0.1).abs() < 1e-9);
+    }
+
+    #[test]
+    fn signed_gap_is_the_facing_clearance_or_minus_the_depth() {
+        let a = b(0.0, 0.0, 1.0, 1.0, 0.0);
+        // A nightstand 0.05 m beside the side at x = 1, turned a quarter: still 0.05.
+        assert!((signed_gap(&a, &b(1.25, 0.3, 0.2, 0.5, 0.0)) - 0.05).abs() < 1e-12);
+        assert!((signed_gap(&a, &b(1.25, 0.3, 0.5, 0.2, FRAC_PI_2)) - 0.05).abs() < 1e-12);
+        // Apart diagonally: the wider of the two axis gaps (0.5 along x, 0.2 along z).
+        assert!((signed_gap(&a, &b(2.5, 2.2, 1.0, 1.0, 0.0)) - 0.5).abs() < 1e-12);
+        // Touching: 0; overlapping: minus the parting move, as penetration_depth.
+        assert!(signed_gap(&a, &b(2.0, 0.0, 1.0, 1.0, 0.0)).abs() < 1e-12);
+        for other in [b(1.7, 0.0, 1.0, 1.0, 0.0), b(0.0, 0.0, 0.2, 0.2, 0.0), b(0.3, 0.1, 0.4, 1.5, 0.4)] {
+            assert!((signed_gap(&a, &other) + penetration_depth(&a, &other)).abs() < 1e-12);
+            assert!((signed_gap(&a, &other) - signed_gap(&other, &a)).abs() < 1e-12, "symmetric");
+        }
     }
 
     #[test]

@@ -18,6 +18,11 @@
 //!   its expected value over `[0, 2√2]` (the KDE renormalised to that interval);
 //!   D_obj is the mean absolute difference of the expectations, generated vs
 //!   reference, over the frequent pairs.
+//! * **Contacts** (a diagnostic, not a paper metric) — how precisely a model places
+//!   one class beside another: per ordered class pair, each object's
+//!   [`crate::geometry::signed_gap`] to its nearest neighbour of the other class that
+//!   shares its height range (so a pendant lamp over a bed is no neighbour), as
+//!   quantiles beside the data's; and the colliding pairs by class pair.
 
 use crate::classes::RoomType;
 use crate::scene::Scene;
@@ -48,6 +53,23 @@ pub struct Collisions {
     /// [`crate::geometry::penetration_depth`]): centimetres say a contact the model
     /// blurs, tens of centimetres an object placed in another.
     pub depths_m: Vec<f64>,
+    /// The colliding pairs by class pair, most frequent first.
+    pub by_class_pair: Vec<CollidingClassPair>,
+}
+
+/// The colliding pairs of one class pair (the two names in alphabetical order).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CollidingClassPair {
+    /// First class, alphabetically.
+    pub a: String,
+    /// Second class (equal to `a` for two instances of one class).
+    pub b: String,
+    /// Colliding pairs of these two classes over all rooms.
+    pub pairs: usize,
+    /// Their share of all colliding pairs, in `[0, 1]`.
+    pub share: f64,
+    /// Median interpenetration depth of these pairs, metres.
+    pub depth_median_m: f64,
 }
 
 /// Col_obj and Col_scene of `scenes` under the box rule at [`COLLISION_TOL`] (module
@@ -56,12 +78,17 @@ pub fn collisions(scenes: &[Scene]) -> Collisions {
     let (mut objs, mut hit_objs, mut hit_scenes) = (0usize, 0usize, 0usize);
     let mut colliding = Vec::with_capacity(scenes.len());
     let mut depths_m = Vec::new();
+    let mut by_pair: BTreeMap<(String, String), Vec<f64>> = BTreeMap::new();
     for s in scenes {
         let mut hit = vec![false; s.objects.len()];
         for (i, j) in s.collisions(COLLISION_TOL) {
             hit[i] = true;
             hit[j] = true;
-            depths_m.push(crate::geometry::penetration_depth(&s.objects[i].footprint(), &s.objects[j].footprint()));
+            let depth = crate::geometry::penetration_depth(&s.objects[i].footprint(), &s.objects[j].footprint());
+            depths_m.push(depth);
+            let (a, b) = (&s.objects[i].class, &s.objects[j].class);
+            let key = if a <= b { (a.clone(), b.clone()) } else { (b.clone(), a.clone()) };
+            by_pair.entry(key).or_default().push(depth);
         }
         let idx: Vec<usize> = hit.iter().enumerate().filter(|(_, h)| **h).map(|(i, _)| i).collect();
         objs += s.objects.len();
@@ -73,8 +100,147 @@ pub fn collisions(scenes: &[Scene]) -> Collisions {
         col_obj: hit_objs as f64 / objs.max(1) as f64,
         col_scene: hit_scenes as f64 / scenes.len().max(1) as f64,
         colliding,
+        by_class_pair: {
+            let mut rows: Vec<CollidingClassPair> = by_pair
+                .into_iter()
+                .map(|((a, b), d)| CollidingClassPair {
+                    a,
+                    b,
+                    pairs: d.len(),
+                    share: d.len() as f64 / depths_m.len().max(1) as f64,
+                    depth_median_m: quantile(&d, 0.5).unwrap_or(0.0),
+                })
+                .collect();
+            // Stable: ties stay in alphabetical order.
+            rows.sort_by_key(|r| std::cmp::Reverse(r.pairs));
+            rows
+        },
         depths_m,
     }
+}
+
+/// A reference contact is a class pair whose median nearest-neighbour gap in the
+/// reference rooms is at most this (metres): objects the data stands side by side.
+pub const CONTACT_MAX_GAP_M: f64 = 0.3;
+/// ... over at least this many reference instances.
+pub const CONTACT_MIN_COUNT: usize = 20;
+
+/// Quantiles of nearest-neighbour gaps (metres; negative: interpenetrating).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct GapQuantiles {
+    /// Objects measured (each to its nearest neighbour of the other class).
+    pub n: usize,
+    /// 5th percentile.
+    pub p5: f64,
+    /// 25th percentile.
+    pub p25: f64,
+    /// Median.
+    pub median: f64,
+    /// 75th percentile.
+    pub p75: f64,
+    /// 95th percentile.
+    pub p95: f64,
+    /// Share of the objects whose footprint interpenetrates the neighbour's by more
+    /// than 1 mm, in `[0, 1]`.
+    pub overlapping: f64,
+}
+
+impl GapQuantiles {
+    /// The quantiles of `gaps`; `None` for none.
+    pub fn of(gaps: &[f64]) -> Option<Self> {
+        let q = |p| quantile(gaps, p);
+        Some(Self {
+            n: gaps.len(),
+            p5: q(0.05)?,
+            p25: q(0.25)?,
+            median: q(0.5)?,
+            p75: q(0.75)?,
+            p95: q(0.95)?,
+            overlapping: gaps.iter().filter(|g| **g < -1e-3).count() as f64 / gaps.len() as f64,
+        })
+    }
+
+    /// The interquartile range, metres.
+    pub fn iqr(&self) -> f64 {
+        self.p75 - self.p25
+    }
+}
+
+/// One ordered class pair's nearest-neighbour gaps, generated beside reference.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ContactRow {
+    /// The class measured from (each of its objects once).
+    pub class: String,
+    /// The neighbour class (may equal `class`: the nearest other instance).
+    pub neighbour: String,
+    /// Over the reference rooms.
+    pub reference: GapQuantiles,
+    /// Over the generated rooms; `None` when no generated object has such a neighbour.
+    pub generated: Option<GapQuantiles>,
+}
+
+/// Every object's gap to its nearest neighbour of each class, keyed by (class,
+/// neighbour class). Neighbours share the object's height range (beyond
+/// [`COLLISION_TOL`]): only they can collide with it.
+fn nearest_gaps(scenes: &[Scene]) -> BTreeMap<(String, String), Vec<f64>> {
+    let mut out: BTreeMap<(String, String), Vec<f64>> = BTreeMap::new();
+    for s in scenes {
+        let boxes: Vec<_> = s.objects.iter().map(|o| (o.footprint(), o.vertical_range())).collect();
+        for (i, o) in s.objects.iter().enumerate() {
+            let mut nearest: BTreeMap<&str, f64> = BTreeMap::new();
+            for (j, n) in s.objects.iter().enumerate() {
+                let ((fa, (a0, a1)), (fb, (b0, b1))) = (&boxes[i], &boxes[j]);
+                if i == j || a1.min(*b1) - a0.max(*b0) <= COLLISION_TOL {
+                    continue;
+                }
+                let g = crate::geometry::signed_gap(fa, fb);
+                let e = nearest.entry(n.class.as_str()).or_insert(f64::INFINITY);
+                *e = e.min(g);
+            }
+            for (c, g) in nearest {
+                out.entry((o.class.clone(), c.to_string())).or_default().push(g);
+            }
+        }
+    }
+    out
+}
+
+/// Contacts: for every class pair the reference rooms stand side by side (median
+/// nearest gap at most [`CONTACT_MAX_GAP_M`] over at least [`CONTACT_MIN_COUNT`]
+/// objects), the gap quantiles of the generated rooms beside the reference's, in the
+/// direction with more reference objects; tightest reference contacts first.
+pub fn contacts(generated: &[Scene], reference: &[Scene]) -> Vec<ContactRow> {
+    let (g, r) = (nearest_gaps(generated), nearest_gaps(reference));
+    let rows: Vec<ContactRow> = r
+        .into_iter()
+        .filter_map(|((class, neighbour), gaps)| {
+            let reference = GapQuantiles::of(&gaps)?;
+            (reference.n >= CONTACT_MIN_COUNT && reference.median <= CONTACT_MAX_GAP_M).then(|| ContactRow {
+                generated: g.get(&(class.clone(), neighbour.clone())).and_then(|v| GapQuantiles::of(v)),
+                class,
+                neighbour,
+                reference,
+            })
+        })
+        .collect();
+    // One direction per class pair: the one with more reference objects (each
+    // nightstand to its bed rather than each bed to its nearer nightstand); a tie
+    // keeps the alphabetical first.
+    let count = |rows: &[ContactRow], a: &str, b: &str| {
+        rows.iter().find(|r| r.class == a && r.neighbour == b).map(|r| r.reference.n)
+    };
+    let keep: Vec<bool> = rows
+        .iter()
+        .map(|r| match count(&rows, &r.neighbour, &r.class) {
+            Some(back) if r.class != r.neighbour => {
+                r.reference.n > back || (r.reference.n == back && r.class < r.neighbour)
+            }
+            _ => true,
+        })
+        .collect();
+    let mut rows: Vec<ContactRow> = rows.into_iter().zip(keep).filter(|(_, k)| *k).map(|(r, _)| r).collect();
+    rows.sort_by(|a, b| a.reference.median.total_cmp(&b.reference.median));
+    rows
 }
 
 /// The `q`-quantile of `v` (nearest rank), `None` for no values.
@@ -484,6 +650,84 @@ mod tests {
         lamp.position[1] = 2.4;
         lamp.size[1] = 0.2;
         assert_eq!(collisions(&[room("l", vec![obj("double_bed", 0.0, 0.0, 1.0, 1.0), lamp])]).col_obj, 0.0);
+    }
+
+    #[test]
+    fn colliding_pairs_by_class_pair() {
+        let a = room("a", vec![obj("double_bed", 0.0, 0.0, 1.0, 1.0), obj("nightstand", 0.9, 0.0, 0.3, 0.3)]);
+        let b = room(
+            "b",
+            vec![
+                obj("nightstand", 1.1, 0.5, 0.3, 0.3),
+                obj("double_bed", 0.0, 0.0, 1.0, 1.0),
+                obj("wardrobe", -0.9, 0.0, 0.5, 0.3),
+            ],
+        );
+        let c = collisions(&[a, b]);
+        assert_eq!(c.depths_m.len(), 3);
+        let rows: Vec<(&str, &str, usize)> =
+            c.by_class_pair.iter().map(|r| (r.a.as_str(), r.b.as_str(), r.pairs)).collect();
+        // The names in alphabetical order, whatever the object order; the most frequent first.
+        assert_eq!(rows, vec![("double_bed", "nightstand", 2), ("double_bed", "wardrobe", 1)]);
+        assert!((c.by_class_pair[0].share - 2.0 / 3.0).abs() < 1e-12);
+        // Depths 0.4 (room a) and 0.2 (room b, x in [0.8, 1.4]): nearest-rank median 0.4.
+        assert!((c.by_class_pair[0].depth_median_m - 0.4).abs() < 1e-6, "{:?}", c.by_class_pair);
+        assert!(collisions(&[]).by_class_pair.is_empty());
+    }
+
+    #[test]
+    fn contacts_compare_nearest_gaps_with_the_data() {
+        // The data: a nightstand 5 cm beside the bed, a wardrobe 1.5 m away, a lamp over
+        // the bed (no shared height: not a neighbour).
+        let mut lamp = obj("pendant_lamp", 0.0, 0.0, 0.3, 0.3);
+        lamp.position[1] = 2.4;
+        lamp.size[1] = 0.2;
+        let data: Vec<Scene> = (0..25)
+            .map(|k| {
+                room(
+                    &format!("d{k}"),
+                    vec![
+                        obj("double_bed", 0.0, 0.0, 1.0, 1.0),
+                        obj("nightstand", 1.35, 0.0, 0.3, 0.3),
+                        obj("wardrobe", -3.0, 0.0, 0.5, 0.3),
+                        lamp.clone(),
+                    ],
+                )
+            })
+            .collect();
+        // Generated: the nightstand inside the bed's edge in 10 rooms (x in [0.2, 0.8]: the
+        // parting move is 0.8 m), 0.25 m off in 10.
+        let generated: Vec<Scene> = (0..20)
+            .map(|k| {
+                let x = if k < 10 { 0.5 } else { 1.55 };
+                room(&format!("g{k}"), vec![obj("double_bed", 0.0, 0.0, 1.0, 1.0), obj("nightstand", x, 0.0, 0.3, 0.3)])
+            })
+            .collect();
+        let rows = contacts(&generated, &data);
+        let names: Vec<(&str, &str)> = rows.iter().map(|r| (r.class.as_str(), r.neighbour.as_str())).collect();
+        // The bed-nightstand contact once (a tie: alphabetical first); the wardrobe
+        // (1.5 m) and the lamp are not contacts.
+        assert_eq!(names, vec![("double_bed", "nightstand")]);
+        let r = &rows[0];
+        assert_eq!(r.reference.n, 25);
+        assert!((r.reference.median - 0.05).abs() < 1e-6 && r.reference.iqr().abs() < 1e-9);
+        assert_eq!(r.reference.overlapping, 0.0);
+        let g = r.generated.as_ref().expect("generated nightstands");
+        assert_eq!(g.n, 20);
+        assert!((g.p5 + 0.8).abs() < 1e-6, "{g:?}");
+        assert!((g.p95 - 0.25).abs() < 1e-6, "{g:?}");
+        assert_eq!(g.overlapping, 0.5);
+        // No generated neighbour: None; fewer than CONTACT_MIN_COUNT data objects: no row.
+        assert!(contacts(&[room("e", vec![obj("double_bed", 0.0, 0.0, 1.0, 1.0)])], &data)[0].generated.is_none());
+        assert!(contacts(&generated, &data[..CONTACT_MIN_COUNT - 1]).is_empty());
+        // Two nightstands per bed: the nightstands' direction has more objects and stays.
+        let mut two = data.clone();
+        for r in &mut two {
+            r.objects.push(obj("nightstand", -1.35, 0.0, 0.3, 0.3));
+        }
+        let names: Vec<(String, String)> =
+            contacts(&generated, &two).into_iter().map(|r| (r.class, r.neighbour)).collect();
+        assert_eq!(names, vec![("nightstand".to_string(), "double_bed".to_string())]);
     }
 
     #[test]
