@@ -335,3 +335,26 @@ def test_results_table_against_a_control_group(tmp_path):
     assert "| 2 / 2 | +0 % | +0 % | -24 % * |" in rows[0] and "| +2 % |" in rows[1], rows
     bad = subprocess.run([sys.executable, script, "--against", "all", *paths], capture_output=True, text=True)
     assert bad.returncode != 0 and "no seed group named 'all'" in bad.stderr and "none, o2r, c2c" in bad.stderr
+
+
+def test_paired_check_compares_models_on_the_same_batches():
+    # Two shipped models of one room scored on the same noised batches, every term on.
+    script = str(ROOT / "examples" / "paired_check.sh")
+    models = [str(ROOT / "assets" / "models" / m) for m in ("bedroom-uncond-baseline", "bedroom-uncond")]
+    env = {**os.environ, "PAIRED_STEPS": "2", "HIERREL_BIN_OVERRIDE": str(BIN)}
+    p = subprocess.run(["bash", script, *models], capture_output=True, text=True, env=env)
+    assert p.returncode == 0, p.stderr
+    rows = [ln for ln in p.stdout.splitlines() if ln.startswith("| bedroom-uncond")]
+    assert len(rows) == 2 and "| 2 |" in rows[0] and "%" in rows[1] and "%" not in rows[0], p.stdout
+    # The control's triplet terms are evaluated although it was trained without them.
+    o2r = float(rows[0].split("|")[4])
+    assert o2r > 0, rows[0]
+    # The weights do not move: the two steps of one model see different batches, but a
+    # rerun reproduces them exactly.
+    again = subprocess.run(["bash", script, *models], capture_output=True, text=True, env=env)
+    assert again.stdout == p.stdout
+    wrong = subprocess.run(["bash", script, models[0], str(ROOT / "assets" / "models" / "livingroom-uncond")],
+                           capture_output=True, text=True, env=env)
+    assert wrong.returncode == 2 and "field 'data.room' is 'livingroom', expected 'bedroom'" in wrong.stderr
+    usage = subprocess.run(["bash", script, models[0]], capture_output=True, text=True, env=env)
+    assert usage.returncode == 2 and "usage" in usage.stderr
