@@ -120,6 +120,9 @@ def over_seeds(paths):
 
 
 def main(args):
+    if not args or "-h" in args or "--help" in args:
+        print(__doc__)
+        sys.exit(0 if args else 2)
     if "--against" in args:
         i = args.index("--against")
         if i + 1 >= len(args):
@@ -131,6 +134,12 @@ def main(args):
         modes = {"--seeds": over_seeds, "--pairs": pairs}
     chosen = [modes[a] for a in args if a in modes]
     paths = [a for a in args if a not in modes]
+    unknown = [a for a in paths if a.startswith("-")]
+    if unknown:
+        sys.exit(f"unknown option {unknown[0]}: expected --seeds, --pairs, --against NAME or metrics.json paths")
+    missing = [p for p in paths if not Path(p).is_file()]
+    if missing:
+        sys.exit(f"{missing[0]}: no such metrics file (expected the metrics.json of a `hierrel eval` run)")
     (chosen[-1] if chosen else per_seed)(paths)
     backbones = {json.loads(Path(p).read_text())["backbone"] for p in paths}
     print(f"\nBackbone: {', '.join(sorted(b or 'none' for b in backbones))}.")

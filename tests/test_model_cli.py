@@ -358,3 +358,14 @@ def test_paired_check_compares_models_on_the_same_batches():
     assert wrong.returncode == 2 and "field 'data.room' is 'livingroom', expected 'bedroom'" in wrong.stderr
     usage = subprocess.run(["bash", script, models[0]], capture_output=True, text=True, env=env)
     assert usage.returncode == 2 and "usage" in usage.stderr
+
+
+def test_results_table_usage_and_errors(tmp_path):
+    script = [sys.executable, str(ROOT / "examples" / "results_table.py")]
+    h = subprocess.run([*script, "--help"], capture_output=True, text=True)
+    assert h.returncode == 0 and "--against NAME" in h.stdout
+    assert subprocess.run(script, capture_output=True, text=True).returncode == 2
+    bad = subprocess.run([*script, "--seed", "x"], capture_output=True, text=True)
+    assert bad.returncode == 1 and "unknown option --seed" in bad.stderr
+    gone = subprocess.run([*script, "--seeds", str(tmp_path / "m-s1" / "metrics.json")], capture_output=True, text=True)
+    assert gone.returncode == 1 and "m-s1/metrics.json: no such metrics file" in gone.stderr
