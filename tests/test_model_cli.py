@@ -276,6 +276,18 @@ def test_study_snapshots_and_curves(hierrel, bedrooms, tmp_path):
     assert not (out / "FID_vs_hours.png").exists()  # geometric-only: no image metrics to plot
     bad = hierrel("model", "curves", tmp_path / "nowhere", "--out", out, check=False)
     assert bad.returncode == 1 and "nowhere" in bad.stderr and "config.toml" in bad.stderr, bad.stderr
+    # A committed run state keeps its log gzipped (runs/): the same hours come out of it.
+    import gzip
+    import shutil
+    saved = tmp_path / "saved" / "st"
+    shutil.copytree(run / "eval", saved / "eval")
+    shutil.copy(run / "config.toml", saved / "config.toml")
+    (saved / "log.jsonl.gz").write_bytes(gzip.compress((run / "log.jsonl").read_bytes()))
+    hierrel("model", "curves", saved, "--out", tmp_path / "curves-gz")
+    assert (tmp_path / "curves-gz" / "curves.md").read_text() == table
+    (saved / "log.jsonl.gz").unlink()
+    nolog = hierrel("model", "curves", saved, "--out", tmp_path / "curves-gz", check=False)
+    assert nolog.returncode == 1 and "no log.jsonl (or log.jsonl.gz)" in nolog.stderr, nolog.stderr
 
 
 def test_results_table_means_over_seeds(tmp_path):

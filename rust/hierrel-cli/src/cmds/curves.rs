@@ -1,13 +1,13 @@
 //! `hierrel model curves`: quality against compute for training runs.
 //!
 //! A run's training time comes from its `log.jsonl` (the wall-clock seconds of each
-//! step, summed up to a snapshot's step) and its samples seen from `train.batch`; its
+//! step, summed up to a snapshot's step; or `log.jsonl.gz`, as `runs/` keeps it) and its samples seen from `train.batch`; its
 //! quality from `eval/step-NNNNNNN/s<seed>/metrics.json` (mean and spread over seeds).
 
 use crate::common::save_png;
 use anyhow::{bail, Context, Result};
 use hierrel_eval::report::EvalReport;
-use hierrel_model::train::{read_log, TrainConfig, CONFIG_FILE, LOG_FILE};
+use hierrel_model::train::{read_log, StepLog, TrainConfig, CONFIG_FILE, LOG_FILE};
 use hierrel_scene::io as sio;
 use hierrel_scene::plot::{LinePlot, Series, PALETTE};
 use std::collections::BTreeMap;
@@ -45,13 +45,33 @@ fn mean_sd(v: &[f64]) -> Option<(f64, f64)> {
     Some((m, sd))
 }
 
+/// The run's step log: `log.jsonl`, else `log.jsonl.gz`; an error without either (the
+/// snapshots' training hours would be unknown).
+fn run_log(run: &Path) -> Result<Vec<StepLog>> {
+    let plain = run.join(LOG_FILE);
+    if plain.is_file() {
+        return Ok(read_log(&plain)?);
+    }
+    let gz = run.join(format!("{LOG_FILE}.gz"));
+    if gz.is_file() {
+        use std::io::Read;
+        let file = std::fs::File::open(&gz).with_context(|| gz.display().to_string())?;
+        let mut text = String::new();
+        flate2::read::GzDecoder::new(file)
+            .read_to_string(&mut text)
+            .with_context(|| format!("{}: not a gzip-compressed {LOG_FILE}", gz.display()))?;
+        return Ok(text.lines().filter_map(|l| serde_json::from_str(l).ok()).collect());
+    }
+    bail!("{}: no {LOG_FILE} (or {LOG_FILE}.gz), so the training hours of its snapshots are unknown", run.display())
+}
+
 fn run_points(run: &Path) -> Result<(String, usize, Vec<Point>)> {
     let cfg_path = run.join(CONFIG_FILE);
     if !cfg_path.is_file() {
         bail!("{}: not a training run folder (expected {CONFIG_FILE})", run.display());
     }
     let cfg = TrainConfig::load(&cfg_path)?;
-    let log = read_log(&run.join(LOG_FILE))?;
+    let log = run_log(run)?;
     let mut cumulative = BTreeMap::new();
     let mut acc = 0.0;
     for r in &log {
