@@ -45,9 +45,12 @@ for name in "${names[@]}"; do
       cp -r "$run/checkpoint" "$run/config.toml" "$dest.new/"
       gzip -c "$run/log.jsonl" > "$dest.new/log.jsonl.gz"
       [ -f "$run/loss.png" ] && cp "$run/loss.png" "$dest.new/"
-      (cd "$run" && find eval -name metrics.json 2>/dev/null) | while read -r m; do
+      # A run not yet scored has no eval/ folder (find would fail the pipeline).
+      { [ -d "$run/eval" ] && (cd "$run" && find eval -name metrics.json) || true; } | while read -r m; do
         mkdir -p "$dest.new/$(dirname "$m")" && cp "$run/$m" "$dest.new/$m"
       done
+      # Scores kept beside the run's own (geometric-only seeds) stay.
+      [ -d "$dest/geometric" ] && cp -r "$dest/geometric" "$dest.new/"
       rm -rf "$dest" && mv "$dest.new" "$dest"
       du -sh "$dest"
       ;;
