@@ -148,14 +148,14 @@ pub struct GapQuantiles {
 impl GapQuantiles {
     /// The quantiles of `gaps`; `None` for none.
     pub fn of(gaps: &[f64]) -> Option<Self> {
-        let q = |p| quantile(gaps, p);
+        let q = quantiles(gaps, &[0.05, 0.25, 0.5, 0.75, 0.95])?;
         Some(Self {
             n: gaps.len(),
-            p5: q(0.05)?,
-            p25: q(0.25)?,
-            median: q(0.5)?,
-            p75: q(0.75)?,
-            p95: q(0.95)?,
+            p5: q[0],
+            p25: q[1],
+            median: q[2],
+            p75: q[3],
+            p95: q[4],
             overlapping: gaps.iter().filter(|g| **g < -1e-3).count() as f64 / gaps.len() as f64,
         })
     }
@@ -211,47 +211,47 @@ fn nearest_gaps(scenes: &[Scene]) -> BTreeMap<(String, String), Vec<f64>> {
 /// direction with more reference objects; tightest reference contacts first.
 pub fn contacts(generated: &[Scene], reference: &[Scene]) -> Vec<ContactRow> {
     let (g, r) = (nearest_gaps(generated), nearest_gaps(reference));
-    let rows: Vec<ContactRow> = r
+    let contact: BTreeMap<(String, String), GapQuantiles> = r
         .into_iter()
-        .filter_map(|((class, neighbour), gaps)| {
-            let reference = GapQuantiles::of(&gaps)?;
-            (reference.n >= CONTACT_MIN_COUNT && reference.median <= CONTACT_MAX_GAP_M).then(|| ContactRow {
-                generated: g.get(&(class.clone(), neighbour.clone())).and_then(|v| GapQuantiles::of(v)),
-                class,
-                neighbour,
-                reference,
-            })
-        })
+        .filter_map(|(key, gaps)| GapQuantiles::of(&gaps).map(|q| (key, q)))
+        .filter(|(_, q)| q.n >= CONTACT_MIN_COUNT && q.median <= CONTACT_MAX_GAP_M)
         .collect();
     // One direction per class pair: the one with more reference objects (each
     // nightstand to its bed rather than each bed to its nearer nightstand); a tie
     // keeps the alphabetical first.
-    let count = |rows: &[ContactRow], a: &str, b: &str| {
-        rows.iter().find(|r| r.class == a && r.neighbour == b).map(|r| r.reference.n)
+    let kept = |(a, b): &(String, String), q: &GapQuantiles| match contact.get(&(b.clone(), a.clone())) {
+        Some(back) if a != b => q.n > back.n || (q.n == back.n && a < b),
+        _ => true,
     };
-    let keep: Vec<bool> = rows
+    let mut rows: Vec<ContactRow> = contact
         .iter()
-        .map(|r| match count(&rows, &r.neighbour, &r.class) {
-            Some(back) if r.class != r.neighbour => {
-                r.reference.n > back || (r.reference.n == back && r.class < r.neighbour)
-            }
-            _ => true,
+        .filter(|(key, q)| kept(key, q))
+        .map(|(key, q)| ContactRow {
+            class: key.0.clone(),
+            neighbour: key.1.clone(),
+            reference: q.clone(),
+            generated: g.get(key).and_then(|v| GapQuantiles::of(v)),
         })
         .collect();
-    let mut rows: Vec<ContactRow> = rows.into_iter().zip(keep).filter(|(_, k)| *k).map(|(r, _)| r).collect();
     rows.sort_by(|a, b| a.reference.median.total_cmp(&b.reference.median));
     rows
 }
 
 /// The `q`-quantile of `v` (nearest rank), `None` for no values.
 pub fn quantile(v: &[f64], q: f64) -> Option<f64> {
+    quantiles(v, &[q]).map(|x| x[0])
+}
+
+/// Several nearest-rank quantiles of `v` from one sort (non-finite values dropped);
+/// `None` for no values.
+pub fn quantiles(v: &[f64], qs: &[f64]) -> Option<Vec<f64>> {
     let mut s: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
     if s.is_empty() {
         return None;
     }
     s.sort_by(f64::total_cmp);
-    let k = ((q * (s.len() - 1) as f64).round() as usize).min(s.len() - 1);
-    Some(s[k])
+    let last = s.len() - 1;
+    Some(qs.iter().map(|q| s[((q * last as f64).round() as usize).min(last)]).collect())
 }
 
 /// R_out and the out-of-floor object indices per room.

@@ -7,7 +7,7 @@
 use crate::common::save_png;
 use anyhow::{bail, Context, Result};
 use hierrel_eval::report::EvalReport;
-use hierrel_model::train::{read_log, StepLog, TrainConfig, CONFIG_FILE, LOG_FILE};
+use hierrel_model::train::{parse_log, read_log, StepLog, TrainConfig, CONFIG_FILE, LOG_FILE};
 use hierrel_scene::io as sio;
 use hierrel_scene::plot::{LinePlot, Series, PALETTE};
 use std::collections::BTreeMap;
@@ -60,7 +60,7 @@ fn run_log(run: &Path) -> Result<Vec<StepLog>> {
         flate2::read::GzDecoder::new(file)
             .read_to_string(&mut text)
             .with_context(|| format!("{}: not a gzip-compressed {LOG_FILE}", gz.display()))?;
-        return Ok(text.lines().filter_map(|l| serde_json::from_str(l).ok()).collect());
+        return Ok(parse_log(&text));
     }
     bail!("{}: no {LOG_FILE} (or {LOG_FILE}.gz), so the training hours of its snapshots are unknown", run.display())
 }

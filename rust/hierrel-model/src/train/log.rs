@@ -41,7 +41,13 @@ pub fn read_log(path: &Path) -> Result<Vec<StepLog>, ModelError> {
         return Ok(Vec::new());
     }
     let text = std::fs::read_to_string(path).map_err(io(path))?;
-    Ok(text.lines().filter_map(|l| serde_json::from_str(l).ok()).collect())
+    Ok(parse_log(&text))
+}
+
+/// The steps of a `log.jsonl` text (read from a file or decompressed from
+/// `log.jsonl.gz`); lines that do not parse (a line cut by a kill) are skipped.
+pub fn parse_log(text: &str) -> Vec<StepLog> {
+    text.lines().filter_map(|l| serde_json::from_str(l).ok()).collect()
 }
 
 /// The text of `log.jsonl` at `path` with only the lines of steps up to `step`: the

@@ -42,7 +42,7 @@ mod log;
 mod optim;
 
 use log::truncate_log;
-pub use log::{log_up_to, read_log, write_curve, StepLog};
+pub use log::{log_up_to, parse_log, read_log, write_curve, StepLog};
 use optim::{copy_all, Adam};
 
 pub use hierrel_config::train::{
