@@ -4,7 +4,8 @@
 # sampling (DDIM-50, no guidance, 1000 rooms) against the training data.
 #   examples/study.sh train NAME...   train (resumes out/study/NAME, or the committed
 #                                     runs/NAME state on a fresh clone)
-#   examples/study.sh eval NAME...    score the snapshots not yet scored
+#   examples/study.sh eval NAME...    score the snapshots not yet scored (a floor-
+#                                     conditioned run on the held-out test floors)
 #   examples/study.sh save NAME...    copy the resumable state into runs/NAME (commit it:
 #                                     the compact checkpoint, ~15-20 MB, replaces the last)
 #   examples/study.sh curves NAME...  plots and table into docs/study/
@@ -29,12 +30,18 @@ for name in "${names[@]}"; do
       ;;
     eval)
       data=$(paper_data "$(config_room "$cfg")")
+      # A floor-conditioned run is scored on the held-out test floors (cycled), as
+      # examples/eval_shipped.sh scores the shipped floor models.
+      fl=(); ev=()
+      if grep -q '^floor_conditioned = true' "$cfg"; then
+        fl=(--floor "$(paper_test_floors "$(config_room "$cfg")")"); ev=(--floor-conditioned)
+      fi
       for snap in "$run"/snapshots/step-*; do
         [ -f "$snap/model.json" ] || continue
         for seed in "${seeds[@]}"; do
           dir=$run/eval/$(basename "$snap")/s$seed
           [ -f "$dir/metrics.json" ] && continue
-          paper_score "$snap" "$seed" "$dir" "$data" --guidance none
+          paper_score "$snap" "$seed" "$dir" "$data" "${fl[@]}" --guidance none -- "${ev[@]}"
           echo "$name $(basename "$snap") seed $seed: $(head -c 300 "$dir/metrics.md" | tr '\n' ' ')"
         done
       done
