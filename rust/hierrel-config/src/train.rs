@@ -110,6 +110,13 @@ pub struct TrainParams {
     pub warmup_steps: Option<u64>,
     /// How the diffusion loss averages a slot (default: per part, DiffuScene's).
     pub diffusion_loss: DiffusionLoss,
+    /// `[lo, hi]`: the diffusion loss of every step, written as an error on x̄0,
+    /// weighted by `SNR_t = ᾱ_t/(1 − ᾱ_t)` clipped to `[lo, hi]`, whatever
+    /// `model.prediction` is (the weights average 1 over the schedule). `[0, 5]` is
+    /// Min-SNR-5 (Hang et al. 2023); `[1, 1]` is x0-prediction's own loss (every step
+    /// alike) and `[0, inf]` ε's (SNR-weighted: the nearly clean steps dominate).
+    /// Absent (the default): the target's own unweighted loss.
+    pub snr_weight_clip: Option<[f64; 2]>,
     /// Steps at which a copy of the sampling model (float16) is kept in
     /// `snapshots/step-NNNNNNN/`, for quality-against-compute curves of one run.
     pub snapshots: Vec<u64>,
@@ -166,6 +173,7 @@ impl Default for TrainParams {
             ema_decay: 0.0,
             warmup_steps: None,
             diffusion_loss: DiffusionLoss::PerPart,
+            snr_weight_clip: None,
             snapshots: Vec::new(),
             compact_checkpoints: false,
         }
@@ -272,6 +280,13 @@ impl TrainConfig {
         }
         if !(l.sigma_ndc.is_finite() && l.sigma_ndc > 0.0 && l.sigma_ndc <= 1.0) {
             return Err(format!("field 'losses.sigma_ndc': expected a blur in (0, 1], found {}", l.sigma_ndc));
+        }
+        if let Some([lo, hi]) = t.snr_weight_clip {
+            if !(lo.is_finite() && lo >= 0.0 && hi >= lo && hi > 0.0) {
+                return Err(format!(
+                    "field 'train.snr_weight_clip': expected [lo, hi] with 0 ≤ lo ≤ hi, hi > 0 (Min-SNR-5: [0, 5]), found [{lo}, {hi}]"
+                ));
+            }
         }
         if !(t.grad_clip.is_finite() && t.grad_clip >= 0.0) {
             return Err(format!(

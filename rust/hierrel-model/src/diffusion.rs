@@ -143,6 +143,29 @@ impl NoiseSchedule {
         }
     }
 
+    /// Loss weights per batch element, shaped `[B, 1, 1]`, on the squared error of
+    /// `prediction`'s target, that weight the loss — written as an error on x̄0 — by
+    /// `SNR_t = ᾱ_t / (1 − ᾱ_t)` clipped to `[lo, hi]`: `[0, 5]` is Min-SNR-5 (Hang et
+    /// al., ICCV 2023), `[1, 1]` x0-prediction's own loss (every step alike), `[0, ∞)`
+    /// ε-prediction's (the nearly clean steps dominate). Normalised to a mean of 1 over
+    /// the schedule's steps, so the diffusion loss keeps its scale against the other
+    /// terms.
+    pub fn snr_clip_weights(&self, t: &Tensor, prediction: Prediction, [lo, hi]: [f64; 2]) -> Tensor {
+        let weight = |ab: f64| {
+            let snr = ab / (1.0 - ab).max(1e-12);
+            let x0_weight = snr.clamp(lo, hi);
+            match prediction {
+                Prediction::X0 => x0_weight,
+                Prediction::Epsilon => x0_weight / snr.max(1e-12),
+                Prediction::V => x0_weight / (snr + 1.0),
+            }
+        };
+        let table: Vec<f64> = self.alphas_cumprod.iter().map(|&ab| weight(ab)).collect();
+        let mean = table.iter().sum::<f64>() / table.len() as f64;
+        let table: Vec<f32> = table.iter().map(|w| (w / mean) as f32).collect();
+        Tensor::from_slice(&table).to_device(t.device()).index_select(0, t).view([-1, 1, 1])
+    }
+
     /// The denoised layout `x̄0` from `x_t` and the network output (the paper's Eq. for
     /// x̄0 under ε-prediction; the v analogue otherwise).
     pub fn x0_from(&self, x_t: &Tensor, out: &Tensor, t: &Tensor, prediction: Prediction) -> Tensor {
@@ -283,6 +306,53 @@ mod tests {
             assert!(err < 2e-3, "{p:?} {err}");
             let e = s.eps_from(&xt, &target, &t, p);
             assert!((e - &eps).abs().max().double_value(&[]) < 1e-3);
+        }
+    }
+
+    /// For any network output and every target, the weighted error on the target is
+    /// `SNR_t` clipped to `[lo, hi]` times the error on x̄0, up to one constant per
+    /// target; the weights average 1 over the schedule; `[0, ∞)` leaves ε's loss and
+    /// `[1, 1]` x0's as they were.
+    #[test]
+    fn snr_clip_weights_weight_the_x0_error_by_the_clipped_snr() {
+        let s = NoiseSchedule::ddpm();
+        tch::manual_seed(1);
+        let x0 = Tensor::randn([6, 5, 7], (Kind::Float, Device::Cpu)).clamp(-1.0, 1.0);
+        let eps = Tensor::randn([6, 5, 7], (Kind::Float, Device::Cpu));
+        let out = Tensor::randn([6, 5, 7], (Kind::Float, Device::Cpu));
+        let steps = [5i64, 60, 200, 400, 700, 990];
+        let t = Tensor::from_slice(&steps);
+        let xt = s.add_noise(&x0, &eps, &t);
+        for (p, [lo, hi]) in [
+            (Prediction::Epsilon, [0.0, 5.0]),
+            (Prediction::V, [0.0, 5.0]),
+            (Prediction::X0, [0.0, 5.0]),
+            (Prediction::X0, [1.0, 5.0]),
+            (Prediction::Epsilon, [0.5, 20.0]),
+        ] {
+            let w = s.snr_clip_weights(&t, p, [lo, hi]).view([-1]);
+            let on_target = (&out - s.target(&x0, &eps, &t, p)).square().mean_dim(&[1i64, 2][..], false, Kind::Float);
+            let on_x0 = (s.x0_from(&xt, &out, &t, p) - &x0).square().mean_dim(&[1i64, 2][..], false, Kind::Float);
+            let ratios: Vec<f64> = steps
+                .iter()
+                .enumerate()
+                .map(|(i, &ti)| {
+                    let ab = s.alpha_bar(ti);
+                    let clipped = (ab / (1.0 - ab)).clamp(lo, hi);
+                    let i = i as i64;
+                    w.double_value(&[i]) * on_target.double_value(&[i]) / (clipped * on_x0.double_value(&[i]))
+                })
+                .collect();
+            for r in &ratios {
+                assert!((r / ratios[0] - 1.0).abs() < 2e-3, "{p:?}: {ratios:?}");
+            }
+            let all = Tensor::arange(s.steps() as i64, (Kind::Int64, Device::Cpu));
+            let mean = s.snr_clip_weights(&all, p, [lo, hi]).mean(Kind::Float).double_value(&[]);
+            assert!((mean - 1.0).abs() < 1e-4, "{p:?} mean {mean}");
+        }
+        for (p, clip) in [(Prediction::Epsilon, [0.0, f64::INFINITY]), (Prediction::X0, [1.0, 1.0])] {
+            let plain = s.snr_clip_weights(&t, p, clip);
+            assert!((plain - 1.0).abs().max().double_value(&[]) < 1e-5, "{p:?}");
         }
     }
 

@@ -179,6 +179,24 @@ fn without_an_ema_the_checkpoint_holds_the_training_weights() {
     assert!(e.to_string().contains("train.ema_decay") && e.to_string().contains("bad.toml"), "{e}");
 }
 
+/// The clipped-SNR weighting reweights the diffusion loss of the very same step (same rooms, steps and
+/// noise) and trains: finite losses, and a different first loss from the unweighted run.
+#[test]
+fn snr_weighting_trains_and_changes_the_loss() {
+    let d = tmp("minsnr");
+    let first = |name: &str, extra: &str| {
+        let text = tiny("t", 3, false, "").replace("[train]", &format!("[train]\n{extra}"));
+        let cfg = write(&d, &format!("{name}.toml"), &text);
+        let mut a = Trainer::open(&cfg, &d.join(name), false, Device::Cpu).expect("open");
+        let logs: Vec<f64> = (0..3).map(|_| a.train_step().diffusion).collect();
+        assert!(logs.iter().all(|l| l.is_finite() && *l > 0.0), "{name}: {logs:?}");
+        logs[0]
+    };
+    let plain = first("plain", "");
+    let weighted = first("weighted", "snr_weight_clip = [0.0, 5.0]");
+    assert!((plain - weighted).abs() > 1e-6 * plain, "{plain} {weighted}");
+}
+
 #[test]
 fn bad_configurations_and_model_folders_are_named() {
     let d = tmp("bad");
@@ -195,6 +213,7 @@ fn bad_configurations_and_model_folders_are_named() {
         (tiny("t", 2, false, "").replace("res = 16", "res = 100000"), "losses.res"),
         (tiny("t", 2, false, "sigma_ndc = nan"), "losses.sigma_ndc"),
         (tiny("t", 2, false, "").replace("[train]", "[train]\ngrad_clip = -1.0"), "train.grad_clip"),
+        (tiny("t", 2, false, "").replace("[train]", "[train]\nsnr_weight_clip = [2.0, 1.0]"), "train.snr_weight_clip"),
         (tiny("t", 2, false, "").replace("[model]", "[model]\nslots = 65"), "model.slots"),
     ];
     for (text, needle) in cases {

@@ -336,7 +336,10 @@ impl Trainer {
             });
         let out = self.model.forward_at(&xt, &t, floor.as_ref(), first_estimate.as_ref());
         let target = self.model.schedule.target(&b.x, &noise, &t, pred);
-        let sq = (&out - &target).square();
+        let sq = match p.snr_weight_clip {
+            Some(clip) => (&out - &target).square() * self.model.schedule.snr_clip_weights(&t, pred, clip),
+            None => (&out - &target).square(),
+        };
         let part = |r: std::ops::Range<usize>| sq.narrow(-1, r.start as i64, r.len() as i64).mean(Kind::Float);
         let diffuse_features = self.model.card.model.diffuse_features;
         let diffusion = match (p.diffusion_loss, diffuse_features) {
