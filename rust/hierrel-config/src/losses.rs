@@ -78,6 +78,17 @@ pub struct RelationLossConfig {
     /// where `x̄0` is a layout rather than the posterior mean of many.
     #[serde(default = "default_power")]
     pub alpha_bar_power: f64,
+    /// Keep, under any `model.prediction` and `train.snr_weight_clip`, the balance
+    /// the triplet losses have against the diffusion loss under plain ε-prediction:
+    /// each room's triplet weight is multiplied by `λ(t) / SNR_t`, where `λ(t)` is the
+    /// configured diffusion loss's weight on the `x̄0` error (ε: `SNR_t`, the identity;
+    /// x0: 1, so `ᾱ_t` becomes `1 − ᾱ_t`; v: `SNR_t + 1`). Per step, the layout that
+    /// minimises the diffusion and triplet losses together is then the one ε's
+    /// training aims at. Off (the default): the weights as written, whose balance
+    /// under x0 is `SNR_t` times ε's (the triplets dominate the nearly clean steps).
+    /// The box-IoU and out-of-floor terms keep their weights.
+    #[serde(default)]
+    pub epsilon_balance: bool,
     /// Weight of DiffuScene's box-IoU collision term (`hierrel_model::relation_loss::box_collision_loss`; its
     /// paper uses 0.1), a baseline regulariser, not a triplet loss. 0 = off.
     #[serde(default)]
@@ -119,6 +130,7 @@ impl Default for RelationLossConfig {
             align_rotation: false,
             alpha_bar_weight: false,
             alpha_bar_power: 1.0,
+            epsilon_balance: false,
             collision: 0.0,
             floor: 0.0,
             floor_alpha_bar_power: 1.0,

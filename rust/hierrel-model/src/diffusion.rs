@@ -166,6 +166,33 @@ impl NoiseSchedule {
         Tensor::from_slice(&table).to_device(t.device()).index_select(0, t).view([-1, 1, 1])
     }
 
+    /// The weight `λ(t)` per batch element (`[B]`) that the diffusion loss of
+    /// `prediction`, reweighted by `snr_clip` if given ([`Self::snr_clip_weights`]),
+    /// puts on the squared `x̄0` error, divided by ε-prediction's `SNR_t`: 1 for plain
+    /// ε; the factor that keeps a term's per-step balance against the diffusion loss
+    /// what it is under ε (`losses.epsilon_balance`).
+    pub fn epsilon_balance(&self, t: &Tensor, prediction: Prediction, snr_clip: Option<[f64; 2]>) -> Tensor {
+        let clip = snr_clip.map(|c| self.snr_clip_weights(t, prediction, c).view([-1]));
+        let table: Vec<f32> = self
+            .alphas_cumprod
+            .iter()
+            .map(|&ab| {
+                let snr = ab / (1.0 - ab).max(1e-12);
+                // λ on the target's own loss, divided by SNR.
+                (match prediction {
+                    Prediction::Epsilon => 1.0,
+                    Prediction::X0 => 1.0 / snr.max(1e-12),
+                    Prediction::V => (snr + 1.0) / snr.max(1e-12),
+                }) as f32
+            })
+            .collect();
+        let own = Tensor::from_slice(&table).to_device(t.device()).index_select(0, t);
+        match clip {
+            Some(c) => own * c,
+            None => own,
+        }
+    }
+
     /// The denoised layout `x̄0` from `x_t` and the network output (the paper's Eq. for
     /// x̄0 under ε-prediction; the v analogue otherwise).
     pub fn x0_from(&self, x_t: &Tensor, out: &Tensor, t: &Tensor, prediction: Prediction) -> Tensor {
@@ -354,6 +381,46 @@ mod tests {
             let plain = s.snr_clip_weights(&t, p, clip);
             assert!((plain - 1.0).abs().max().double_value(&[]) < 1e-5, "{p:?}");
         }
+    }
+
+    /// `epsilon_balance · SNR_t` is exactly the weight the configured diffusion loss
+    /// puts on the `x̄0` error, for every target, with and without an SNR clip; under
+    /// x0 it turns `ᾱ_t` into `1 − ᾱ_t`; under ε it is 1.
+    #[test]
+    fn epsilon_balance_is_the_diffusion_losss_x0_weight_over_the_snr() {
+        let s = NoiseSchedule::ddpm();
+        tch::manual_seed(2);
+        let x0 = Tensor::randn([5, 4, 6], (Kind::Float, Device::Cpu)).clamp(-1.0, 1.0);
+        let eps = Tensor::randn([5, 4, 6], (Kind::Float, Device::Cpu));
+        let out = Tensor::randn([5, 4, 6], (Kind::Float, Device::Cpu));
+        let steps = [3i64, 90, 250, 520, 800];
+        let t = Tensor::from_slice(&steps);
+        let xt = s.add_noise(&x0, &eps, &t);
+        let per_room = |a: Tensor| a.mean_dim(&[1i64, 2][..], false, Kind::Float);
+        for p in [Prediction::Epsilon, Prediction::V, Prediction::X0] {
+            for clip in [None, Some([0.0, 5.0]), Some([1.0, 5.0])] {
+                let sq = (&out - s.target(&x0, &eps, &t, p)).square();
+                let on_target = per_room(match clip {
+                    Some(c) => sq * s.snr_clip_weights(&t, p, c),
+                    None => sq,
+                });
+                let on_x0 = per_room((s.x0_from(&xt, &out, &t, p) - &x0).square());
+                let b = s.epsilon_balance(&t, p, clip);
+                for (i, &ti) in steps.iter().enumerate() {
+                    let ab = s.alpha_bar(ti);
+                    let i = i as i64;
+                    let lambda = b.double_value(&[i]) * ab / (1.0 - ab);
+                    let r = on_target.double_value(&[i]) / (lambda * on_x0.double_value(&[i]));
+                    assert!((r - 1.0).abs() < 2e-3, "{p:?} {clip:?} t {ti}: {r}");
+                }
+            }
+        }
+        let ab = s.alpha_bar_at(&t, Device::Cpu);
+        let x0_weight = &ab * s.epsilon_balance(&t, Prediction::X0, None);
+        let one_minus: Tensor = 1.0 - &ab;
+        assert!((x0_weight - one_minus).abs().max().double_value(&[]) < 1e-5);
+        let eps_weight = s.epsilon_balance(&t, Prediction::Epsilon, None);
+        assert!((eps_weight - 1.0).abs().max().double_value(&[]) < 1e-6);
     }
 
     /// An oracle denoiser that knows x0: both samplers must land on x0.

@@ -197,6 +197,25 @@ fn snr_weighting_trains_and_changes_the_loss() {
     assert!((plain - weighted).abs() > 1e-6 * plain, "{plain} {weighted}");
 }
 
+/// `losses.epsilon_balance` leaves an ε-prediction run's step exactly as it was and
+/// reweights an x0 run's triplet terms (`ᾱ_t` → `1 − ᾱ_t`), its diffusion loss untouched.
+#[test]
+fn epsilon_balance_is_the_identity_under_epsilon_and_reweights_x0_triplets() {
+    let d = tmp("epsbal");
+    let step = |name: &str, prediction: &str, balance: bool| {
+        let text = tiny("t", 2, false, &format!("alpha_bar_weight = true\nepsilon_balance = {balance}"))
+            .replace("diffusion_steps = 50", &format!("diffusion_steps = 50\nprediction = \"{prediction}\""));
+        let cfg = write(&d, &format!("{name}.toml"), &text);
+        let mut a = Trainer::open(&cfg, &d.join(name), false, Device::Cpu).expect("open");
+        a.train_step()
+    };
+    let (e0, e1) = (step("e0", "epsilon", false), step("e1", "epsilon", true));
+    assert_eq!((e0.loss, e0.o2r, e0.o2o, e0.c2c), (e1.loss, e1.o2r, e1.o2o, e1.c2c));
+    let (x0, x1) = (step("x0", "x0", false), step("x1", "x0", true));
+    assert_eq!(x0.diffusion, x1.diffusion);
+    assert!(x0.o2o > 0.0 && (x0.o2o - x1.o2o).abs() > 1e-6 * x0.o2o, "{} {}", x0.o2o, x1.o2o);
+}
+
 #[test]
 fn bad_configurations_and_model_folders_are_named() {
     let d = tmp("bad");

@@ -360,7 +360,14 @@ impl Trainer {
                 let rooms: Vec<&RoomTriplets> = idx.iter().map(|&i| &self.triplets[i / turns]).collect();
                 let quarter: Vec<u8> = idx.iter().map(|&i| (i % turns) as u8).collect();
                 let tb = TripletBatch::new(&rooms, &quarter, self.model.layout.slots, device);
-                let weights = lc.alpha_bar_weight.then(|| alpha_bar.pow_tensor_scalar(lc.alpha_bar_power));
+                let mut weights = lc.alpha_bar_weight.then(|| alpha_bar.pow_tensor_scalar(lc.alpha_bar_power));
+                if lc.epsilon_balance {
+                    let b = self.model.schedule.epsilon_balance(&t, pred, p.snr_weight_clip);
+                    weights = Some(match weights {
+                        Some(w) => w * b,
+                        None => b,
+                    });
+                }
                 let l = relation_losses(&tb, &b.x, &x0h, &self.model.card.bounds, lc, weights.as_ref());
                 for (k, (lk, w)) in l.iter().zip(lc.weights()).enumerate() {
                     if w > 0.0 {
