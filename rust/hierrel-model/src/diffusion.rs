@@ -151,16 +151,14 @@ impl NoiseSchedule {
     /// the schedule's steps, so the diffusion loss keeps its scale against the other
     /// terms.
     pub fn snr_clip_weights(&self, t: &Tensor, prediction: Prediction, [lo, hi]: [f64; 2]) -> Tensor {
-        let weight = |ab: f64| {
-            let snr = ab / (1.0 - ab).max(1e-12);
-            let x0_weight = snr.clamp(lo, hi);
-            match prediction {
-                Prediction::X0 => x0_weight,
-                Prediction::Epsilon => x0_weight / snr.max(1e-12),
-                Prediction::V => x0_weight / (snr + 1.0),
-            }
-        };
-        let table: Vec<f64> = self.alphas_cumprod.iter().map(|&ab| weight(ab)).collect();
+        let table: Vec<f64> = self
+            .alphas_cumprod
+            .iter()
+            .map(|&ab| {
+                let snr = snr(ab);
+                snr.clamp(lo, hi) / own_x0_weight(prediction, snr)
+            })
+            .collect();
         let mean = table.iter().sum::<f64>() / table.len() as f64;
         let table: Vec<f32> = table.iter().map(|w| (w / mean) as f32).collect();
         Tensor::from_slice(&table).to_device(t.device()).index_select(0, t).view([-1, 1, 1])
@@ -177,13 +175,8 @@ impl NoiseSchedule {
             .alphas_cumprod
             .iter()
             .map(|&ab| {
-                let snr = ab / (1.0 - ab).max(1e-12);
-                // λ on the target's own loss, divided by SNR.
-                (match prediction {
-                    Prediction::Epsilon => 1.0,
-                    Prediction::X0 => 1.0 / snr.max(1e-12),
-                    Prediction::V => (snr + 1.0) / snr.max(1e-12),
-                }) as f32
+                let snr = snr(ab);
+                (own_x0_weight(prediction, snr) / own_x0_weight(Prediction::Epsilon, snr)) as f32
             })
             .collect();
         let own = Tensor::from_slice(&table).to_device(t.device()).index_select(0, t);
@@ -217,6 +210,22 @@ impl NoiseSchedule {
                 (x_t - out * ab.sqrt()) / ab.neg().g_add_scalar(1.0).sqrt()
             }
         }
+    }
+}
+
+/// `SNR_t = ᾱ_t / (1 − ᾱ_t)`, finite at `ᾱ_t = 1`.
+fn snr(alpha_bar: f64) -> f64 {
+    alpha_bar / (1.0 - alpha_bar).max(1e-12)
+}
+
+/// The weight that the plain squared error on `prediction`'s target puts on the
+/// squared `x̄0` error at signal-to-noise ratio `snr` (`‖ε̂ − ε‖² = SNR·‖x̂0 − x0‖²`,
+/// `‖v̂ − v‖² = (SNR + 1)·‖x̂0 − x0‖²`), kept away from 0.
+fn own_x0_weight(prediction: Prediction, snr: f64) -> f64 {
+    match prediction {
+        Prediction::Epsilon => snr.max(1e-12),
+        Prediction::V => snr + 1.0,
+        Prediction::X0 => 1.0,
     }
 }
 
@@ -336,20 +345,38 @@ mod tests {
         }
     }
 
+    /// A layout batch noised at `steps`, with an arbitrary network output.
+    struct Case {
+        s: NoiseSchedule,
+        x0: Tensor,
+        eps: Tensor,
+        out: Tensor,
+        t: Tensor,
+        xt: Tensor,
+    }
+
+    impl Case {
+        fn new(seed: i64, steps: &[i64]) -> Self {
+            let s = NoiseSchedule::ddpm();
+            tch::manual_seed(seed);
+            let shape = [steps.len() as i64, 5, 7];
+            let x0 = Tensor::randn(shape, (Kind::Float, Device::Cpu)).clamp(-1.0, 1.0);
+            let eps = Tensor::randn(shape, (Kind::Float, Device::Cpu));
+            let out = Tensor::randn(shape, (Kind::Float, Device::Cpu));
+            let t = Tensor::from_slice(steps);
+            let xt = s.add_noise(&x0, &eps, &t);
+            Self { s, x0, eps, out, t, xt }
+        }
+    }
+
     /// For any network output and every target, the weighted error on the target is
     /// `SNR_t` clipped to `[lo, hi]` times the error on x̄0, up to one constant per
     /// target; the weights average 1 over the schedule; `[0, ∞)` leaves ε's loss and
     /// `[1, 1]` x0's as they were.
     #[test]
     fn snr_clip_weights_weight_the_x0_error_by_the_clipped_snr() {
-        let s = NoiseSchedule::ddpm();
-        tch::manual_seed(1);
-        let x0 = Tensor::randn([6, 5, 7], (Kind::Float, Device::Cpu)).clamp(-1.0, 1.0);
-        let eps = Tensor::randn([6, 5, 7], (Kind::Float, Device::Cpu));
-        let out = Tensor::randn([6, 5, 7], (Kind::Float, Device::Cpu));
         let steps = [5i64, 60, 200, 400, 700, 990];
-        let t = Tensor::from_slice(&steps);
-        let xt = s.add_noise(&x0, &eps, &t);
+        let Case { s, x0, eps, out, t, xt } = Case::new(1, &steps);
         for (p, [lo, hi]) in [
             (Prediction::Epsilon, [0.0, 5.0]),
             (Prediction::V, [0.0, 5.0]),
@@ -388,14 +415,8 @@ mod tests {
     /// x0 it turns `ᾱ_t` into `1 − ᾱ_t`; under ε it is 1.
     #[test]
     fn epsilon_balance_is_the_diffusion_losss_x0_weight_over_the_snr() {
-        let s = NoiseSchedule::ddpm();
-        tch::manual_seed(2);
-        let x0 = Tensor::randn([5, 4, 6], (Kind::Float, Device::Cpu)).clamp(-1.0, 1.0);
-        let eps = Tensor::randn([5, 4, 6], (Kind::Float, Device::Cpu));
-        let out = Tensor::randn([5, 4, 6], (Kind::Float, Device::Cpu));
         let steps = [3i64, 90, 250, 520, 800];
-        let t = Tensor::from_slice(&steps);
-        let xt = s.add_noise(&x0, &eps, &t);
+        let Case { s, x0, eps, out, t, xt } = Case::new(2, &steps);
         let per_room = |a: Tensor| a.mean_dim(&[1i64, 2][..], false, Kind::Float);
         for p in [Prediction::Epsilon, Prediction::V, Prediction::X0] {
             for clip in [None, Some([0.0, 5.0]), Some([1.0, 5.0])] {
