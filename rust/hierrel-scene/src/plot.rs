@@ -31,9 +31,23 @@ pub struct LinePlot {
     pub log_y: bool,
 }
 
-/// Colours for successive series (colour-blind-safe Okabe–Ito order).
-pub const PALETTE: [[u8; 3]; 7] =
-    [[0, 114, 178], [213, 94, 0], [0, 158, 115], [204, 121, 167], [230, 159, 0], [86, 180, 233], [0, 0, 0]];
+/// Colours for successive series: the colour-blind-safe Okabe–Ito order, then five of
+/// Paul Tol's (wine, dark green, olive, grey, Okabe–Ito's yellow), so that a plot of
+/// up to twelve runs has no two alike.
+pub const PALETTE: [[u8; 3]; 12] = [
+    [0, 114, 178],
+    [213, 94, 0],
+    [0, 158, 115],
+    [204, 121, 167],
+    [230, 159, 0],
+    [86, 180, 233],
+    [0, 0, 0],
+    [136, 34, 85],
+    [17, 119, 51],
+    [153, 153, 51],
+    [136, 136, 136],
+    [240, 228, 66],
+];
 
 /// Text sizes in pixels: title, axis descriptions, tick labels and legend.
 const TITLE_PX: f32 = 17.0;
@@ -292,6 +306,14 @@ impl LinePlot {
 
 #[cfg(test)]
 mod tests {
+    /// Twelve runs on one plot: twelve different colours.
+    #[test]
+    fn palette_colours_are_distinct() {
+        for (i, a) in PALETTE.iter().enumerate() {
+            assert!(PALETTE[i + 1..].iter().all(|b| b != a), "colour {i} repeats");
+        }
+    }
+
     use super::*;
 
     #[test]
