@@ -116,8 +116,7 @@ impl NoiseSchedule {
 
     /// `ᾱ_t` per batch element `[B]` (float32) for steps `t` ([B], int64).
     pub fn alpha_bar_at(&self, t: &Tensor, device: Device) -> Tensor {
-        let table = Tensor::from_slice(&self.alphas_cumprod).to_device(device).to_kind(Kind::Float);
-        table.index_select(0, t)
+        self.gather_table(&self.alphas_cumprod, &t.to_device(device))
     }
 
     /// `ᾱ_t` shaped `[B, 1, 1]` to broadcast over `[B, slots, dim]`.
@@ -150,7 +149,32 @@ impl NoiseSchedule {
     /// ε-prediction's (the nearly clean steps dominate). Normalised to a mean of 1 over
     /// the schedule's steps, so the diffusion loss keeps its scale against the other
     /// terms.
-    pub fn snr_clip_weights(&self, t: &Tensor, prediction: Prediction, [lo, hi]: [f64; 2]) -> Tensor {
+    pub fn snr_clip_weights(&self, t: &Tensor, prediction: Prediction, clip: [f64; 2]) -> Tensor {
+        self.gather_table(&self.snr_clip_table(prediction, clip), t).view([-1, 1, 1])
+    }
+
+    /// The weight `λ(t)` per batch element (`[B]`) that the diffusion loss of
+    /// `prediction`, reweighted by `snr_clip` if given ([`Self::snr_clip_weights`]),
+    /// puts on the squared `x̄0` error, divided by ε-prediction's `SNR_t`: 1 for plain
+    /// ε; the factor that keeps a term's per-step balance against the diffusion loss
+    /// what it is under ε (`losses.epsilon_balance`).
+    pub fn epsilon_balance(&self, t: &Tensor, prediction: Prediction, snr_clip: Option<[f64; 2]>) -> Tensor {
+        let clip = snr_clip.map(|c| self.snr_clip_table(prediction, c));
+        let table: Vec<f64> = self
+            .alphas_cumprod
+            .iter()
+            .enumerate()
+            .map(|(i, &ab)| {
+                let snr = snr(ab);
+                let own = own_x0_weight(prediction, snr) / own_x0_weight(Prediction::Epsilon, snr);
+                clip.as_ref().map_or(own, |c| own * c[i])
+            })
+            .collect();
+        self.gather_table(&table, t)
+    }
+
+    /// [`Self::snr_clip_weights`] per schedule step, as one table.
+    fn snr_clip_table(&self, prediction: Prediction, [lo, hi]: [f64; 2]) -> Vec<f64> {
         let table: Vec<f64> = self
             .alphas_cumprod
             .iter()
@@ -160,30 +184,12 @@ impl NoiseSchedule {
             })
             .collect();
         let mean = table.iter().sum::<f64>() / table.len() as f64;
-        let table: Vec<f32> = table.iter().map(|w| (w / mean) as f32).collect();
-        Tensor::from_slice(&table).to_device(t.device()).index_select(0, t).view([-1, 1, 1])
+        table.iter().map(|w| w / mean).collect()
     }
 
-    /// The weight `λ(t)` per batch element (`[B]`) that the diffusion loss of
-    /// `prediction`, reweighted by `snr_clip` if given ([`Self::snr_clip_weights`]),
-    /// puts on the squared `x̄0` error, divided by ε-prediction's `SNR_t`: 1 for plain
-    /// ε; the factor that keeps a term's per-step balance against the diffusion loss
-    /// what it is under ε (`losses.epsilon_balance`).
-    pub fn epsilon_balance(&self, t: &Tensor, prediction: Prediction, snr_clip: Option<[f64; 2]>) -> Tensor {
-        let clip = snr_clip.map(|c| self.snr_clip_weights(t, prediction, c).view([-1]));
-        let table: Vec<f32> = self
-            .alphas_cumprod
-            .iter()
-            .map(|&ab| {
-                let snr = snr(ab);
-                (own_x0_weight(prediction, snr) / own_x0_weight(Prediction::Epsilon, snr)) as f32
-            })
-            .collect();
-        let own = Tensor::from_slice(&table).to_device(t.device()).index_select(0, t);
-        match clip {
-            Some(c) => own * c,
-            None => own,
-        }
+    /// A per-step table's values at the steps `t` ([B], int64), float32 `[B]`.
+    fn gather_table(&self, table: &[f64], t: &Tensor) -> Tensor {
+        Tensor::from_slice(table).to_device(t.device()).to_kind(Kind::Float).index_select(0, t)
     }
 
     /// The denoised layout `x̄0` from `x_t` and the network output (the paper's Eq. for

@@ -363,10 +363,7 @@ impl Trainer {
                 let mut weights = lc.alpha_bar_weight.then(|| alpha_bar.pow_tensor_scalar(lc.alpha_bar_power));
                 if lc.epsilon_balance {
                     let b = self.model.schedule.epsilon_balance(&t, pred, p.snr_weight_clip);
-                    weights = Some(match weights {
-                        Some(w) => w * b,
-                        None => b,
-                    });
+                    weights = Some(weights.map_or(b.shallow_clone(), |w| w * &b));
                 }
                 let l = relation_losses(&tb, &b.x, &x0h, &self.model.card.bounds, lc, weights.as_ref());
                 for (k, (lk, w)) in l.iter().zip(lc.weights()).enumerate() {
