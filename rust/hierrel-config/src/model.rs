@@ -24,6 +24,17 @@ pub enum Prediction {
     X0,
 }
 
+impl std::fmt::Display for Prediction {
+    /// The configuration's spelling (`model.prediction`).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Prediction::Epsilon => "epsilon",
+            Prediction::V => "v",
+            Prediction::X0 => "x0",
+        })
+    }
+}
+
 /// Value of a model card's `format` field; [`ModelCard::from_json`] refuses any other.
 pub const MODEL_FORMAT: &str = "hierrel.model";
 /// 2: floor-conditioned models have the per-slot floor context (version-1 floor

@@ -96,6 +96,11 @@ pub struct TrainParams {
     /// file): every tensor of the same name and shape is copied, the rest (e.g. a new
     /// floor encoder) keeps its initialisation. The normalisation bounds must match.
     pub init_from: Option<PathBuf>,
+    /// Let `init_from` start from a model that predicts another target than this
+    /// run's `model.prediction` (a deliberate change of target: the output head, trained
+    /// for the source's target, relearns during the warm-up). Off, the default: such
+    /// a warm start is refused, since the copied head would answer the wrong question.
+    pub init_retarget: bool,
     /// Decay of the exponential moving average of the weights that the checkpoints
     /// hold for sampling (the shipped configurations use 0.999). 0, the default so
     /// that configurations written before it keep their meaning = off: the
@@ -170,6 +175,7 @@ impl Default for TrainParams {
             lr_final_ratio: 1.0,
             threads: 0,
             init_from: None,
+            init_retarget: false,
             ema_decay: 0.0,
             warmup_steps: None,
             diffusion_loss: DiffusionLoss::PerPart,

@@ -267,8 +267,10 @@ impl LayoutModel {
     }
 
     /// Copies every tensor of `src` whose name and shape match into this model
-    /// (warm start); returns how many were copied. The bounds must be equal.
-    pub fn copy_matching(&mut self, src: &LayoutModel) -> Result<usize, String> {
+    /// (warm start); returns how many were copied. The bounds must be equal, and
+    /// the prediction target too unless `retarget` (`train.init_retarget`) allows
+    /// a change.
+    pub fn copy_matching(&mut self, src: &LayoutModel, retarget: bool) -> Result<usize, String> {
         if src.encoding() != self.encoding() {
             return Err(format!(
                 "train.init_from: model '{}' is model version {} and this run builds version {}: their numbers differ (class code, clamp, attention), so its weights do not carry over; train the source again with this build or start from scratch",
@@ -285,6 +287,13 @@ impl LayoutModel {
             return Err(format!(
                 "train.init_from: model '{}' was trained on other data: its normalisation bounds differ from this run's ({:?} vs {:?})",
                 src.card.name, src.card.bounds.translations, self.card.bounds.translations
+            ));
+        }
+        let (theirs, ours) = (src.card.model.prediction, self.card.model.prediction);
+        if theirs != ours && !retarget {
+            return Err(format!(
+                "train.init_from: model '{}' predicts {} and this run's model.prediction is {}: its output head was trained for the other target; point init_from at a {} model, or set train.init_retarget = true to change the target deliberately (the head relearns during the warm-up)",
+                src.card.name, theirs, ours, ours
             ));
         }
         let theirs = src.vs.variables();

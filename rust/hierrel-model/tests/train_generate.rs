@@ -493,6 +493,26 @@ fn warm_starts_warm_the_learning_rate_up() {
     let set = write(&d, "set.toml", &set);
     Trainer::open(&set, &d.join("set"), false, Device::Cpu).expect("open").run(|_| {}).expect("run");
     assert_eq!(lr_of(&d.join("set")), vec![0.5e-3, 1e-3, 1e-3]);
+    // A warm start across prediction targets (the base predicts ε) is refused, naming
+    // both targets and the switch that allows it ...
+    let x0 = |name: &str, extra: &str| {
+        tiny(name, 1, false, "")
+            .replace("diffusion_steps = 50", "diffusion_steps = 50\nprediction = \"x0\"")
+            .replace("threads = 1", &format!("threads = 1\ninit_from = {:?}{extra}", d.join("base")))
+    };
+    let refused = write(&d, "x0.toml", &x0("x0", ""));
+    let e = Trainer::open(&refused, &d.join("x0"), false, Device::Cpu).err().expect("refused");
+    let msg = e.to_string();
+    assert!(
+        msg.contains("init_from")
+            && msg.contains("predicts epsilon")
+            && msg.contains("x0")
+            && msg.contains("init_retarget"),
+        "{msg}"
+    );
+    // ... unless train.init_retarget says the change is deliberate.
+    let allowed = write(&d, "x0r.toml", &x0("x0r", "\ninit_retarget = true"));
+    Trainer::open(&allowed, &d.join("x0r"), false, Device::Cpu).expect("open").run(|_| {}).expect("run");
 }
 
 #[test]

@@ -230,7 +230,7 @@ impl Trainer {
             if let Some(p) = &cfg.train.init_from {
                 let p = if p.is_absolute() { p.clone() } else { config_dir.join(p) };
                 let src = LayoutModel::load(&p, device)?;
-                let copied = m.copy_matching(&src).map_err(|e| ModelError::file(&p, e))?;
+                let copied = m.copy_matching(&src, cfg.train.init_retarget).map_err(|e| ModelError::file(&p, e))?;
                 if copied == 0 {
                     return Err(ModelError::file(&p, "train.init_from: no tensor matches this architecture"));
                 }
