@@ -289,12 +289,8 @@ impl LayoutModel {
                 src.card.name, src.card.bounds.translations, self.card.bounds.translations
             ));
         }
-        let (theirs, ours) = (src.card.model.prediction, self.card.model.prediction);
-        if theirs != ours && !retarget {
-            return Err(format!(
-                "train.init_from: model '{}' predicts {} and this run's model.prediction is {}: its output head was trained for the other target; point init_from at a {} model, or set train.init_retarget = true to change the target deliberately (the head relearns during the warm-up)",
-                src.card.name, theirs, ours, ours
-            ));
+        if let Some(e) = warm_start_target_error(&src.card, self.card.model.prediction, retarget) {
+            return Err(e);
         }
         let theirs = src.vs.variables();
         let mut n = 0;
@@ -315,6 +311,19 @@ impl LayoutModel {
         let r = FLOOR_RES as i64;
         Tensor::from_slice(&flat).view([masks.len() as i64, 1, r, r]).to_kind(Kind::Float).to_device(self.device())
     }
+}
+
+/// Why a warm start from the model of `src` into a run that predicts `ours` is
+/// refused: the two predict different targets and `retarget` (`train.init_retarget`)
+/// does not allow the change. `None` when it may go ahead.
+pub fn warm_start_target_error(src: &ModelCard, ours: Prediction, retarget: bool) -> Option<String> {
+    let theirs = src.model.prediction;
+    (theirs != ours && !retarget).then(|| {
+        format!(
+            "train.init_from: model '{}' predicts {theirs} and this run's model.prediction is {ours}: its output head was trained for the other target; point init_from at a {ours} model, or set train.init_retarget = true to change the target deliberately (the head relearns during the warm-up)",
+            src.name
+        )
+    })
 }
 
 /// Folders searched for a model given by name: `$HIERREL_MODELS`, `./assets/models`,

@@ -501,6 +501,9 @@ fn warm_starts_warm_the_learning_rate_up() {
             .replace("threads = 1", &format!("threads = 1\ninit_from = {:?}{extra}", d.join("base")))
     };
     let refused = write(&d, "x0.toml", &x0("x0", ""));
+    let cfg = hierrel_config::train::TrainConfig::load(&refused).expect("config");
+    let e = hierrel_model::train::check_sources(&cfg, &d).err().expect("--check refuses it too");
+    assert!(e.to_string().contains("init_retarget"), "{e}");
     let e = Trainer::open(&refused, &d.join("x0"), false, Device::Cpu).err().expect("refused");
     let msg = e.to_string();
     assert!(

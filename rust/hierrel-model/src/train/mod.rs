@@ -22,7 +22,7 @@
 
 use crate::diffusion::NoiseSource;
 use crate::floor::{floor_mask, out_of_floor_loss, FloorEdges};
-use crate::model::{LayoutModel, ModelError, CARD_FILE};
+use crate::model::{warm_start_target_error, LayoutModel, ModelError, CARD_FILE};
 use crate::relation_loss::{box_collision_loss, relation_losses, TripletBatch};
 use crate::tensors::TensorDataset;
 use hierrel_config::model::ModelConfig;
@@ -63,8 +63,11 @@ pub fn check_sources(cfg: &TrainConfig, config_dir: &Path) -> Result<Vec<String>
     if let Some(p) = &cfg.train.init_from {
         let p = if p.is_absolute() { p.clone() } else { config_dir.join(p) };
         if p.exists() {
-            LayoutModel::load(&p, tch::Device::Cpu)
+            let src = LayoutModel::load(&p, tch::Device::Cpu)
                 .map_err(|e| ModelError::Invalid(format!("train.init_from: {e}")))?;
+            if let Some(e) = warm_start_target_error(&src.card, cfg.model.prediction, cfg.train.init_retarget) {
+                return Err(ModelError::file(&p, e));
+            }
         } else {
             warnings.push(format!(
                 "train.init_from: {} does not exist yet; a run started now would stop there",
