@@ -502,7 +502,7 @@ fn warm_starts_warm_the_learning_rate_up() {
     };
     let refused = write(&d, "x0.toml", &x0("x0", ""));
     let cfg = hierrel_config::train::TrainConfig::load(&refused).expect("config");
-    let e = hierrel_model::train::check_sources(&cfg, &d).err().expect("--check refuses it too");
+    let e = hierrel_model::train::check_sources(&cfg, &d).expect_err("--check refuses it too");
     assert!(e.to_string().contains("init_retarget"), "{e}");
     let e = Trainer::open(&refused, &d.join("x0"), false, Device::Cpu).err().expect("refused");
     let msg = e.to_string();
