@@ -217,8 +217,8 @@ def test_shipped_models_load_and_generate(hierrel, tmp_path):
         for f in ("config.toml", "log.jsonl", "loss.png", "model.safetensors"):
             assert (ROOT / "assets" / "models" / n / f).exists(), (n, f)
     info = hierrel("model", "info", "bedroom-uncond").stdout
-    # The version-3 bedroom pair: the transformer denoiser, trained 20 k steps.
-    assert "2033918 parameters, preset transformer" in info and "trained: 20000 steps" in info, info
+    # The version-3 bedroom pair: the transformer denoiser, trained 30 k steps.
+    assert "2033918 parameters, preset transformer" in info and "trained: 30000 steps" in info, info
     out = tmp_path / "g"
     hierrel("generate", "--room", "livingroom", "--count", "3", "--seed", "1", "--out", out)
     assert len(scenes_in(out)) == 3

@@ -5,7 +5,7 @@ use super::curves;
 use anyhow::{bail, Context, Result};
 use clap::Subcommand;
 use hierrel_model::model::{resolve_model, LayoutModel, CARD_FILE};
-use hierrel_model::train::{log_up_to, CONFIG_FILE, CURVE_FILE, LOG_FILE};
+use hierrel_model::train::{log_up_to, write_curve, CONFIG_FILE, CURVE_FILE, LOG_FILE};
 use hierrel_scene::io as sio;
 use std::path::PathBuf;
 
@@ -69,18 +69,21 @@ pub fn run(c: ModelCmd) -> Result<()> {
                 m.card.name = n;
             }
             m.save(&out, !full)?;
-            for f in [CONFIG_FILE, CURVE_FILE] {
-                let src = run.join(f);
-                if src.is_file() {
-                    let bytes = std::fs::read(&src).with_context(|| format!("reading {}", src.display()))?;
-                    sio::atomic_write(&out.join(f), &bytes)?;
-                }
+            let src = run.join(CONFIG_FILE);
+            if src.is_file() {
+                let bytes = std::fs::read(&src).with_context(|| format!("reading {}", src.display()))?;
+                sio::atomic_write(&out.join(CONFIG_FILE), &bytes)?;
             }
             // The log up to the packed checkpoint: the steps a killed run logged after its
-            // last checkpoint are not in the weights (a resume drops them too).
+            // last checkpoint are not in the weights (a resume drops them too); the loss
+            // curve is drawn from that log, so both end at the packed step.
             let log = run.join(LOG_FILE);
             if log.is_file() {
                 sio::atomic_write(&out.join(LOG_FILE), log_up_to(&log, m.card.step)?.as_bytes())?;
+                write_curve(&out)?;
+            } else if run.join(CURVE_FILE).is_file() {
+                let bytes = std::fs::read(run.join(CURVE_FILE))?;
+                sio::atomic_write(&out.join(CURVE_FILE), &bytes)?;
             }
             println!("{} (step {}) -> {} ({})", m.card.name, m.card.step, out.display(), out.join(CARD_FILE).display());
         }
