@@ -26,6 +26,9 @@ for name in "${names[@]}"; do
         gunzip -f "$run/log.jsonl.gz"
       fi
       resume=(); [ -f "$run/checkpoint/model.json" ] && resume=(--resume)
+      # One run: the trainer replaces this shell, so a signal sent to the script (a lane
+      # stopping a run at a snapshot) reaches the training itself, not only its parent.
+      [ ${#names[@]} -eq 1 ] && exec "$bin" train --config "$cfg" --out "$run" "${resume[@]}"
       "$bin" train --config "$cfg" --out "$run" "${resume[@]}"
       ;;
     eval)
