@@ -25,11 +25,12 @@ for name in "${names[@]}"; do
         mkdir -p "$run" && cp -r "runs/$name/." "$run/"
         gunzip -f "$run/log.jsonl.gz"
       fi
-      resume=(); [ -f "$run/checkpoint/model.json" ] && resume=(--resume)
+      train=("$bin" train --config "$cfg" --out "$run")
+      [ -f "$run/checkpoint/model.json" ] && train+=(--resume)
       # One run: the trainer replaces this shell, so a signal sent to the script (a lane
       # stopping a run at a snapshot) reaches the training itself, not only its parent.
-      [ ${#names[@]} -eq 1 ] && exec "$bin" train --config "$cfg" --out "$run" "${resume[@]}"
-      "$bin" train --config "$cfg" --out "$run" "${resume[@]}"
+      [ ${#names[@]} -eq 1 ] && exec "${train[@]}"
+      "${train[@]}"
       ;;
     eval)
       data=$(paper_data "$(config_room "$cfg")")

@@ -306,6 +306,8 @@ impl LinePlot {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
     /// Twelve runs on one plot: twelve different colours.
     #[test]
     fn palette_colours_are_distinct() {
@@ -313,8 +315,6 @@ mod tests {
             assert!(PALETTE[i + 1..].iter().all(|b| b != a), "colour {i} repeats");
         }
     }
-
-    use super::*;
 
     #[test]
     fn curves_are_drawn_in_their_colours() {

@@ -50,7 +50,7 @@ pub fn run(c: ModelCmd) -> Result<()> {
             println!("{} ({})", c.name, dir.display());
             println!("  room: {}, {} classes, {} slots × {} numbers", c.room_type, c.classes.len(), c.slots, c.dim);
             println!(
-                "  network: {} parameters, preset {}, {:?}-prediction, {}",
+                "  network: {} parameters, preset {}, {}-prediction, {}",
                 c.parameters,
                 c.model.preset,
                 c.model.prediction,
@@ -69,21 +69,24 @@ pub fn run(c: ModelCmd) -> Result<()> {
                 m.card.name = n;
             }
             m.save(&out, !full)?;
-            let src = run.join(CONFIG_FILE);
-            if src.is_file() {
-                let bytes = std::fs::read(&src).with_context(|| format!("reading {}", src.display()))?;
-                sio::atomic_write(&out.join(CONFIG_FILE), &bytes)?;
-            }
+            let copy = |f: &str| -> Result<()> {
+                let src = run.join(f);
+                if src.is_file() {
+                    let bytes = std::fs::read(&src).with_context(|| format!("reading {}", src.display()))?;
+                    sio::atomic_write(&out.join(f), &bytes)?;
+                }
+                Ok(())
+            };
+            copy(CONFIG_FILE)?;
             // The log up to the packed checkpoint: the steps a killed run logged after its
             // last checkpoint are not in the weights (a resume drops them too); the loss
             // curve is drawn from that log, so both end at the packed step.
             let log = run.join(LOG_FILE);
             if log.is_file() {
                 sio::atomic_write(&out.join(LOG_FILE), log_up_to(&log, m.card.step)?.as_bytes())?;
-                write_curve(&out)?;
-            } else if run.join(CURVE_FILE).is_file() {
-                let bytes = std::fs::read(run.join(CURVE_FILE))?;
-                sio::atomic_write(&out.join(CURVE_FILE), &bytes)?;
+                write_curve(&out, &m.card.name)?;
+            } else {
+                copy(CURVE_FILE)?;
             }
             println!("{} (step {}) -> {} ({})", m.card.name, m.card.step, out.display(), out.join(CARD_FILE).display());
         }

@@ -81,8 +81,9 @@ fn ema(points: impl Iterator<Item = (f64, f64)>) -> Vec<(f64, f64)> {
 }
 
 /// Draws `loss.png` from the run's `log.jsonl`: the diffusion loss and every
-/// active triplet/collision loss (unweighted), smoothed, on a log scale.
-pub fn write_curve(dir: &Path) -> Result<(), ModelError> {
+/// active triplet/collision loss (unweighted), smoothed, on a log scale, titled
+/// `name` (the run's or the packed model's).
+pub fn write_curve(dir: &Path, name: &str) -> Result<(), ModelError> {
     let log = read_log(&dir.join(LOG_FILE))?;
     let mut series = Vec::new();
     type Get = fn(&StepLog) -> f64;
@@ -103,7 +104,6 @@ pub fn write_curve(dir: &Path) -> Result<(), ModelError> {
             });
         }
     }
-    let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let plot = LinePlot {
         title: format!("{name}: training losses (EMA 0.98, unweighted)"),
         x_label: "training step (batches)".into(),

@@ -451,7 +451,8 @@ impl Trainer {
             if self.step.is_multiple_of(self.cfg.train.checkpoint_every) || self.step == self.cfg.train.steps {
                 log.flush().map_err(io(&log_path))?;
                 self.checkpoint()?;
-                write_curve(&self.dir)?;
+                let name = self.dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+                write_curve(&self.dir, &name)?;
             }
             if self.cfg.train.snapshots.contains(&self.step) {
                 self.snapshot()?;
