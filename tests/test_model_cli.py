@@ -3,6 +3,7 @@ a kill -9 in the middle of training and the resume, the four generation tasks,
 the shipped models, and the errors users meet."""
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -381,3 +382,32 @@ def test_results_table_usage_and_errors(tmp_path):
     assert bad.returncode == 1 and "unknown option --seed" in bad.stderr
     gone = subprocess.run([*script, "--seeds", str(tmp_path / "m-s1" / "metrics.json")], capture_output=True, text=True)
     assert gone.returncode == 1 and "m-s1/metrics.json: no such metrics file" in gone.stderr
+
+
+def test_wall_gaps_measures_the_back_edge_to_the_wall(tmp_path):
+    # A 4 m square room; a tv_stand (half depth 0.25 m) with its back on a wall in the
+    # data, and generated ones 0, 0.2 and 0.5 m in front of theirs (one turned by pi).
+    square = {"polygons": [[[-2.0, -2.0], [2.0, -2.0], [2.0, 2.0], [-2.0, 2.0]]]}
+
+    def obj(cls, z, yaw=0.0):
+        return {"class": cls, "size": [0.6, 0.3, 0.25], "position": [0.0, 0.3, z], "yaw": yaw}
+    ref = {"scenes": [{"floor": square, "split": "train",
+                       "objects": [obj("tv_stand", -1.75), obj("armchair", 0.0), obj("tv_stand", 1.75, math.pi)]},
+                      {"floor": square, "split": "test", "objects": [obj("tv_stand", 0.0)]}]}
+    (tmp_path / "scenes.json").write_text(json.dumps(ref))
+    gen = tmp_path / "gen"
+    gen.mkdir()
+    for i, (z, yaw) in enumerate([(1.75, math.pi), (-1.55, 0.0), (-1.25, 0.0)]):
+        (gen / f"r{i}.json").write_text(json.dumps({"floor": square, "objects": [obj("tv_stand", z, yaw)]}))
+    script = str(ROOT / "examples" / "wall_gaps.py")
+    p = subprocess.run([sys.executable, script, str(tmp_path / "scenes.json"), str(gen)], capture_output=True,
+                       text=True, check=True)
+    rows = {ln.split(" | ")[0]: ln for ln in p.stdout.splitlines() if ln.startswith("| /")}
+    # The test-split room (a tv_stand mid-room) is not reference; the armchair is no wall class.
+    assert "| 2 | 0.000 | 0.000–0.000 | 1.000 | 0.000 |" in rows[f"| {tmp_path / 'scenes.json'}"], p.stdout
+    assert "| 3 | 0.200 | 0.100–0.350 | 0.333 | 0.333 |" in rows[f"| {gen}"], p.stdout
+    assert "wall classes: tv_stand" in p.stdout
+    (tmp_path / "empty").mkdir()
+    bad = subprocess.run([sys.executable, script, str(tmp_path / "scenes.json"), str(tmp_path / "empty")],
+                         capture_output=True, text=True)
+    assert bad.returncode != 0 and f"{tmp_path / 'empty'}: no room files" in bad.stderr, bad.stderr
