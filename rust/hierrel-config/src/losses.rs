@@ -86,9 +86,18 @@ pub struct RelationLossConfig {
     /// minimises the diffusion and triplet losses together is then the one ε's
     /// training aims at. Off (the default): the weights as written, whose balance
     /// under x0 is `SNR_t` times ε's (the triplets dominate the nearly clean steps).
-    /// The box-IoU and out-of-floor terms keep their weights.
+    /// The box-IoU and out-of-floor terms keep their weights (see
+    /// `epsilon_balance_box_terms`).
     #[serde(default)]
     pub epsilon_balance: bool,
+    /// The same per-step factor as `epsilon_balance`, `λ(t) / SNR_t`, on the box-IoU
+    /// and out-of-floor terms. Both are one-sided (they charge an overlap or a corner
+    /// across the wall, never a gap): at their written weights under x0 they weigh in
+    /// full on the nearly clean steps, which ε's training hardly charges them on, and
+    /// the model learns to keep a margin of its uncertainty from walls and neighbours.
+    /// The identity under plain ε-prediction. Off by default.
+    #[serde(default)]
+    pub epsilon_balance_box_terms: bool,
     /// Weight of DiffuScene's box-IoU collision term (`hierrel_model::relation_loss::box_collision_loss`; its
     /// paper uses 0.1), a baseline regulariser, not a triplet loss. 0 = off.
     #[serde(default)]
@@ -131,6 +140,7 @@ impl Default for RelationLossConfig {
             alpha_bar_weight: false,
             alpha_bar_power: 1.0,
             epsilon_balance: false,
+            epsilon_balance_box_terms: false,
             collision: 0.0,
             floor: 0.0,
             floor_alpha_bar_power: 1.0,

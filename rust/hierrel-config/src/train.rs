@@ -313,6 +313,11 @@ impl TrainConfig {
                 l.alpha_bar_power
             ));
         }
+        if l.epsilon_balance_box_terms && l.collision == 0.0 && l.floor == 0.0 {
+            return Err("field 'losses.epsilon_balance_box_terms': has no effect with losses.collision and \
+                 losses.floor both 0 (it balances those two terms)"
+                .to_string());
+        }
         if l.floor > 0.0 && !self.model.floor_conditioned {
             return Err(format!(
                 "field 'losses.floor': the out-of-floor term needs model.floor_conditioned = true (found weight {})",

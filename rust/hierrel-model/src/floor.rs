@@ -241,17 +241,17 @@ pub fn outside_distance(points: &Tensor, edges: &FloorEdges) -> Tensor {
 
 /// The out-of-floor term on `x̄0`: per room, the mean over its real objects (`real
 /// [B, slots]`) of the mean distance by which their four footprint corners lie
-/// outside the floor (metres), weighted by `ᾱ_t^power` (`alpha_bar [B]`); mean over
-/// rooms. The data's objects stand inside their floors, so the term is 0 on the ground
-/// truth. A power above 1 keeps the term to nearly clean steps: at mid noise `x̄0` is
-/// close to the posterior mean of the layout, and keeping a mean's corners inside the
-/// floor teaches the model to shrink the layout towards the room's centre.
+/// outside the floor (metres), times the room's weight (`weight [B]`: the trainer's
+/// `ᾱ_t^power`, `losses.floor_alpha_bar_power`, by the x0 balance where configured);
+/// mean over rooms. The data's objects stand inside their floors, so the term is 0 on
+/// the ground truth. A power above 1 keeps the term to nearly clean steps: at mid noise
+/// `x̄0` is close to the posterior mean of the layout, and keeping a mean's corners
+/// inside the floor teaches the model to shrink the layout towards the room's centre.
 pub fn out_of_floor_loss(
     x0_hat: &Tensor,
     real: &Tensor,
     edges: &FloorEdges,
-    alpha_bar: &Tensor,
-    power: f64,
+    weight: &Tensor,
     bounds: &Bounds,
 ) -> Tensor {
     let k = x0_hat.kind();
@@ -260,7 +260,7 @@ pub fn out_of_floor_loss(
     let out = outside_distance(&corners.view([b, s * 4, 2]), edges).view([b, s, 4]).mean_dim(-1, false, k);
     let real = real.to_kind(k);
     let per_room = (out * &real).sum_dim_intlist(-1, false, k) / real.sum_dim_intlist(-1, false, k).clamp_min(1.0);
-    (per_room * alpha_bar.to_kind(k).pow_tensor_scalar(power)).mean(k)
+    (per_room * weight.to_kind(k)).mean(k)
 }
 
 #[cfg(test)]
@@ -411,16 +411,14 @@ mod tests {
         let sq = FloorEdges::segments_of(&FloorPlan::rectangle(DVec2::new(-2.0, -2.0), DVec2::new(2.0, 2.0)));
         let edges = FloorEdges::new(&[&sq], Device::Cpu);
         let ab = Tensor::from_slice(&[1.0f64]);
-        let l = out_of_floor_loss(&x, &real, &edges, &ab, 1.0, &bounds).double_value(&[]);
+        let l = out_of_floor_loss(&x, &real, &edges, &ab, &bounds).double_value(&[]);
         assert!((l - 0.15).abs() < 1e-5, "{l}");
-        // Inside the room: nothing; at ᾱ = 0.5: half.
+        // Inside the room: nothing; at a room weight of 0.5: half.
         let inside = Tensor::from_slice(&[0.0f64, 0.0, 0.0, half, half, half, 1.0, 0.0]).view([1, 1, 8]);
         let real1 = Tensor::from_slice(&[true]).view([1, 1]);
-        assert!(out_of_floor_loss(&inside, &real1, &edges, &ab, 1.0, &bounds).double_value(&[]).abs() < 1e-9);
+        assert!(out_of_floor_loss(&inside, &real1, &edges, &ab, &bounds).double_value(&[]).abs() < 1e-9);
         let half_ab = Tensor::from_slice(&[0.5f64]);
-        let l2 = out_of_floor_loss(&x, &real, &edges, &half_ab, 1.0, &bounds).double_value(&[]);
+        let l2 = out_of_floor_loss(&x, &real, &edges, &half_ab, &bounds).double_value(&[]);
         assert!((l2 - 0.075).abs() < 1e-5, "{l2}");
-        let l3 = out_of_floor_loss(&x, &real, &edges, &half_ab, 3.0, &bounds).double_value(&[]);
-        assert!((l3 - 0.15 / 8.0).abs() < 1e-5, "{l3}");
     }
 }

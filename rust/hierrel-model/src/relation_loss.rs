@@ -306,8 +306,9 @@ pub fn relation_losses(
 
 /// DiffuScene's collision term: the mean axis-aligned 3D IoU over pairs of real
 /// objects (`real [B, slots]`, from the ground truth) in `x̄0`, each room weighted
-/// by its `ᾱ_t` (`alpha_bar [B]`), so nearly clean layouts count most.
-pub fn box_collision_loss(x0_hat: &Tensor, real: &Tensor, alpha_bar: &Tensor, bounds: &Bounds) -> Tensor {
+/// by `weight [B]`: the trainer's `ᾱ_t`, so nearly clean layouts count most (by the
+/// x0 balance with `losses.epsilon_balance_box_terms`).
+pub fn box_collision_loss(x0_hat: &Tensor, real: &Tensor, weight: &Tensor, bounds: &Bounds) -> Tensor {
     let m = metric_boxes(x0_hat, bounds);
     let (lo, hi) = (&m.position - &m.half, &m.position + &m.half); // [B, S, 3]
     let inter = (hi.unsqueeze(2).minimum(&hi.unsqueeze(1)) - lo.unsqueeze(2).maximum(&lo.unsqueeze(1)))
@@ -320,7 +321,7 @@ pub fn box_collision_loss(x0_hat: &Tensor, real: &Tensor, alpha_bar: &Tensor, bo
     let pairs = (real.unsqueeze(2).logical_and(&real.unsqueeze(1))).logical_and(&upper).to_kind(x0_hat.kind());
     let per_room = (inter / union * &pairs).sum_dim_intlist(&[1i64, 2][..], false, x0_hat.kind())
         / pairs.sum_dim_intlist(&[1i64, 2][..], false, x0_hat.kind()).clamp_min(1.0);
-    (per_room * alpha_bar.to_kind(x0_hat.kind())).mean(x0_hat.kind())
+    (per_room * weight.to_kind(x0_hat.kind())).mean(x0_hat.kind())
 }
 
 #[cfg(test)]

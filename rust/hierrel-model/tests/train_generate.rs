@@ -216,6 +216,29 @@ fn epsilon_balance_is_the_identity_under_epsilon_and_reweights_x0_triplets() {
     assert!(x0.o2o > 0.0 && (x0.o2o - x1.o2o).abs() > 1e-6 * x0.o2o, "{} {}", x0.o2o, x1.o2o);
 }
 
+/// `losses.epsilon_balance_box_terms` leaves an ε-prediction run's step exactly as it
+/// was and reweights an x0 run's box-IoU and out-of-floor terms (`ᾱ_t` → `1 − ᾱ_t`), its diffusion loss
+/// and triplet terms untouched.
+#[test]
+fn epsilon_balance_box_terms_reweights_only_the_box_terms_of_x0() {
+    let d = tmp("epsbox");
+    let step = |name: &str, prediction: &str, balance: bool| {
+        let extra =
+            format!("alpha_bar_weight = true\ncollision = 0.5\nfloor = 0.5\nepsilon_balance_box_terms = {balance}");
+        let text = tiny("t", 2, true, &extra)
+            .replace("diffusion_steps = 50", &format!("diffusion_steps = 50\nprediction = \"{prediction}\""));
+        let cfg = write(&d, &format!("{name}.toml"), &text);
+        let mut a = Trainer::open(&cfg, &d.join(name), false, Device::Cpu).expect("open");
+        a.train_step()
+    };
+    let (e0, e1) = (step("e0", "epsilon", false), step("e1", "epsilon", true));
+    assert_eq!((e0.loss, e0.collision, e0.floor), (e1.loss, e1.collision, e1.floor));
+    let (x0, x1) = (step("x0", "x0", false), step("x1", "x0", true));
+    assert_eq!((x0.diffusion, x0.o2r, x0.o2o, x0.c2c), (x1.diffusion, x1.o2r, x1.o2o, x1.c2c));
+    assert!(x0.collision > 0.0 && (x0.collision - x1.collision).abs() > 1e-6 * x0.collision, "{x0:?} {x1:?}");
+    assert!(x0.floor > 0.0 && (x0.floor - x1.floor).abs() > 1e-6 * x0.floor, "{x0:?} {x1:?}");
+}
+
 #[test]
 fn bad_configurations_and_model_folders_are_named() {
     let d = tmp("bad");
@@ -229,6 +252,7 @@ fn bad_configurations_and_model_folders_are_named() {
         (tiny("t", 2, true, "floor = 0.1\nfloor_alpha_bar_power = 0.5"), "losses.floor_alpha_bar_power"),
         (tiny("t", 2, false, "alpha_bar_weight = true\nalpha_bar_power = 0"), "losses.alpha_bar_power"),
         (tiny("t", 2, false, "alpha_bar_power = 3"), "alpha_bar_weight"),
+        (tiny("t", 2, false, "epsilon_balance_box_terms = true"), "losses.epsilon_balance_box_terms"),
         (tiny("t", 2, false, "").replace("res = 16", "res = 100000"), "losses.res"),
         (tiny("t", 2, false, "sigma_ndc = nan"), "losses.sigma_ndc"),
         (tiny("t", 2, false, "").replace("[train]", "[train]\ngrad_clip = -1.0"), "train.grad_clip"),

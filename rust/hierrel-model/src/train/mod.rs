@@ -376,22 +376,22 @@ impl Trainer {
                     }
                 }
             }
+            // The box terms' per-room weights, by the x0 balance where configured.
+            let box_balance = |w: Tensor| match lc.epsilon_balance_box_terms {
+                true => w * self.model.schedule.epsilon_balance(&t, pred, p.snr_weight_clip),
+                false => w,
+            };
             if lc.collision > 0.0 {
-                let c = box_collision_loss(&x0h, &b.mask, &alpha_bar, &self.model.card.bounds);
+                let w = box_balance(alpha_bar.shallow_clone());
+                let c = box_collision_loss(&x0h, &b.mask, &w, &self.model.card.bounds);
                 parts[3] = c.double_value(&[]);
                 loss += c * lc.collision;
             }
             if lc.floor > 0.0 {
                 let rooms: Vec<&[[f32; 4]]> = idx.iter().map(|&i| self.floor_edges[i].as_slice()).collect();
                 let edges = FloorEdges::new(&rooms, device);
-                let f = out_of_floor_loss(
-                    &x0h,
-                    &b.mask,
-                    &edges,
-                    &alpha_bar,
-                    lc.floor_alpha_bar_power,
-                    &self.model.card.bounds,
-                );
+                let w = box_balance(alpha_bar.pow_tensor_scalar(lc.floor_alpha_bar_power));
+                let f = out_of_floor_loss(&x0h, &b.mask, &edges, &w, &self.model.card.bounds);
                 parts[4] = f.double_value(&[]);
                 loss += f * lc.floor;
             }
