@@ -420,5 +420,8 @@ mod tests {
         let half_ab = Tensor::from_slice(&[0.5f64]);
         let l2 = out_of_floor_loss(&x, &real, &edges, &half_ab, &bounds).double_value(&[]);
         assert!((l2 - 0.075).abs() < 1e-5, "{l2}");
+        // The trainer's ᾱ_t^3 (losses.floor_alpha_bar_power = 3) at ᾱ = 0.5: an eighth.
+        let l3 = out_of_floor_loss(&x, &real, &edges, &half_ab.pow_tensor_scalar(3.0), &bounds).double_value(&[]);
+        assert!((l3 - 0.15 / 8.0).abs() < 1e-5, "{l3}");
     }
 }

@@ -377,10 +377,10 @@ impl Trainer {
                 }
             }
             // The box terms' per-room weights, by the x0 balance where configured.
-            let box_balance = |w: Tensor| match lc.epsilon_balance_box_terms {
-                true => w * self.model.schedule.epsilon_balance(&t, pred, p.snr_weight_clip),
-                false => w,
-            };
+            // (One table gather per step, shared by both terms.)
+            let balance =
+                lc.epsilon_balance_box_terms.then(|| self.model.schedule.epsilon_balance(&t, pred, p.snr_weight_clip));
+            let box_balance = |w: Tensor| balance.as_ref().map_or_else(|| w.shallow_clone(), |b| &w * b);
             if lc.collision > 0.0 {
                 let w = box_balance(alpha_bar.shallow_clone());
                 let c = box_collision_loss(&x0h, &b.mask, &w, &self.model.card.bounds);
