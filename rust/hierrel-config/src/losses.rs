@@ -98,6 +98,15 @@ pub struct RelationLossConfig {
     /// The identity under plain ε-prediction. Off by default.
     #[serde(default)]
     pub epsilon_balance_box_terms: bool,
+    /// `epsilon_balance_box_terms` on the out-of-floor term alone; the box-IoU term
+    /// keeps its written `ᾱ_t` weight. Under x0 the balanced box-IoU term charges the
+    /// blurred layouts of the noisy steps and gives up the contact precision of the
+    /// clean ones (the living-room floor baseline's Col_obj rose from 0.30 to 0.66,
+    /// docs/results.md), while the balanced floor term brings wall pieces to their
+    /// walls. Off by default; needs `floor` above 0; `epsilon_balance_box_terms`
+    /// includes it.
+    #[serde(default)]
+    pub epsilon_balance_floor: bool,
     /// Weight of DiffuScene's box-IoU collision term (`hierrel_model::relation_loss::box_collision_loss`; its
     /// paper uses 0.1), a baseline regulariser, not a triplet loss. 0 = off.
     #[serde(default)]
@@ -141,6 +150,7 @@ impl Default for RelationLossConfig {
             alpha_bar_power: 1.0,
             epsilon_balance: false,
             epsilon_balance_box_terms: false,
+            epsilon_balance_floor: false,
             collision: 0.0,
             floor: 0.0,
             floor_alpha_bar_power: 1.0,

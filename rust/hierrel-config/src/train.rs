@@ -318,6 +318,16 @@ impl TrainConfig {
                  losses.floor both 0 (it balances those two terms)"
                 .to_string());
         }
+        if l.epsilon_balance_floor && l.floor == 0.0 {
+            return Err("field 'losses.epsilon_balance_floor': has no effect with losses.floor = 0 (it balances \
+                 the out-of-floor term)"
+                .to_string());
+        }
+        if l.epsilon_balance_floor && l.epsilon_balance_box_terms {
+            return Err("field 'losses.epsilon_balance_floor': losses.epsilon_balance_box_terms already balances \
+                 the out-of-floor term (set one of the two)"
+                .to_string());
+        }
         if l.floor > 0.0 && !self.model.floor_conditioned {
             return Err(format!(
                 "field 'losses.floor': the out-of-floor term needs model.floor_conditioned = true (found weight {})",

@@ -239,6 +239,34 @@ fn epsilon_balance_box_terms_reweights_only_the_box_terms_of_x0() {
     assert!(x0.floor > 0.0 && (x0.floor - x1.floor).abs() > 1e-6 * x0.floor, "{x0:?} {x1:?}");
 }
 
+/// `losses.epsilon_balance_floor` reweights an x0 run's out-of-floor term exactly as
+/// `epsilon_balance_box_terms` does and leaves its box-IoU term (and everything else) as
+/// written; under ε it is the identity.
+#[test]
+fn epsilon_balance_floor_reweights_only_the_out_of_floor_term() {
+    let d = tmp("epsfloor");
+    let step = |name: &str, prediction: &str, switch: &str| {
+        let extra = format!("alpha_bar_weight = true\ncollision = 0.5\nfloor = 0.5\n{switch}");
+        let text = tiny("t", 2, true, &extra)
+            .replace("diffusion_steps = 50", &format!("diffusion_steps = 50\nprediction = \"{prediction}\""));
+        let cfg = write(&d, &format!("{name}.toml"), &text);
+        let mut a = Trainer::open(&cfg, &d.join(name), false, Device::Cpu).expect("open");
+        a.train_step()
+    };
+    let (e0, e1) = (step("e0", "epsilon", ""), step("e1", "epsilon", "epsilon_balance_floor = true"));
+    assert_eq!((e0.loss, e0.collision, e0.floor), (e1.loss, e1.collision, e1.floor));
+    let x0 = step("x0", "x0", "");
+    let xf = step("xf", "x0", "epsilon_balance_floor = true");
+    let xb = step("xb", "x0", "epsilon_balance_box_terms = true");
+    assert_eq!(
+        (x0.diffusion, x0.o2r, x0.o2o, x0.c2c, x0.collision),
+        (xf.diffusion, xf.o2r, xf.o2o, xf.c2c, xf.collision)
+    );
+    assert!(x0.floor > 0.0 && (x0.floor - xf.floor).abs() > 1e-6 * x0.floor, "{x0:?} {xf:?}");
+    assert_eq!(xf.floor, xb.floor);
+    assert!((x0.collision - xb.collision).abs() > 1e-6 * x0.collision, "{x0:?} {xb:?}");
+}
+
 #[test]
 fn bad_configurations_and_model_folders_are_named() {
     let d = tmp("bad");
@@ -253,6 +281,11 @@ fn bad_configurations_and_model_folders_are_named() {
         (tiny("t", 2, false, "alpha_bar_weight = true\nalpha_bar_power = 0"), "losses.alpha_bar_power"),
         (tiny("t", 2, false, "alpha_bar_power = 3"), "alpha_bar_weight"),
         (tiny("t", 2, false, "epsilon_balance_box_terms = true"), "losses.epsilon_balance_box_terms"),
+        (tiny("t", 2, true, "collision = 0.5\nepsilon_balance_floor = true"), "losses.epsilon_balance_floor"),
+        (
+            tiny("t", 2, true, "floor = 0.5\nepsilon_balance_floor = true\nepsilon_balance_box_terms = true"),
+            "losses.epsilon_balance_floor",
+        ),
         (tiny("t", 2, false, "").replace("res = 16", "res = 100000"), "losses.res"),
         (tiny("t", 2, false, "sigma_ndc = nan"), "losses.sigma_ndc"),
         (tiny("t", 2, false, "").replace("[train]", "[train]\ngrad_clip = -1.0"), "train.grad_clip"),

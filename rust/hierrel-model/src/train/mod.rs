@@ -378,11 +378,14 @@ impl Trainer {
             }
             // The box terms' per-room weights, by the x0 balance where configured.
             // (One table gather per step, shared by both terms.)
-            let balance =
-                lc.epsilon_balance_box_terms.then(|| self.model.schedule.epsilon_balance(&t, pred, p.snr_weight_clip));
-            let box_balance = |w: Tensor| balance.as_ref().map_or_else(|| w.shallow_clone(), |b| &w * b);
+            let balance = (lc.epsilon_balance_box_terms || lc.epsilon_balance_floor)
+                .then(|| self.model.schedule.epsilon_balance(&t, pred, p.snr_weight_clip));
+            let box_balance = |w: Tensor, on: bool| match (&balance, on) {
+                (Some(b), true) => &w * b,
+                _ => w,
+            };
             if lc.collision > 0.0 {
-                let w = box_balance(alpha_bar.shallow_clone());
+                let w = box_balance(alpha_bar.shallow_clone(), lc.epsilon_balance_box_terms);
                 let c = box_collision_loss(&x0h, &b.mask, &w, &self.model.card.bounds);
                 parts[3] = c.double_value(&[]);
                 loss += c * lc.collision;
@@ -390,7 +393,10 @@ impl Trainer {
             if lc.floor > 0.0 {
                 let rooms: Vec<&[[f32; 4]]> = idx.iter().map(|&i| self.floor_edges[i].as_slice()).collect();
                 let edges = FloorEdges::new(&rooms, device);
-                let w = box_balance(alpha_bar.pow_tensor_scalar(lc.floor_alpha_bar_power));
+                let w = box_balance(
+                    alpha_bar.pow_tensor_scalar(lc.floor_alpha_bar_power),
+                    lc.epsilon_balance_box_terms || lc.epsilon_balance_floor,
+                );
                 let f = out_of_floor_loss(&x0h, &b.mask, &edges, &w, &self.model.card.bounds);
                 parts[4] = f.double_value(&[]);
                 loss += f * lc.floor;
