@@ -174,4 +174,16 @@ impl RelationLossConfig {
     pub fn any(&self) -> bool {
         self.weights().iter().any(|w| *w != 0.0)
     }
+
+    /// Whether the box-IoU term takes the x0 balance `λ(t)/SNR_t`
+    /// (`epsilon_balance_box_terms`).
+    pub fn balances_collision(&self) -> bool {
+        self.epsilon_balance_box_terms
+    }
+
+    /// Whether the out-of-floor term takes the x0 balance `λ(t)/SNR_t`
+    /// (`epsilon_balance_box_terms`, or `epsilon_balance_floor` for this term alone).
+    pub fn balances_floor(&self) -> bool {
+        self.epsilon_balance_box_terms || self.epsilon_balance_floor
+    }
 }

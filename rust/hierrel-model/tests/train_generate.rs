@@ -3,7 +3,7 @@
 
 use hierrel_model::generate::{generate, Request, SamplerChoice, Task};
 use hierrel_model::model::{LayoutModel, ModelError};
-use hierrel_model::train::{read_log, TrainConfig, Trainer};
+use hierrel_model::train::{read_log, StepLog, TrainConfig, Trainer};
 use hierrel_scene::{FloorPlan, RoomType};
 use std::path::{Path, PathBuf};
 use tch::Device;
@@ -216,6 +216,18 @@ fn epsilon_balance_is_the_identity_under_epsilon_and_reweights_x0_triplets() {
     assert!(x0.o2o > 0.0 && (x0.o2o - x1.o2o).abs() > 1e-6 * x0.o2o, "{} {}", x0.o2o, x1.o2o);
 }
 
+/// One training step of a tiny floor-conditioned run with both box terms on (box-IoU and
+/// out-of-floor 0.5, `ᾱ_t`-weighted), predicting `prediction`, with `switch` added to
+/// its `[losses]`.
+fn box_terms_step(d: &Path, name: &str, prediction: &str, switch: &str) -> StepLog {
+    let extra = format!("alpha_bar_weight = true\ncollision = 0.5\nfloor = 0.5\n{switch}");
+    let text = tiny("t", 2, true, &extra)
+        .replace("diffusion_steps = 50", &format!("diffusion_steps = 50\nprediction = \"{prediction}\""));
+    let cfg = write(d, &format!("{name}.toml"), &text);
+    let mut a = Trainer::open(&cfg, &d.join(name), false, Device::Cpu).expect("open");
+    a.train_step()
+}
+
 /// `losses.epsilon_balance_box_terms` leaves an ε-prediction run's step exactly as it
 /// was and reweights an x0 run's box-IoU and out-of-floor terms (`ᾱ_t` → `1 − ᾱ_t`), its diffusion loss
 /// and triplet terms untouched.
@@ -223,13 +235,7 @@ fn epsilon_balance_is_the_identity_under_epsilon_and_reweights_x0_triplets() {
 fn epsilon_balance_box_terms_reweights_only_the_box_terms_of_x0() {
     let d = tmp("epsbox");
     let step = |name: &str, prediction: &str, balance: bool| {
-        let extra =
-            format!("alpha_bar_weight = true\ncollision = 0.5\nfloor = 0.5\nepsilon_balance_box_terms = {balance}");
-        let text = tiny("t", 2, true, &extra)
-            .replace("diffusion_steps = 50", &format!("diffusion_steps = 50\nprediction = \"{prediction}\""));
-        let cfg = write(&d, &format!("{name}.toml"), &text);
-        let mut a = Trainer::open(&cfg, &d.join(name), false, Device::Cpu).expect("open");
-        a.train_step()
+        box_terms_step(&d, name, prediction, &format!("epsilon_balance_box_terms = {balance}"))
     };
     let (e0, e1) = (step("e0", "epsilon", false), step("e1", "epsilon", true));
     assert_eq!((e0.loss, e0.collision, e0.floor), (e1.loss, e1.collision, e1.floor));
@@ -245,14 +251,7 @@ fn epsilon_balance_box_terms_reweights_only_the_box_terms_of_x0() {
 #[test]
 fn epsilon_balance_floor_reweights_only_the_out_of_floor_term() {
     let d = tmp("epsfloor");
-    let step = |name: &str, prediction: &str, switch: &str| {
-        let extra = format!("alpha_bar_weight = true\ncollision = 0.5\nfloor = 0.5\n{switch}");
-        let text = tiny("t", 2, true, &extra)
-            .replace("diffusion_steps = 50", &format!("diffusion_steps = 50\nprediction = \"{prediction}\""));
-        let cfg = write(&d, &format!("{name}.toml"), &text);
-        let mut a = Trainer::open(&cfg, &d.join(name), false, Device::Cpu).expect("open");
-        a.train_step()
-    };
+    let step = |name: &str, prediction: &str, switch: &str| box_terms_step(&d, name, prediction, switch);
     let (e0, e1) = (step("e0", "epsilon", ""), step("e1", "epsilon", "epsilon_balance_floor = true"));
     assert_eq!((e0.loss, e0.collision, e0.floor), (e1.loss, e1.collision, e1.floor));
     let x0 = step("x0", "x0", "");

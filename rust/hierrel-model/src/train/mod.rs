@@ -358,15 +358,22 @@ impl Trainer {
         if lc.any() || lc.collision > 0.0 || lc.floor > 0.0 {
             let x0h = self.model.schedule.x0_from(&xt, &out, &t, pred);
             let alpha_bar = self.model.schedule.alpha_bar_at(&t, device);
+            // The x0 balance λ(t)/SNR_t (losses.epsilon_balance*), one table gather per
+            // step shared by every term configured to take it.
+            let balance = (lc.epsilon_balance || lc.balances_collision() || lc.balances_floor())
+                .then(|| self.model.schedule.epsilon_balance(&t, pred, p.snr_weight_clip));
+            let balanced = |w: Tensor, on: bool| match (&balance, on) {
+                (Some(s), true) => &w * s,
+                _ => w,
+            };
             if lc.any() {
                 let turns = self.data.turns;
                 let rooms: Vec<&RoomTriplets> = idx.iter().map(|&i| &self.triplets[i / turns]).collect();
                 let quarter: Vec<u8> = idx.iter().map(|&i| (i % turns) as u8).collect();
                 let tb = TripletBatch::new(&rooms, &quarter, self.model.layout.slots, device);
                 let mut weights = lc.alpha_bar_weight.then(|| alpha_bar.pow_tensor_scalar(lc.alpha_bar_power));
-                if lc.epsilon_balance {
-                    let b = self.model.schedule.epsilon_balance(&t, pred, p.snr_weight_clip);
-                    weights = Some(weights.map_or(b.shallow_clone(), |w| w * &b));
+                if let (true, Some(s)) = (lc.epsilon_balance, &balance) {
+                    weights = Some(weights.map_or_else(|| s.shallow_clone(), |w| w * s));
                 }
                 let l = relation_losses(&tb, &b.x, &x0h, &self.model.card.bounds, lc, weights.as_ref());
                 for (k, (lk, w)) in l.iter().zip(lc.weights()).enumerate() {
@@ -376,16 +383,8 @@ impl Trainer {
                     }
                 }
             }
-            // The box terms' per-room weights, by the x0 balance where configured.
-            // (One table gather per step, shared by both terms.)
-            let balance = (lc.epsilon_balance_box_terms || lc.epsilon_balance_floor)
-                .then(|| self.model.schedule.epsilon_balance(&t, pred, p.snr_weight_clip));
-            let box_balance = |w: Tensor, on: bool| match (&balance, on) {
-                (Some(b), true) => &w * b,
-                _ => w,
-            };
             if lc.collision > 0.0 {
-                let w = box_balance(alpha_bar.shallow_clone(), lc.epsilon_balance_box_terms);
+                let w = balanced(alpha_bar.shallow_clone(), lc.balances_collision());
                 let c = box_collision_loss(&x0h, &b.mask, &w, &self.model.card.bounds);
                 parts[3] = c.double_value(&[]);
                 loss += c * lc.collision;
@@ -393,10 +392,7 @@ impl Trainer {
             if lc.floor > 0.0 {
                 let rooms: Vec<&[[f32; 4]]> = idx.iter().map(|&i| self.floor_edges[i].as_slice()).collect();
                 let edges = FloorEdges::new(&rooms, device);
-                let w = box_balance(
-                    alpha_bar.pow_tensor_scalar(lc.floor_alpha_bar_power),
-                    lc.epsilon_balance_box_terms || lc.epsilon_balance_floor,
-                );
+                let w = balanced(alpha_bar.pow_tensor_scalar(lc.floor_alpha_bar_power), lc.balances_floor());
                 let f = out_of_floor_loss(&x0h, &b.mask, &edges, &w, &self.model.card.bounds);
                 parts[4] = f.double_value(&[]);
                 loss += f * lc.floor;
