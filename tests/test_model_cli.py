@@ -385,27 +385,29 @@ def test_results_table_usage_and_errors(tmp_path):
 
 
 def test_wall_gaps_measures_the_back_edge_to_the_wall(tmp_path):
-    # A 4 m square room; a tv_stand (half depth 0.25 m) with its back on a wall in the
-    # data, and generated ones 0, 0.2 and 0.5 m in front of theirs (one turned by pi).
+    # A 4 m square room; a tv_stand (half depth 0.25 m) with its back 2 cm from a wall in
+    # the data, and generated ones 0.02, 0.2 and 0.6 m in front of theirs (one turned by
+    # pi) and one with its back 0.1 m through the wall (signed: -0.1, behind it).
     square = {"polygons": [[[-2.0, -2.0], [2.0, -2.0], [2.0, 2.0], [-2.0, 2.0]]]}
 
     def obj(cls, z, yaw=0.0):
         return {"class": cls, "size": [0.6, 0.3, 0.25], "position": [0.0, 0.3, z], "yaw": yaw}
     ref = {"scenes": [{"floor": square, "split": "train",
-                       "objects": [obj("tv_stand", -1.75), obj("armchair", 0.0), obj("tv_stand", 1.75, math.pi)]},
+                       "objects": [obj("tv_stand", -1.73), obj("armchair", 0.0), obj("tv_stand", 1.73, math.pi)]},
                       {"floor": square, "split": "test", "objects": [obj("tv_stand", 0.0)]}]}
     (tmp_path / "scenes.json").write_text(json.dumps(ref))
     gen = tmp_path / "gen"
     gen.mkdir()
-    for i, (z, yaw) in enumerate([(1.75, math.pi), (-1.55, 0.0), (-1.25, 0.0)]):
+    for i, (z, yaw) in enumerate([(1.73, math.pi), (-1.55, 0.0), (-1.15, 0.0), (-1.85, 0.0)]):
         (gen / f"r{i}.json").write_text(json.dumps({"floor": square, "objects": [obj("tv_stand", z, yaw)]}))
     script = str(ROOT / "examples" / "wall_gaps.py")
     p = subprocess.run([sys.executable, script, str(tmp_path / "scenes.json"), str(gen)], capture_output=True,
                        text=True, check=True)
     rows = {ln.split(" | ")[0]: ln for ln in p.stdout.splitlines() if ln.startswith("| /")}
     # The test-split room (a tv_stand mid-room) is not reference; the armchair is no wall class.
-    assert "| 2 | 0.000 | 0.000–0.000 | 1.000 | 0.000 |" in rows[f"| {tmp_path / 'scenes.json'}"], p.stdout
-    assert "| 3 | 0.200 | 0.100–0.350 | 0.333 | 0.333 |" in rows[f"| {gen}"], p.stdout
+    # Columns: pieces, median, quartiles, behind the wall, against it, 10-40 cm in front.
+    assert "| 2 | +0.020 | +0.020 to +0.020 | 0.000 | 1.000 | 0.000 |" in rows[f"| {tmp_path / 'scenes.json'}"], p.stdout
+    assert "| 4 | +0.110 | -0.010 to +0.300 | 0.250 | 0.250 | 0.250 |" in rows[f"| {gen}"], p.stdout
     assert "wall classes: tv_stand" in p.stdout
     (tmp_path / "empty").mkdir()
     bad = subprocess.run([sys.executable, script, str(tmp_path / "scenes.json"), str(tmp_path / "empty")],

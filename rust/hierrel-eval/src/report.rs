@@ -395,8 +395,9 @@ pub fn markdown(r: &EvalReport) -> String {
     }
     if let Some(rows) = &r.wall {
         s += &format!(
-            "\nWall adherence (back within {:.0} cm of a wall; classes with ≥ {:.0} % of the data's instances so):\n\n",
+            "\nWall adherence (back on the floor within {:.0} cm of a wall, at most {:.0} cm behind it; classes with ≥ {:.0} % of the data's instances so):\n\n",
             metrics::WALL_DISTANCE_M * 100.0,
+            metrics::WALL_BEHIND_TOL_M * 100.0,
             metrics::WALL_CLASS_SHARE * 100.0
         );
         s += "| class | reference | generated | generated instances |\n|---|---:|---:|---:|\n";

@@ -511,12 +511,38 @@ pub const CHAIR_CLASSES: [&str; 4] = ["chair", "chinese_chair", "dining_chair", 
 /// What those chairs are pulled up to.
 pub const TABLE_CLASSES: [&str; 4] = ["desk", "dining_table", "dressing_table", "table"];
 
-/// True when the midpoint of `o`'s back edge (local −z) lies within
-/// [`WALL_DISTANCE_M`] of the floor outline.
-pub fn back_to_wall(o: &crate::scene::SceneObject, edges: &[(glam::DVec2, glam::DVec2)]) -> bool {
+/// How far (m) an object's back may stand behind the wall (outside the floor) and
+/// still count as against it: a tolerance for points on the outline, not a license to
+/// stand in the wall.
+pub const WALL_BEHIND_TOL_M: f64 = 0.01;
+
+/// The signed distance (m) from the midpoint of `o`'s back edge (local −z) to the
+/// floor outline `edges`: positive on the floor, negative behind the wall.
+pub fn signed_back_gap(
+    o: &crate::scene::SceneObject,
+    floor: &crate::scene::FloorPlan,
+    edges: &[(glam::DVec2, glam::DVec2)],
+) -> f64 {
     let fp = o.footprint();
     let back = fp.center - fp.axis_z() * fp.half.y;
-    edges.iter().any(|(a, b)| crate::geometry::point_segment_distance(back, *a, *b) <= WALL_DISTANCE_M)
+    let d =
+        edges.iter().map(|(a, b)| crate::geometry::point_segment_distance(back, *a, *b)).fold(f64::INFINITY, f64::min);
+    if floor.contains(back) {
+        d
+    } else {
+        -d
+    }
+}
+
+/// True when the midpoint of `o`'s back edge (local −z) lies on the floor within
+/// [`WALL_DISTANCE_M`] of its outline (or at most [`WALL_BEHIND_TOL_M`] behind it):
+/// a piece whose back is through the wall does not stand against it.
+pub fn back_to_wall(
+    o: &crate::scene::SceneObject,
+    floor: &crate::scene::FloorPlan,
+    edges: &[(glam::DVec2, glam::DVec2)],
+) -> bool {
+    (-WALL_BEHIND_TOL_M..=WALL_DISTANCE_M).contains(&signed_back_gap(o, floor, edges))
 }
 
 /// Per class: instances and how many stand with their back to a wall.
@@ -527,7 +553,7 @@ pub fn wall_counts(scenes: &[Scene]) -> BTreeMap<String, (usize, usize)> {
         for o in &s.objects {
             let e = m.entry(o.class.clone()).or_default();
             e.0 += 1;
-            e.1 += usize::from(back_to_wall(o, &edges));
+            e.1 += usize::from(back_to_wall(o, &s.floor, &edges));
         }
     }
     m
@@ -791,13 +817,22 @@ mod tests {
             feature_source: FeatureSource::Zero,
             split: None,
         };
-        // Back 5 cm from the z = −2 wall (front +z), and one 50 cm away.
+        // Back 5 cm from the z = −2 wall (front +z), one 50 cm away, one with its back
+        // 5 cm through the wall (as close to it, but behind it: not against it), one
+        // with its back on the outline (within the tolerance).
         let against = obj("wardrobe", 0.0, -1.65, 0.0);
         let away = obj("wardrobe", 0.0, -1.2, 0.0);
+        let through = obj("wardrobe", 0.0, -1.75, 0.0);
+        let on = obj("wardrobe", 0.0, -1.7, 0.0);
         let data = vec![room(vec![against.clone()]), room(vec![against.clone(), obj("wine_cabinet", 0.0, 0.0, 0.0)])];
-        let rows = wall_adherence(&[room(vec![against, away])], &data);
+        let rows = wall_adherence(&[room(vec![against.clone(), away.clone(), through.clone(), on])], &data);
         assert_eq!(rows.len(), 1, "{rows:?}");
         assert_eq!((rows[0].class.as_str(), rows[0].reference, rows[0].generated), ("wardrobe", 1.0, Some(0.5)));
+        let r = room(Vec::new());
+        let edges = r.floor.boundary_edges();
+        for (o, want) in [(&against, 0.05), (&away, 0.5), (&through, -0.05)] {
+            assert!((signed_back_gap(o, &r.floor, &edges) - want).abs() < 1e-6, "{o:?}");
+        }
         // A chair south of its table facing it (+z), one facing away, one at 25°.
         let table = obj("dining_table", 0.0, 0.0, 0.0);
         let s = room(vec![
