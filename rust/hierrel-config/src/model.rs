@@ -44,7 +44,12 @@ pub const MODEL_FORMAT: &str = "hierrel.model";
 /// has full attention at every level, and floor models read the floor under the
 /// `x̄0` estimate (see [`Encoding`]). Version-2 models load and sample as they were
 /// trained.
-pub const MODEL_VERSION: u32 = 3;
+/// 4: floor models read the walls exactly, from the floor's outline: its bounding box
+/// (version 3: from the 64² mask, to a cell: ±9.7 cm in living rooms) and, per slot,
+/// the distance to the first wall along ±x and ±z and whether the slot's centre is on
+/// the floor. Unconditional models are the same as version 3's (they load, resume
+/// and warm-start across the two); version-3 floor models keep the mask's walls.
+pub const MODEL_VERSION: u32 = 4;
 
 /// What a card's version says about the numbers a model works on.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -58,6 +63,10 @@ pub struct Encoding {
     pub floor_under_x0: bool,
     /// `small` means the version-2 network (linear attention on its levels).
     pub legacy_small: bool,
+    /// The floor encoder reads the walls from the floor's outline (version 4): the
+    /// exact bounding box, and per slot the distances to the first wall along ±x and
+    /// ±z and an on-floor flag; before, the bounding box of the mask's cells only.
+    pub floor_walls_exact: bool,
 }
 
 impl Encoding {
@@ -65,11 +74,37 @@ impl Encoding {
     /// ±1 and the floor read under `x̄0`; before, 0/1 classes, a ±3 clamp, the floor
     /// read under `x_t` and the version-2 `small` network.
     pub fn of_version(version: u32) -> Self {
+        let floor_walls_exact = version >= 4;
         if version >= 3 {
-            Self { classes: ClassCode::Signed, x0_clip: 1.0, floor_under_x0: true, legacy_small: false }
+            Self {
+                classes: ClassCode::Signed,
+                x0_clip: 1.0,
+                floor_under_x0: true,
+                legacy_small: false,
+                floor_walls_exact,
+            }
         } else {
-            Self { classes: ClassCode::Binary, x0_clip: 3.0, floor_under_x0: false, legacy_small: true }
+            Self {
+                classes: ClassCode::Binary,
+                x0_clip: 3.0,
+                floor_under_x0: false,
+                legacy_small: true,
+                floor_walls_exact,
+            }
         }
+    }
+
+    /// True when the two encodings give an unconditional network the same numbers
+    /// (classes, clamp, attention): its weights carry over between them, and a run of
+    /// one may continue under the other. The floor reading is apart
+    /// ([`Encoding::same_floor_reading`]).
+    pub fn same_network(&self, other: &Encoding) -> bool {
+        (self.classes, self.x0_clip, self.legacy_small) == (other.classes, other.x0_clip, other.legacy_small)
+    }
+
+    /// True when a floor encoder reads the floor the same way under both encodings.
+    pub fn same_floor_reading(&self, other: &Encoding) -> bool {
+        (self.floor_under_x0, self.floor_walls_exact) == (other.floor_under_x0, other.floor_walls_exact)
     }
 }
 /// File name of a model folder's weights (safetensors, beside [`CARD_FILE`]).

@@ -65,6 +65,18 @@ impl FloorFrame {
 /// Number of per-slot floor inputs besides the sampled feature maps: the mask under
 /// the slot's centre, the room's extent (4) and the slot's offsets to it (4).
 const SLOT_GEOMETRY: i64 = 9;
+/// Version-4 per-slot inputs besides those: the distances to the first wall along
+/// −x, +x, −z and +z (4) and whether the slot's centre is on the floor (1).
+const SLOT_WALLS: i64 = 5;
+
+/// A batch's floors as the floor encoder reads them: the masks `[B, 1, 64, 64]`
+/// (float 0/1) and the outlines (version-4 models read the walls from them).
+pub struct FloorInput {
+    /// `[B, 1, 64, 64]` float 0/1 occupancy masks ([`floor_mask`]).
+    pub masks: Tensor,
+    /// The floors' outlines ([`FloorEdges::outline_of`]).
+    pub outlines: FloorEdges,
+}
 /// Channels of the two feature maps sampled under each slot (16² and 8²).
 const SAMPLED: i64 = 32 + 64;
 
@@ -90,6 +102,7 @@ pub struct FloorEncoder {
     proj: nn::Linear,
     slot_mlp: nn::Sequential,
     frame: FloorFrame,
+    walls_exact: bool,
 }
 
 fn zero_linear(p: nn::Path, i: i64, o: i64) -> nn::Linear {
@@ -102,8 +115,10 @@ fn zero_linear(p: nn::Path, i: i64, o: i64) -> nn::Linear {
 }
 
 impl FloorEncoder {
-    /// `global` and `slot` are the widths of the two outputs.
-    pub fn new(p: nn::Path, global: i64, slot: i64, frame: FloorFrame) -> Self {
+    /// `global` and `slot` are the widths of the two outputs; `walls_exact` (model
+    /// version 4) reads the walls from the outline ([`FloorEncoder::forward`]).
+    pub fn new(p: nn::Path, global: i64, slot: i64, frame: FloorFrame, walls_exact: bool) -> Self {
+        let inputs = SAMPLED + SLOT_GEOMETRY + if walls_exact { SLOT_WALLS } else { 0 };
         let conv = |i: i64, o: i64, name: &str| {
             nn::conv2d(&p / name, i, o, 3, nn::ConvConfig { stride: 2, padding: 1, ..Default::default() })
         };
@@ -115,11 +130,33 @@ impl FloorEncoder {
             c4: conv(64, 64, "c4"),
             proj: zero_linear(&p / "proj", 64 * 4 * 4, global),
             slot_mlp: nn::seq()
-                .add(nn::linear(&p / "slot0", SAMPLED + SLOT_GEOMETRY, hidden, Default::default()))
+                .add(nn::linear(&p / "slot0", inputs, hidden, Default::default()))
                 .add_fn(|x| x.silu())
                 .add(zero_linear(&p / "slot1", hidden, slot)),
             frame,
+            walls_exact,
         }
+    }
+
+    /// The floor's bounding box `[B, 4]` as `[min x, max x, min z, max z]` in the
+    /// slots' unit coordinates, exactly, from the outline's segments.
+    pub fn outline_extent(&self, outlines: &FloorEdges) -> Tensor {
+        let k = Kind::Float;
+        let seg = outlines.segments.to_kind(k);
+        let valid = outlines.valid.unsqueeze(-1);
+        let big = Tensor::full([1], 1e6, (k, seg.device()));
+        let mut out = Vec::new();
+        for a in 0..2usize {
+            let ends = Tensor::cat(&[seg.narrow(-1, a as i64, 1), seg.narrow(-1, 2 + a as i64, 1)], -1); // [B, E, 2]
+            let lo = ends.where_self(&valid, &big).amin([1, 2].as_slice(), false).unsqueeze(-1);
+            let hi = ends.where_self(&valid, &(-&big)).amax([1, 2].as_slice(), false).unsqueeze(-1);
+            // A floor reaching beyond the mask's square is cut to it.
+            let lo = lo.clamp(-self.frame.half, self.frame.half);
+            let hi = hi.clamp(-self.frame.half, self.frame.half);
+            out.push(self.frame.unit_of(a, &lo));
+            out.push(self.frame.unit_of(a, &hi));
+        }
+        Tensor::cat(&out, -1)
     }
 
     /// The floor's bounding box `[B, 4]` as `[min x, max x, min z, max z]` in the
@@ -144,10 +181,14 @@ impl FloorEncoder {
         Tensor::cat(&out, -1)
     }
 
-    /// Masks `[B, 1, 64, 64]` (float 0/1) and the slots whose centres the floor is
-    /// read under, `[B, S, D]` (translation first: the `x̄0` estimate, or `x_t`) →
-    /// the two contexts.
-    pub fn forward(&self, masks: &Tensor, x: &Tensor) -> Context {
+    /// The floors and the slots whose centres the floor is read under, `[B, S, D]`
+    /// (translation first: the `x̄0` estimate, or `x_t`) → the two contexts. A
+    /// version-4 encoder takes the room's extent from the outline and adds, per slot,
+    /// the distances to the first wall along ±x and ±z ([`wall_distances`], in the
+    /// slots' unit coordinates) and whether the centre is on the floor; a version-3
+    /// one reads the extent off the mask's cells.
+    pub fn forward(&self, floor: &FloorInput, x: &Tensor) -> Context {
+        let masks = &floor.masks;
         let (b, s) = (x.size()[0], x.size()[1]);
         let h1 = self.c1.forward(&(masks * 2.0 - 1.0)).silu();
         let h2 = self.c2.forward(&h1).silu(); // [B, 32, 16, 16]
@@ -161,15 +202,65 @@ impl FloorEncoder {
         let gz = self.frame.metres_of(1, &uz) / self.frame.half;
         let grid = Tensor::cat(&[&gx, &gz], -1).unsqueeze(1); // [B, 1, S, 2]
         let sample = |f: &Tensor| f.grid_sampler(&grid, 0, 0, false).squeeze_dim(2).transpose(1, 2); // [B, S, C]
-        let ext = self.extent(masks); // [B, 4]
+        let ext = if self.walls_exact { self.outline_extent(&floor.outlines) } else { self.extent(masks) }; // [B, 4]
         let e = ext.unsqueeze(1).expand([b, s, 4], false);
         let offsets = Tensor::cat(
             &[&ux - e.narrow(-1, 0, 1), e.narrow(-1, 1, 1) - &ux, &uz - e.narrow(-1, 2, 1), e.narrow(-1, 3, 1) - &uz],
             -1,
         );
-        let feats = Tensor::cat(&[sample(&h2), sample(&h3), sample(masks), e, offsets], -1);
+        let mut parts = vec![sample(&h2), sample(&h3), sample(masks), e, offsets];
+        if self.walls_exact {
+            let centres = Tensor::cat(&[&gx * self.frame.half, &gz * self.frame.half], -1); // [B, S, 2] metres
+            let (dist, on_floor) = wall_distances(&centres, &floor.outlines, 2.0 * self.frame.half);
+            // Metres → the slots' unit coordinates, per axis (−x, +x along x; −z, +z along z).
+            let scale = |a: usize| 2.0 / (self.frame.bounds_xz[2 * a + 1] - self.frame.bounds_xz[2 * a]).max(1e-8);
+            let per_axis = Tensor::from_slice(&[scale(0), scale(0), scale(1), scale(1)])
+                .to_kind(Kind::Float)
+                .to_device(x.device());
+            parts.push(dist.to_kind(Kind::Float) * per_axis);
+            parts.push(on_floor.to_kind(Kind::Float).unsqueeze(-1) * 2.0 - 1.0);
+        }
+        let feats = Tensor::cat(&parts, -1);
         Context { global, slots: self.slot_mlp.forward(&feats) }
     }
+}
+
+/// From each point `[B, P, 2]` (x, z metres) of its room's outline `edges`: the
+/// distance (metres) along −x, +x, −z and +z to the first wall the ray meets
+/// (`[B, P, 4]`, `far` where it meets none), and whether the point is on the floor
+/// (`[B, P]` bool, by the crossing number of the +x ray). Not differentiated (the
+/// encoder reads the floor under a fixed layout estimate).
+pub fn wall_distances(points: &Tensor, edges: &FloorEdges, far: f64) -> (Tensor, Tensor) {
+    tch::no_grad(|| {
+        let k = Kind::Float;
+        let dev = points.device();
+        let seg = edges.segments.to_kind(k).unsqueeze(1); // [B, 1, E, 4]
+        let valid = edges.valid.unsqueeze(1); // [B, 1, E]
+        let p = points.to_kind(k);
+        let (px, pz) = (p.select(-1, 0).unsqueeze(-1), p.select(-1, 1).unsqueeze(-1)); // [B, P, 1]
+        let far_t = Tensor::full([1], far, (k, dev));
+        // Rays along axis `a` (0: x, 1: z) from coordinate `u` at cross-coordinate `v`:
+        // a segment straddling v is met at u_at; forward (+) and backward (−) distances.
+        let along = |a: i64| {
+            let b = 1 - a;
+            let (u0, v0, u1, v1) = (seg.select(-1, a), seg.select(-1, b), seg.select(-1, 2 + a), seg.select(-1, 2 + b));
+            let (u, v) = if a == 0 { (&px, &pz) } else { (&pz, &px) };
+            let straddles = v0.gt_tensor(v).logical_xor(&v1.gt_tensor(v)).logical_and(&valid); // [B, P, E]
+            let dv = &v1 - &v0;
+            let dv_safe = dv.where_self(&dv.abs().gt(1e-12), &Tensor::full([1], 1e-12, (k, dev)));
+            let u_at = (v - &v0) * (&u1 - &u0) / &dv_safe + &u0;
+            let ahead = &u_at - u;
+            let fwd = straddles.logical_and(&ahead.gt(0.0));
+            let bwd = straddles.logical_and(&ahead.le(0.0));
+            let plus = ahead.where_self(&fwd, &far_t).amin(-1, false).clamp_max(far);
+            let minus = (-&ahead).where_self(&bwd, &far_t).amin(-1, false).clamp_max(far);
+            (minus, plus, fwd)
+        };
+        let (mx, px_d, fwd_x) = along(0);
+        let (mz, pz_d, _) = along(1);
+        let on_floor = fwd_x.to_kind(Kind::Int64).sum_dim_intlist(-1, false, Kind::Int64).remainder(2).eq(1);
+        (Tensor::stack(&[mx, px_d, mz, pz_d], -1), on_floor)
+    })
 }
 
 /// The floor plans of a batch as padded segment lists: `segments [B, E, 4]`
@@ -191,6 +282,12 @@ impl FloorEdges {
                 (0..p.len()).map(move |i| [p[i][0], p[i][1], p[(i + 1) % p.len()][0], p[(i + 1) % p.len()][1]])
             })
             .collect()
+    }
+
+    /// The outline of `floor` (the edges of [`FloorPlan::boundary_edges`]: a floor
+    /// mesh's shared inner edges are no walls).
+    pub fn outline_of(floor: &FloorPlan) -> Vec<[f32; 4]> {
+        floor.boundary_edges().iter().map(|(a, b)| [a.x as f32, a.y as f32, b.x as f32, b.y as f32]).collect()
     }
 
     /// Pads each room's edges (from [`FloorEdges::segments_of`]) to the longest list
@@ -303,7 +400,7 @@ mod tests {
         // i.e. 0.04 units).
         let rect = [DVec2::new(-1.0, -1.0), DVec2::new(3.0, -1.0), DVec2::new(3.0, 2.0), DVec2::new(-1.0, 2.0)];
         let vs = nn::VarStore::new(tch::Device::Cpu);
-        let enc = FloorEncoder::new(vs.root(), 24, 40, frame());
+        let enc = FloorEncoder::new(vs.root(), 24, 40, frame(), false);
         let e = Vec::<f32>::try_from(enc.extent(&mask_tensor(&rect)).view([-1])).expect("extent as floats");
         for (got, want) in e.iter().zip([-0.4f32, 1.2, -0.6, 0.6]) {
             assert!((got - want).abs() < 0.045, "{e:?}");
@@ -317,21 +414,14 @@ mod tests {
         );
     }
 
-    #[test]
-    fn slot_context_depends_on_where_the_slot_is() {
-        let rect = [DVec2::new(-1.0, -1.0), DVec2::new(3.0, -1.0), DVec2::new(3.0, 2.0), DVec2::new(-1.0, 2.0)];
-        let vs = nn::VarStore::new(tch::Device::Cpu);
-        let enc = FloorEncoder::new(vs.root(), 24, 40, frame());
-        // Zero-initialised outputs: a new encoder is "no context" …
-        let x = Tensor::zeros([1, 3, 10], (Kind::Float, tch::Device::Cpu));
-        let _ = x.get(0).get(1).get(0).fill_(0.9);
-        let _ = x.get(0).get(2).get(2).fill_(-0.9);
-        let c = enc.forward(&mask_tensor(&rect), &x);
-        assert_eq!(c.global.size(), vec![1, 24]);
-        assert_eq!(c.slots.size(), vec![1, 3, 40]);
-        assert_eq!(c.slots.abs().max().double_value(&[]), 0.0);
-        // … and once the last layers are not zero, slots at different places (one
-        // inside the floor, one beyond its −z wall) get different contexts.
+    /// The floor encoder's input for one floor polygon.
+    fn input(floor: &[DVec2]) -> FloorInput {
+        let outline = FloorEdges::outline_of(&FloorPlan::from_polygon(floor));
+        FloorInput { masks: mask_tensor(floor), outlines: FloorEdges::new(&[&outline], Device::Cpu) }
+    }
+
+    /// Sets the encoder's zero-initialised last layers to small random values.
+    fn wake(vs: &nn::VarStore) {
         tch::no_grad(|| {
             for (name, mut v) in vs.variables() {
                 if name.starts_with("slot1") || name.starts_with("proj") {
@@ -339,11 +429,95 @@ mod tests {
                 }
             }
         });
-        let c = enc.forward(&mask_tensor(&rect), &x);
-        let s = c.slots.get(0);
-        assert!((s.get(0) - s.get(1)).abs().max().double_value(&[]) > 1e-4);
-        assert!((s.get(0) - s.get(2)).abs().max().double_value(&[]) > 1e-4);
-        assert!(c.global.abs().max().double_value(&[]) > 0.0);
+    }
+
+    #[test]
+    fn slot_context_depends_on_where_the_slot_is() {
+        let rect = [DVec2::new(-1.0, -1.0), DVec2::new(3.0, -1.0), DVec2::new(3.0, 2.0), DVec2::new(-1.0, 2.0)];
+        for walls_exact in [false, true] {
+            let vs = nn::VarStore::new(tch::Device::Cpu);
+            let enc = FloorEncoder::new(vs.root(), 24, 40, frame(), walls_exact);
+            // Zero-initialised outputs: a new encoder is "no context" …
+            let x = Tensor::zeros([1, 3, 10], (Kind::Float, tch::Device::Cpu));
+            let _ = x.get(0).get(1).get(0).fill_(0.9);
+            let _ = x.get(0).get(2).get(2).fill_(-0.9);
+            let c = enc.forward(&input(&rect), &x);
+            assert_eq!(c.global.size(), vec![1, 24]);
+            assert_eq!(c.slots.size(), vec![1, 3, 40]);
+            assert_eq!(c.slots.abs().max().double_value(&[]), 0.0);
+            // … and once the last layers are not zero, slots at different places (one
+            // inside the floor, one beyond its −z wall) get different contexts.
+            wake(&vs);
+            let c = enc.forward(&input(&rect), &x);
+            let s = c.slots.get(0);
+            assert!((s.get(0) - s.get(1)).abs().max().double_value(&[]) > 1e-4);
+            assert!((s.get(0) - s.get(2)).abs().max().double_value(&[]) > 1e-4);
+            assert!(c.global.abs().max().double_value(&[]) > 0.0);
+        }
+    }
+
+    #[test]
+    fn exact_walls_see_a_wall_moved_within_a_mask_cell() {
+        // The +x wall at 1.025 m or 1.05 m: the same mask (cells of 9.7 cm, the nearest
+        // centres at 1.017 and 1.114 m), so the version-3 encoder cannot tell the rooms
+        // apart; the version-4 one reads the wall from the outline and can.
+        let room = |w: f64| [DVec2::new(-1.0, -1.0), DVec2::new(w, -1.0), DVec2::new(w, 2.0), DVec2::new(-1.0, 2.0)];
+        let (a, b) = (room(1.025), room(1.05));
+        assert!(mask_tensor(&a).equal(&mask_tensor(&b)));
+        let x = Tensor::zeros([1, 2, 10], (Kind::Float, tch::Device::Cpu));
+        let _ = x.get(0).get(1).get(0).fill_(0.3);
+        for (walls_exact, differ) in [(false, false), (true, true)] {
+            let vs = nn::VarStore::new(tch::Device::Cpu);
+            let enc = FloorEncoder::new(vs.root(), 24, 40, frame(), walls_exact);
+            wake(&vs);
+            let d =
+                (enc.forward(&input(&a), &x).slots - enc.forward(&input(&b), &x).slots).abs().max().double_value(&[]);
+            assert_eq!(d > 1e-6, differ, "walls_exact {walls_exact}: {d}");
+        }
+        // The exact extent, in the frame's units (x: −1 → −0.4, 1.05 → 0.42; z: −1 →
+        // −0.6, 2 → 0.6).
+        let vs = nn::VarStore::new(tch::Device::Cpu);
+        let enc = FloorEncoder::new(vs.root(), 24, 40, frame(), true);
+        let e = Vec::<f32>::try_from(enc.outline_extent(&input(&b).outlines).view([-1])).expect("extent as floats");
+        for (got, want) in e.iter().zip([-0.4f32, 0.42, -0.6, 0.6]) {
+            assert!((got - want).abs() < 1e-5, "{e:?}");
+        }
+    }
+
+    #[test]
+    fn wall_distances_follow_the_outline_of_an_l() {
+        // The 4 × 4 m L without its (+x, +z) quarter: from (1, −1) the notch's z = 0
+        // edge is 1 m ahead along +z; from (−1, 1) its x = 0 edge 1 m along +x; from
+        // (1, 1), in the notch, the floor's edges lie behind (−x, −z) and nothing ahead.
+        let far = 6.2;
+        let l = FloorEdges::outline_of(&l_floor());
+        let edges = FloorEdges::new(&[&l], Device::Cpu);
+        let pts = Tensor::from_slice(&[1.0f32, -1.0, -1.0, 1.0, 1.0, 1.0]).view([1, 3, 2]);
+        let (d, on) = wall_distances(&pts, &edges, far);
+        let d = Vec::<f32>::try_from(d.view([-1])).expect("distances");
+        let want = [3.0, 1.0, 1.0, 1.0, 1.0, 1.0, 3.0, 1.0, 1.0, far as f32, 1.0, far as f32];
+        for (got, w) in d.iter().zip(want) {
+            assert!((got - w).abs() < 1e-5, "{d:?}");
+        }
+        assert_eq!(Vec::<bool>::try_from(on.view([-1])).expect("flags"), vec![true, true, false]);
+        // A floor mesh (the square split on its diagonal into two triangles): the
+        // shared diagonal is no wall, so the outline's distances are the square's.
+        let tri = |p: [[f32; 2]; 3]| p.to_vec();
+        let mesh = FloorPlan {
+            polygons: vec![tri([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0]]), tri([[-1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])],
+        };
+        let o = FloorEdges::outline_of(&mesh);
+        assert_eq!(o.len(), 4, "{o:?}");
+        let (d, on) = wall_distances(
+            &Tensor::from_slice(&[0.5f32, 0.0]).view([1, 1, 2]),
+            &FloorEdges::new(&[&o], Device::Cpu),
+            far,
+        );
+        let d = Vec::<f32>::try_from(d.view([-1])).expect("distances");
+        for (got, w) in d.iter().zip([1.5f32, 0.5, 1.0, 1.0]) {
+            assert!((got - w).abs() < 1e-5, "{d:?}");
+        }
+        assert!(bool::try_from(on.view([-1]).get(0)).expect("flag"));
     }
 
     fn l_floor() -> FloorPlan {

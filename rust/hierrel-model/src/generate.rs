@@ -18,7 +18,7 @@
 //! [`GuidanceConfig::none`] gives the raw samples.
 
 use crate::diffusion::{room_seed, Ddim, Ddpm, Sampler};
-use crate::floor::floor_mask;
+use crate::floor::{floor_mask, FloorEdges};
 use crate::guidance::{guidance_delta, GuidanceConfig, GuideGeometry};
 use crate::model::{LayoutModel, ModelError};
 use crate::pipeline::{sample_guided, Known, SampleSpec};
@@ -346,6 +346,8 @@ pub fn generate_reported(
         }
         (true, false) => Vec::new(),
     };
+    let outlines: Vec<Vec<[f32; 4]>> =
+        if masks.is_empty() { Vec::new() } else { req.floors.iter().map(FloorEdges::outline_of).collect() };
     // Given objects go into the first slots in the canonical order the model learnt
     // (largest first); the rooms list them back in the order they were given.
     let (task, given_order) = canonical_task(&req.task);
@@ -371,7 +373,9 @@ pub fn generate_reported(
             (v, m)
         });
         let floor = (!masks.is_empty()).then(|| {
-            model.floor_tensor(&(start..start + n).map(|i| masks[i % masks.len()].clone()).collect::<Vec<_>>())
+            let m: Vec<&[u8]> = (start..start + n).map(|i| masks[i % masks.len()].as_slice()).collect();
+            let o: Vec<&[[f32; 4]]> = (start..start + n).map(|i| outlines[i % outlines.len()].as_slice()).collect();
+            model.floor_input(&m, &o)
         });
         let spec = SampleSpec {
             shape: vec![n as i64, s, d],

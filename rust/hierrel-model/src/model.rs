@@ -5,7 +5,7 @@
 
 use crate::denoiser::{parameter_count, Denoiser};
 use crate::diffusion::{NoiseSchedule, Prediction};
-use crate::floor::{FloorEncoder, FloorFrame, FLOOR_RES};
+use crate::floor::{FloorEdges, FloorEncoder, FloorFrame, FloorInput, FLOOR_RES};
 use hierrel_config::ConfigError;
 use hierrel_data::dataset::{Bounds, SlotLayout};
 use hierrel_scene::io::atomic_write;
@@ -104,6 +104,23 @@ impl LayoutModel {
         Self::build(name, room, bounds, cfg, device, MODEL_VERSION)
     }
 
+    /// A freshly initialised model of an older card `version` (at most
+    /// [`MODEL_VERSION`]), with that version's encoding and network: what an older
+    /// build made, for checking that such models still load and sample.
+    pub fn new_of_version(
+        name: &str,
+        room: RoomType,
+        bounds: Bounds,
+        cfg: &ModelConfig,
+        device: Device,
+        version: u32,
+    ) -> Result<Self, ModelError> {
+        if !(1..=MODEL_VERSION).contains(&version) {
+            return Err(ModelError::Invalid(format!("model version: expected 1 to {MODEL_VERSION}, found {version}")));
+        }
+        Self::build(name, room, bounds, cfg, device, version)
+    }
+
     fn build(
         name: &str,
         room: RoomType,
@@ -132,7 +149,9 @@ impl LayoutModel {
         let net = Denoiser::new(&(vs.root() / "denoiser"), layout, &dcfg);
         let (global, slot) = net.context_dims();
         let frame = FloorFrame::new(&bounds, room);
-        let floor = cfg.floor_conditioned.then(|| FloorEncoder::new(vs.root() / "floor", global, slot, frame));
+        let floor = cfg
+            .floor_conditioned
+            .then(|| FloorEncoder::new(vs.root() / "floor", global, slot, frame, enc.floor_walls_exact));
         let card = ModelCard {
             format: MODEL_FORMAT.into(),
             version,
@@ -172,9 +191,9 @@ impl LayoutModel {
         self.vs.device()
     }
 
-    /// Network output for `x_t` at steps `t`, with floor masks `[B, 1, 64, 64]` for a
-    /// floor-conditioned model (reading the floor under `x_t`).
-    pub fn forward(&self, x: &Tensor, t: &Tensor, floor: Option<&Tensor>) -> Tensor {
+    /// Network output for `x_t` at steps `t`, with the floors ([`LayoutModel::floor_input`])
+    /// for a floor-conditioned model (reading the floor under `x_t`).
+    pub fn forward(&self, x: &Tensor, t: &Tensor, floor: Option<&FloorInput>) -> Tensor {
         self.forward_at(x, t, floor, None)
     }
 
@@ -182,7 +201,7 @@ impl LayoutModel {
     /// the floor encoder reads the floor under, for version-3 floor models (the
     /// sampler's previous `x̄0`; in training, the model's own first estimate half of
     /// the time). `None`, or an older model: under `x_t`.
-    pub fn forward_at(&self, x: &Tensor, t: &Tensor, floor: Option<&Tensor>, x0_hat: Option<&Tensor>) -> Tensor {
+    pub fn forward_at(&self, x: &Tensor, t: &Tensor, floor: Option<&FloorInput>, x0_hat: Option<&Tensor>) -> Tensor {
         let ctx = match (&self.floor, floor) {
             (Some(enc), Some(m)) => {
                 let at = x0_hat.filter(|_| self.encoding().floor_under_x0).unwrap_or(x);
@@ -271,9 +290,16 @@ impl LayoutModel {
     /// the prediction target too unless `retarget` (`train.init_retarget`) allows
     /// a change.
     pub fn copy_matching(&mut self, src: &LayoutModel, retarget: bool) -> Result<usize, String> {
-        if src.encoding() != self.encoding() {
+        let (theirs, ours) = (src.encoding(), self.encoding());
+        if !theirs.same_network(&ours) {
             return Err(format!(
                 "train.init_from: model '{}' is model version {} and this run builds version {}: their numbers differ (class code, clamp, attention), so its weights do not carry over; train the source again with this build or start from scratch",
+                src.card.name, src.card.version, self.card.version
+            ));
+        }
+        if src.floor_conditioned() && self.floor_conditioned() && !theirs.same_floor_reading(&ours) {
+            return Err(format!(
+                "train.init_from: floor model '{}' is model version {} and this run builds version {}: their floor encoders read the floor differently (version 4 reads the walls from the outline), so its floor weights do not carry over; warm-start from an unconditional model (the floor encoder starts at zero) or train the source again with this build",
                 src.card.name, src.card.version, self.card.version
             ));
         }
@@ -305,11 +331,15 @@ impl LayoutModel {
         Ok(n)
     }
 
-    /// The floor masks of `floors` as a `[B, 1, 64, 64]` float tensor on the model's device.
-    pub fn floor_tensor(&self, masks: &[Vec<u8>]) -> Tensor {
-        let flat: Vec<u8> = masks.iter().flatten().copied().collect();
+    /// A batch's floors for the floor encoder, on the model's device: the masks
+    /// ([`crate::floor::floor_mask`]) as a `[B, 1, 64, 64]` float tensor and the
+    /// outlines ([`FloorEdges::outline_of`]), room by room.
+    pub fn floor_input(&self, masks: &[&[u8]], outlines: &[&[[f32; 4]]]) -> FloorInput {
+        let flat: Vec<u8> = masks.iter().flat_map(|m| m.iter().copied()).collect();
         let r = FLOOR_RES as i64;
-        Tensor::from_slice(&flat).view([masks.len() as i64, 1, r, r]).to_kind(Kind::Float).to_device(self.device())
+        let masks =
+            Tensor::from_slice(&flat).view([masks.len() as i64, 1, r, r]).to_kind(Kind::Float).to_device(self.device());
+        FloorInput { masks, outlines: FloorEdges::new(outlines, self.device()) }
     }
 }
 

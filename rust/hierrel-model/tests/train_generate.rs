@@ -404,11 +404,25 @@ fn the_four_tasks() {
     let g = generate(&f, &Request { floors: vec![l.clone(), given.floor.clone()], ..req.clone() }, |_, _| {})
         .expect("floor-conditioned");
     assert_eq!(g[0].floor, l);
+    // This build's floor models are version 4: they read the walls from the outline.
+    let text = std::fs::read_to_string(d.join("f/checkpoint/model.json")).expect("card");
+    assert!(text.contains("\"version\": 4"), "{text}");
+    assert!(f.encoding().floor_walls_exact);
+    // A version-3 floor model (walls from the mask's cells) loads and samples as it
+    // was trained.
+    let old = LayoutModel::new_of_version("v3", f.card.room_type, f.card.bounds.clone(), &f.card.model, Device::Cpu, 3)
+        .expect("version-3 model");
+    old.save(&d.join("old"), false).expect("save");
+    let v3 = LayoutModel::load(&d.join("old"), Device::Cpu).expect("version-3 model loads");
+    assert!(!v3.encoding().floor_walls_exact && v3.encoding().floor_under_x0);
+    generate(&v3, &Request { floors: vec![l.clone()], ..req.clone() }, |_, _| {}).expect("version-3 generates");
+    // Its floor encoder reads the floor otherwise, so a version-4 floor run may not
+    // warm-start from it.
+    let warm = tiny("wf", 2, true, "").replace("threads = 1", "threads = 1\ninit_from = \"old\"");
+    let e = Trainer::open(&write(&d, "wf.toml", &warm), &d.join("wf"), false, Device::Cpu).err().expect("refused");
+    assert!(e.to_string().contains("read the floor differently"), "{e}");
     // A version-1 floor model (global floor vector only) is refused with a reason.
-    let card = d.join("f/checkpoint/model.json");
-    let text = std::fs::read_to_string(&card).expect("card");
-    std::fs::create_dir_all(d.join("old")).expect("dir");
-    std::fs::copy(d.join("f/checkpoint/model.safetensors"), d.join("old/model.safetensors")).expect("copy");
+    let text = std::fs::read_to_string(d.join("old/model.json")).expect("card");
     assert!(text.contains("\"version\": 3"));
     std::fs::write(d.join("old/model.json"), text.replace("\"version\": 3", "\"version\": 1")).expect("write");
     let e = LayoutModel::load(&d.join("old"), Device::Cpu).err().expect("old floor model");
@@ -615,10 +629,22 @@ fn older_models_are_refused_for_warm_starts_and_resumes_and_compact_keeps_exact_
     assert!(d.join("c/checkpoint/training_weights.safetensors").is_file());
     let resumed = Trainer::open(&cfg, &d.join("c"), true, Device::Cpu).expect("resume");
     assert_eq!(weights(&resumed.model), weights(&t.model));
-    // The same checkpoint as if written by a version-2 build: no resume, no warm start.
+    // The same checkpoint as if written by a version-3 build: an unconditional model
+    // is the same under 3 and 4, so it resumes (and stays version 3) and warm-starts.
     let card = d.join("c/checkpoint/model.json");
     let text = std::fs::read_to_string(&card).expect("card");
-    std::fs::write(&card, text.replace("\"version\": 3", "\"version\": 2")).expect("write");
+    assert!(text.contains("\"version\": 4"), "{text}");
+    std::fs::write(&card, text.replace("\"version\": 4", "\"version\": 3")).expect("write");
+    let v3 = Trainer::open(&cfg, &d.join("c"), true, Device::Cpu).expect("a version-3 checkpoint resumes");
+    assert_eq!((v3.model.card.version, weights(&v3.model)), (3, weights(&t.model)));
+    for (name, floor) in [("w3", false), ("w3f", true)] {
+        // Into an unconditional run and into a version-4 floor run (new floor encoder).
+        let warm3 = tiny(name, 2, floor, "").replace("threads = 1", "threads = 1\ninit_from = \"c\"");
+        let cfg3 = write(&d, &format!("{name}.toml"), &warm3);
+        Trainer::open(&cfg3, &d.join(name), false, Device::Cpu).expect("a version-3 warm start");
+    }
+    // As if written by a version-2 build: no resume, no warm start.
+    std::fs::write(&card, text.replace("\"version\": 4", "\"version\": 2")).expect("write");
     let e = Trainer::open(&cfg, &d.join("c"), true, Device::Cpu).err().expect("refused");
     assert!(e.to_string().contains("older build") && e.to_string().contains("model.json"), "{e}");
     let warm = tiny("w", 2, false, "").replace("threads = 1", "threads = 1\ninit_from = \"c\"");

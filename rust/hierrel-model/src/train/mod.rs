@@ -119,9 +119,11 @@ pub struct Trainer {
     ema: Vec<Tensor>,
     data: TensorDataset,
     triplets: Vec<RoomTriplets>,
-    /// Per data entry, the floor mask and the floor's edges (floor-conditioned models only).
+    /// Per data entry, the floor mask, the floor's edges (the out-of-floor term) and
+    /// its outline (the floor encoder), for floor-conditioned models only.
     floors: Vec<Vec<u8>>,
     floor_edges: Vec<Vec<[f32; 4]>>,
+    floor_outlines: Vec<Vec<[f32; 4]>>,
     config_text: String,
 }
 
@@ -190,7 +192,11 @@ impl Trainer {
             hierrel_relations::cache::load_or_build_rooms(&dir.join(TRIPLETS_FILE), &scenes, &cfg.triplets)?;
         let (mut model, step) = if has_ckpt {
             let m = LayoutModel::load(&ckpt, device)?;
-            if m.card.version < crate::model::MODEL_VERSION {
+            // A checkpoint of an older version continues as that version (its card and
+            // encoding stay) when this build's training gives its network the same
+            // numbers (version 3 under 4: only new floor models read the walls anew).
+            let now = hierrel_config::model::Encoding::of_version(crate::model::MODEL_VERSION);
+            if !m.encoding().same_network(&now) {
                 return Err(ModelError::file(
                     &ckpt.join(CARD_FILE),
                     format!(
@@ -245,20 +251,19 @@ impl Trainer {
         model.card.guidance = cfg.guidance.clone();
         let data = TensorDataset::from_scenes(&refs, model.layout, model.card.bounds.clone(), cfg.data.rotations)
             .map_err(|e| ModelError::Invalid(format!("data: {e}")))?;
-        let (floors, floor_edges): (Vec<Vec<u8>>, Vec<Vec<[f32; 4]>>) = if model.floor_conditioned() {
-            let room = cfg.data.room;
-            scenes
-                .iter()
-                .flat_map(|s| {
-                    (0..data.turns as i32).map(move |k| {
-                        let f = if k == 0 { s.floor.clone() } else { rotate_quarter(s, k).floor };
-                        (floor_mask(&f, room), FloorEdges::segments_of(&f))
-                    })
-                })
-                .unzip()
-        } else {
-            (Vec::new(), Vec::new())
-        };
+        // Per entry (room × rotation): the mask, the edges of the out-of-floor term and
+        // the outline the floor encoder reads.
+        let (mut floors, mut floor_edges, mut floor_outlines) = (Vec::new(), Vec::new(), Vec::new());
+        if model.floor_conditioned() {
+            for s in &scenes {
+                for k in 0..data.turns as i32 {
+                    let f = if k == 0 { s.floor.clone() } else { rotate_quarter(s, k).floor };
+                    floors.push(floor_mask(&f, cfg.data.room));
+                    floor_edges.push(FloorEdges::segments_of(&f));
+                    floor_outlines.push(FloorEdges::outline_of(&f));
+                }
+            }
+        }
         let mut adam = Adam::new(&model, cfg.train.lr);
         // The loaded model weights are the EMA when the run keeps one; the training
         // weights are beside them.
@@ -295,6 +300,7 @@ impl Trainer {
             triplets,
             floors,
             floor_edges,
+            floor_outlines,
             config_text: text,
         })
     }
@@ -323,8 +329,11 @@ impl Trainer {
         }
         let noise = NoiseSource::new(rng.gen()).randn(&b.x.size(), device);
         let xt = self.model.schedule.add_noise(&b.x, &noise, &t);
-        let floor = (!self.floors.is_empty())
-            .then(|| self.model.floor_tensor(&idx.iter().map(|&i| self.floors[i].clone()).collect::<Vec<_>>()));
+        let floor = (!self.floors.is_empty()).then(|| {
+            let masks: Vec<&[u8]> = idx.iter().map(|&i| self.floors[i].as_slice()).collect();
+            let outlines: Vec<&[[f32; 4]]> = idx.iter().map(|&i| self.floor_outlines[i].as_slice()).collect();
+            self.model.floor_input(&masks, &outlines)
+        });
         let pred = self.model.prediction();
         // Floor models read the floor under their own first estimate of x0 half of the
         // time (self-conditioning, as sampling reads it under the previous step's x̄0),
