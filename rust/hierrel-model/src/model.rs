@@ -101,12 +101,13 @@ impl LayoutModel {
         cfg: &ModelConfig,
         device: Device,
     ) -> Result<Self, ModelError> {
-        Self::build(name, room, bounds, cfg, device, MODEL_VERSION)
+        Self::new_of_version(name, room, bounds, cfg, device, MODEL_VERSION)
     }
 
-    /// A freshly initialised model of an older card `version` (at most
-    /// [`MODEL_VERSION`]), with that version's encoding and network: what an older
-    /// build made, for checking that such models still load and sample.
+    /// A freshly initialised model of card `version` (1 to [`MODEL_VERSION`]), with
+    /// that version's encoding and network: [`LayoutModel::new`] at this build's
+    /// version, or what an older build made (for checking that such models still
+    /// load and sample).
     pub fn new_of_version(
         name: &str,
         room: RoomType,
@@ -118,17 +119,6 @@ impl LayoutModel {
         if !(1..=MODEL_VERSION).contains(&version) {
             return Err(ModelError::Invalid(format!("model version: expected 1 to {MODEL_VERSION}, found {version}")));
         }
-        Self::build(name, room, bounds, cfg, device, version)
-    }
-
-    fn build(
-        name: &str,
-        room: RoomType,
-        bounds: Bounds,
-        cfg: &ModelConfig,
-        device: Device,
-        version: u32,
-    ) -> Result<Self, ModelError> {
         let enc = Encoding::of_version(version);
         if cfg.diffusion_steps < 2 {
             return Err(ModelError::Invalid(format!(
@@ -247,7 +237,7 @@ impl LayoutModel {
         }
         let card = ModelCard::load(&card_path)?;
         let room = card.room_type;
-        let mut m = Self::build(&card.name, room, card.bounds.clone(), &card.model, device, card.version)
+        let mut m = Self::new_of_version(&card.name, room, card.bounds.clone(), &card.model, device, card.version)
             .map_err(|e| ModelError::file(&card_path, e.to_string()))?;
         let weights = dir.join(WEIGHTS_FILE);
         let tensors = crate::tensors::read_safetensors(&weights, true)?;

@@ -119,10 +119,9 @@ pub struct Trainer {
     ema: Vec<Tensor>,
     data: TensorDataset,
     triplets: Vec<RoomTriplets>,
-    /// Per data entry, the floor mask, the floor's edges (the out-of-floor term) and
-    /// its outline (the floor encoder), for floor-conditioned models only.
+    /// Per data entry, the floor mask and the floor's outline (read by the floor
+    /// encoder and charged by the out-of-floor term), for floor-conditioned models only.
     floors: Vec<Vec<u8>>,
-    floor_edges: Vec<Vec<[f32; 4]>>,
     floor_outlines: Vec<Vec<[f32; 4]>>,
     config_text: String,
 }
@@ -251,15 +250,13 @@ impl Trainer {
         model.card.guidance = cfg.guidance.clone();
         let data = TensorDataset::from_scenes(&refs, model.layout, model.card.bounds.clone(), cfg.data.rotations)
             .map_err(|e| ModelError::Invalid(format!("data: {e}")))?;
-        // Per entry (room × rotation): the mask, the edges of the out-of-floor term and
-        // the outline the floor encoder reads.
-        let (mut floors, mut floor_edges, mut floor_outlines) = (Vec::new(), Vec::new(), Vec::new());
+        // Per entry (room × rotation): the mask and the outline.
+        let (mut floors, mut floor_outlines) = (Vec::new(), Vec::new());
         if model.floor_conditioned() {
             for s in &scenes {
                 for k in 0..data.turns as i32 {
                     let f = if k == 0 { s.floor.clone() } else { rotate_quarter(s, k).floor };
                     floors.push(floor_mask(&f, cfg.data.room));
-                    floor_edges.push(FloorEdges::segments_of(&f));
                     floor_outlines.push(FloorEdges::outline_of(&f));
                 }
             }
@@ -299,7 +296,6 @@ impl Trainer {
             data,
             triplets,
             floors,
-            floor_edges,
             floor_outlines,
             config_text: text,
         })
@@ -398,11 +394,10 @@ impl Trainer {
                 parts[3] = c.double_value(&[]);
                 loss += c * lc.collision;
             }
-            if lc.floor > 0.0 {
-                let rooms: Vec<&[[f32; 4]]> = idx.iter().map(|&i| self.floor_edges[i].as_slice()).collect();
-                let edges = FloorEdges::new(&rooms, device);
+            // The batch's outlines, built once for the encoder, are the walls the term charges.
+            if let (true, Some(fl)) = (lc.floor > 0.0, &floor) {
                 let w = balanced(alpha_bar.pow_tensor_scalar(lc.floor_alpha_bar_power), lc.balances_floor());
-                let f = out_of_floor_loss(&x0h, &b.mask, &edges, &w, &self.model.card.bounds);
+                let f = out_of_floor_loss(&x0h, &b.mask, &fl.outlines, &w, &self.model.card.bounds);
                 parts[4] = f.double_value(&[]);
                 loss += f * lc.floor;
             }
