@@ -119,6 +119,16 @@ pub struct RelationLossConfig {
     /// The out-of-floor term weights each room by `ᾱ_t` to this power (≥ 1).
     #[serde(default = "default_power")]
     pub floor_alpha_bar_power: f64,
+    /// Weight of the wall-contact term (`hierrel_model::floor::wall_contact_loss`: for
+    /// the objects whose ground-truth back stands against a wall, metres between `x̄0`'s
+    /// signed back gap and the ground truth's), for floor-conditioned models; our
+    /// addition, not a triplet loss of the paper. Never x0-balanced: it charges the
+    /// nearly clean steps, where a wall piece's last centimetres are decided. 0 = off.
+    #[serde(default)]
+    pub wall: f64,
+    /// The wall-contact term weights each room by `ᾱ_t` to this power (≥ 1).
+    #[serde(default = "default_power")]
+    pub wall_alpha_bar_power: f64,
 }
 
 /// The default of both `ᾱ_t` powers: plain `ᾱ_t` weighting.
@@ -154,6 +164,8 @@ impl Default for RelationLossConfig {
             collision: 0.0,
             floor: 0.0,
             floor_alpha_bar_power: 1.0,
+            wall: 0.0,
+            wall_alpha_bar_power: 1.0,
         }
     }
 }

@@ -278,7 +278,7 @@ impl TrainConfig {
             return Err(format!("field 'name': expected a plain model name, found '{}'", self.name));
         }
         let l = &self.losses;
-        if l.weights().iter().chain([&l.collision, &l.floor]).any(|w| !w.is_finite() || *w < 0.0) {
+        if l.weights().iter().chain([&l.collision, &l.floor, &l.wall]).any(|w| !w.is_finite() || *w < 0.0) {
             return Err("field 'losses': expected non-negative finite weights".into());
         }
         if !(4..=MAX_LOSS_RES).contains(&l.res) {
@@ -300,9 +300,11 @@ impl TrainConfig {
                 t.grad_clip
             ));
         }
-        for (field, power) in
-            [("alpha_bar_power", l.alpha_bar_power), ("floor_alpha_bar_power", l.floor_alpha_bar_power)]
-        {
+        for (field, power) in [
+            ("alpha_bar_power", l.alpha_bar_power),
+            ("floor_alpha_bar_power", l.floor_alpha_bar_power),
+            ("wall_alpha_bar_power", l.wall_alpha_bar_power),
+        ] {
             if !(power >= 1.0 && power.is_finite()) {
                 return Err(format!("field 'losses.{field}': expected a finite power ≥ 1, found {power}"));
             }
@@ -327,6 +329,12 @@ impl TrainConfig {
             return Err("field 'losses.epsilon_balance_floor': losses.epsilon_balance_box_terms already balances \
                  the out-of-floor term (set one of the two)"
                 .to_string());
+        }
+        if l.wall > 0.0 && !self.model.floor_conditioned {
+            return Err(format!(
+                "field 'losses.wall': the wall-contact term needs model.floor_conditioned = true (found weight {})",
+                l.wall
+            ));
         }
         if l.floor > 0.0 && !self.model.floor_conditioned {
             return Err(format!(

@@ -8,6 +8,7 @@ use crate::denoiser::Context;
 use crate::tensors::{footprint_corners, metric_boxes, unit_to_metres};
 use hierrel_data::dataset::Bounds;
 use hierrel_scene::geometry::point_in_polygon;
+use hierrel_scene::metrics::{WALL_BEHIND_TOL_M, WALL_DISTANCE_M};
 use hierrel_scene::{FloorPlan, RoomType};
 use tch::nn::{self, Module};
 use tch::{Device, Kind, Tensor};
@@ -310,10 +311,11 @@ impl FloorEdges {
     }
 }
 
-/// How far (metres) each point `[B, P, 2]` lies outside its room's floor `[B, P]`
-/// (0 inside): the distance to the nearest edge where the crossing-number test says
-/// outside. Differentiable in the points (the inside test is taken as constant).
-pub fn outside_distance(points: &Tensor, edges: &FloorEdges) -> Tensor {
+/// The signed distance (metres) from each point `[B, P, 2]` to its room's floor outline
+/// `[B, P]`: the distance to the nearest edge, positive where the crossing-number test
+/// says inside, negative outside. Differentiable in the points (the inside test is taken
+/// as constant).
+pub fn signed_edge_distance(points: &Tensor, edges: &FloorEdges) -> Tensor {
     let k = points.kind();
     let seg = edges.segments.to_kind(k).unsqueeze(1); // [B, 1, E, 4]
     let (x0, z0, x1, z1) = (seg.select(-1, 0), seg.select(-1, 1), seg.select(-1, 2), seg.select(-1, 3));
@@ -333,7 +335,61 @@ pub fn outside_distance(points: &Tensor, edges: &FloorEdges) -> Tensor {
         let crosses = straddles.logical_and(&px.lt_tensor(&x_cross)).logical_and(&valid);
         crosses.to_kind(Kind::Int64).sum_dim_intlist(-1, false, Kind::Int64).remainder(2).eq(1)
     });
-    nearest.where_self(&inside.logical_not(), &nearest.zeros_like())
+    nearest.where_self(&inside, &nearest.neg())
+}
+
+/// How far (metres) each point `[B, P, 2]` lies outside its room's floor `[B, P]`
+/// (0 inside): [`signed_edge_distance`] where it is negative.
+pub fn outside_distance(points: &Tensor, edges: &FloorEdges) -> Tensor {
+    let d = signed_edge_distance(points, edges);
+    d.neg().where_self(&d.lt(0.0), &d.zeros_like())
+}
+
+/// The midpoint of each box's back edge (local −z) `[B, slots, 2]` (x, z; metres) of a
+/// layout tensor `x`: where [`hierrel_scene::metrics::signed_back_gap`] measures a
+/// piece's distance to its wall.
+fn back_midpoints(x: &Tensor, bounds: &Bounds) -> Tensor {
+    let c = footprint_corners(x, &metric_boxes(x, bounds)); // [B, S, 4, 2]: (−,−), (+,−), …
+    (c.select(-2, 0) + c.select(-2, 1)) * 0.5
+}
+
+/// The signed back gap `[B, slots]` (metres, positive on the floor) of every box of `x`
+/// to its room's outline, as [`hierrel_scene::metrics::signed_back_gap`] measures it.
+pub fn signed_back_gaps(x: &Tensor, edges: &FloorEdges, bounds: &Bounds) -> Tensor {
+    let back = back_midpoints(x, bounds);
+    let (b, s) = (back.size()[0], back.size()[1]);
+    signed_edge_distance(&back.view([b, s, 2]), edges)
+}
+
+/// The wall-contact term on `x̄0` (`losses.wall`): per room, over its real objects whose
+/// ground-truth back stands against a wall (`x0`'s signed back gap within
+/// [`WALL_DISTANCE_M`] of the outline, at most [`WALL_BEHIND_TOL_M`] behind it: the
+/// wall-adherence metric's test), the mean absolute difference (metres) between `x̄0`'s
+/// signed back gap and the ground truth's, times the room's weight `[B]`; mean over
+/// rooms (a room without such objects counts 0). The diffusion loss charges a wall
+/// piece's position as one of 8 box numbers in normalised units averaged over every
+/// slot; this term charges the one distance the data holds exactly, in metres, and is
+/// two-sided (a gap and a piece through the wall cost alike), so unlike the one-sided
+/// out-of-floor term it has no margin to learn. 0 on the ground truth.
+pub fn wall_contact_loss(
+    x0_hat: &Tensor,
+    x0: &Tensor,
+    real: &Tensor,
+    edges: &FloorEdges,
+    weight: &Tensor,
+    bounds: &Bounds,
+) -> Tensor {
+    let k = x0_hat.kind();
+    let want = tch::no_grad(|| signed_back_gaps(&x0.to_kind(k), edges, bounds));
+    let contact = tch::no_grad(|| {
+        want.ge(-WALL_BEHIND_TOL_M)
+            .logical_and(&want.le(WALL_DISTANCE_M))
+            .logical_and(&real.to_kind(Kind::Bool))
+            .to_kind(k)
+    });
+    let miss = (signed_back_gaps(x0_hat, edges, bounds) - &want).abs() * &contact;
+    let per_room = miss.sum_dim_intlist(-1, false, k) / contact.sum_dim_intlist(-1, false, k).clamp_min(1.0);
+    (per_room * weight.to_kind(k)).mean(k)
 }
 
 /// The out-of-floor term on `x̄0`: per room, the mean over its real objects (`real
@@ -597,5 +653,78 @@ mod tests {
         // The trainer's ᾱ_t^3 (losses.floor_alpha_bar_power = 3) at ᾱ = 0.5: an eighth.
         let l3 = out_of_floor_loss(&x, &real, &edges, &half_ab.pow_tensor_scalar(3.0), &bounds).double_value(&[]);
         assert!((l3 - 0.15 / 8.0).abs() < 1e-5, "{l3}");
+    }
+
+    /// Synthetic living rooms under their four quarter turns: the tensor back gaps of
+    /// the encoded entries are the wall metric's (`metrics::signed_back_gap`) of the
+    /// turned rooms' objects, and the wall-contact term is 0 on the data and charges a
+    /// wall piece pushed off its wall by the distance moved.
+    #[test]
+    fn back_gaps_are_the_wall_metrics_and_the_wall_term_charges_a_moved_piece() {
+        use crate::tensors::TensorDataset;
+        use hierrel_data::dataset::{rotate_quarter, SlotLayout};
+        use hierrel_data::future::shipped_extent_table;
+        use hierrel_data::synth::{synthesize, SynthConfig};
+        use hierrel_scene::metrics::signed_back_gap;
+        let table = shipped_extent_table().expect("table");
+        let set =
+            synthesize(&SynthConfig { room: RoomType::LivingRoom, count: 4, seed: 5, test_fraction: 0.0 }, &table)
+                .expect("synth");
+        let scenes: Vec<&hierrel_scene::Scene> = set.scenes.iter().collect();
+        let bounds = Bounds::from_scenes(scenes.iter().copied(), true).expect("bounds");
+        let ds = TensorDataset::from_scenes(&scenes, SlotLayout::new(RoomType::LivingRoom), bounds.clone(), true)
+            .expect("encode");
+        let entries: Vec<usize> = (0..ds.len()).collect();
+        let turned: Vec<hierrel_scene::Scene> =
+            entries.iter().map(|&e| rotate_quarter(scenes[e / 4], (e % 4) as i32)).collect();
+        let outlines: Vec<Vec<[f32; 4]>> = turned.iter().map(|s| FloorEdges::outline_of(&s.floor)).collect();
+        let edges = FloorEdges::new(&outlines.iter().map(|o| o.as_slice()).collect::<Vec<_>>(), Device::Cpu);
+        let b = ds.batch(&entries, Device::Cpu);
+        let x = b.x.to_kind(Kind::Double);
+        let gaps = signed_back_gaps(&x, &edges, &bounds);
+        let mut contacts = 0;
+        for (e, s) in turned.iter().enumerate() {
+            let be = s.floor.boundary_edges();
+            let mut want: Vec<f64> = s.objects.iter().map(|o| signed_back_gap(o, &s.floor, &be)).collect();
+            let real = Vec::<bool>::try_from(b.mask.get(e as i64)).expect("mask");
+            let row = Vec::<f64>::try_from(gaps.get(e as i64)).expect("gaps");
+            let mut got: Vec<f64> = row.iter().zip(&real).filter(|(_, r)| **r).map(|(g, _)| *g).collect();
+            want.sort_by(f64::total_cmp);
+            got.sort_by(f64::total_cmp);
+            assert_eq!(got.len(), want.len(), "entry {e}");
+            for (g, w) in got.iter().zip(&want) {
+                assert!((g - w).abs() < 2e-3, "entry {e}: {got:?} against {want:?}");
+            }
+            contacts += want.iter().filter(|g| (-WALL_BEHIND_TOL_M..=WALL_DISTANCE_M).contains(*g)).count();
+        }
+        assert!(contacts >= 8, "the rooms have wall pieces: {contacts}");
+        let ones = Tensor::ones([ds.len() as i64], (Kind::Double, Device::Cpu));
+        let on_data = wall_contact_loss(&x, &x, &b.mask, &edges, &ones, &bounds).double_value(&[]);
+        assert!(on_data.abs() < 1e-9, "{on_data}");
+        // Entry 0: its first wall piece moved 0.3 m along its front axis (away from the
+        // wall): the term's room mean is 0.3 / (its wall pieces) in that entry alone.
+        let s0 = &turned[0];
+        let be = s0.floor.boundary_edges();
+        let n0 = s0
+            .objects
+            .iter()
+            .filter(|o| (-WALL_BEHIND_TOL_M..=WALL_DISTANCE_M).contains(&signed_back_gap(o, &s0.floor, &be)))
+            .count();
+        let real0 = Vec::<bool>::try_from(b.mask.get(0)).expect("mask");
+        let g0 = Vec::<f64>::try_from(gaps.get(0)).expect("gaps");
+        let slot = (0..real0.len())
+            .find(|&k| real0[k] && (-WALL_BEHIND_TOL_M..=WALL_DISTANCE_M).contains(&g0[k]))
+            .expect("a wall piece");
+        let moved = x.copy();
+        let (c, sn) = (x.double_value(&[0, slot as i64, 6]), x.double_value(&[0, slot as i64, 7]));
+        let norm = (c * c + sn * sn).sqrt();
+        let tb = bounds.translations; // lo x, y, z, hi x, y, z
+        let step = |k: usize, metres: f64| metres / (0.5 * (tb[k + 3] - tb[k]) as f64);
+        // Local z axis (front) = (sin, cos) in (x, z).
+        let _ = moved.get(0).get(slot as i64).get(0).g_add_scalar_(step(0, 0.3 * sn / norm));
+        let _ = moved.get(0).get(slot as i64).get(2).g_add_scalar_(step(2, 0.3 * c / norm));
+        let l = wall_contact_loss(&moved, &x, &b.mask, &edges, &ones, &bounds).double_value(&[]);
+        let want = 0.3 / n0 as f64 / ds.len() as f64;
+        assert!((l - want).abs() < 0.02 * want, "{l} against {want} ({n0} wall pieces)");
     }
 }

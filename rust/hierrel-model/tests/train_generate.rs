@@ -266,6 +266,24 @@ fn epsilon_balance_floor_reweights_only_the_out_of_floor_term() {
     assert!((x0.collision - xb.collision).abs() > 1e-6 * x0.collision, "{x0:?} {xb:?}");
 }
 
+/// `losses.wall` adds the wall-contact term to a floor run's step (logged in metres,
+/// weighted, every other term as it was); its `ᾱ_t` power lowers it; off, it logs 0.
+#[test]
+fn wall_term_adds_to_a_floor_runs_step_and_leaves_the_rest() {
+    let d = tmp("wall");
+    let step = |name: &str, switch: &str| box_terms_step(&d, name, "x0", switch);
+    let (off, on, high) =
+        (step("off", ""), step("on", "wall = 0.5"), step("high", "wall = 0.5\nwall_alpha_bar_power = 4"));
+    assert_eq!(off.wall, 0.0);
+    assert!(on.wall > 0.0 && on.wall.is_finite(), "{on:?}");
+    assert_eq!(
+        (off.diffusion, off.o2r, off.o2o, off.c2c, off.collision, off.floor),
+        (on.diffusion, on.o2r, on.o2o, on.c2c, on.collision, on.floor)
+    );
+    assert!((on.loss - off.loss - 0.5 * on.wall).abs() < 1e-6 * on.loss, "{off:?} {on:?}");
+    assert!(high.wall < on.wall, "{high:?} {on:?}");
+}
+
 #[test]
 fn bad_configurations_and_model_folders_are_named() {
     let d = tmp("bad");
@@ -277,6 +295,9 @@ fn bad_configurations_and_model_folders_are_named() {
         (tiny("t", 2, false, "form = \"l2\""), "form"),
         (tiny("t", 2, false, "floor = 0.1"), "losses.floor"),
         (tiny("t", 2, true, "floor = 0.1\nfloor_alpha_bar_power = 0.5"), "losses.floor_alpha_bar_power"),
+        (tiny("t", 2, false, "wall = 0.5"), "losses.wall"),
+        (tiny("t", 2, true, "wall = 0.5\nwall_alpha_bar_power = 0.5"), "losses.wall_alpha_bar_power"),
+        (tiny("t", 2, true, "wall = -1"), "losses"),
         (tiny("t", 2, false, "alpha_bar_weight = true\nalpha_bar_power = 0"), "losses.alpha_bar_power"),
         (tiny("t", 2, false, "alpha_bar_power = 3"), "alpha_bar_weight"),
         (tiny("t", 2, false, "epsilon_balance_box_terms = true"), "losses.epsilon_balance_box_terms"),

@@ -28,6 +28,9 @@ pub struct StepLog {
     /// The out-of-floor term, metres (0 when off).
     #[serde(default)]
     pub floor: f64,
+    /// The wall-contact term, metres (0 when off).
+    #[serde(default)]
+    pub wall: f64,
     /// Wall-clock seconds the step took.
     pub seconds: f64,
     /// Learning rate of the step (0 in logs written before it was recorded).
@@ -87,13 +90,14 @@ pub fn write_curve(dir: &Path, name: &str) -> Result<(), ModelError> {
     let log = read_log(&dir.join(LOG_FILE))?;
     let mut series = Vec::new();
     type Get = fn(&StepLog) -> f64;
-    let parts: [(&str, Get); 6] = [
+    let parts: [(&str, Get); 7] = [
         ("diffusion", |r| r.diffusion),
         ("O2R", |r| r.o2r),
         ("O2O", |r| r.o2o),
         ("C2C", |r| r.c2c),
         ("collision", |r| r.collision),
         ("floor", |r| r.floor),
+        ("wall", |r| r.wall),
     ];
     for (i, (name, get)) in parts.iter().enumerate() {
         if log.iter().any(|r| get(r) > 0.0) {

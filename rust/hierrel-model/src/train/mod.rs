@@ -21,7 +21,7 @@
 //! uninterrupted one.
 
 use crate::diffusion::NoiseSource;
-use crate::floor::{floor_mask, out_of_floor_loss, FloorEdges};
+use crate::floor::{floor_mask, out_of_floor_loss, wall_contact_loss, FloorEdges};
 use crate::model::{warm_start_target_error, LayoutModel, ModelError, CARD_FILE};
 use crate::relation_loss::{box_collision_loss, relation_losses, TripletBatch};
 use crate::tensors::TensorDataset;
@@ -359,8 +359,8 @@ impl Trainer {
         // A fresh tensor: tch's `+=` is in place, and a shallow clone would alter `diffusion`.
         let mut loss = &diffusion * 1.0;
         let lc = &self.cfg.losses;
-        let mut parts = [0.0f64; 5];
-        if lc.any() || lc.collision > 0.0 || lc.floor > 0.0 {
+        let mut parts = [0.0f64; 6];
+        if lc.any() || lc.collision > 0.0 || lc.floor > 0.0 || lc.wall > 0.0 {
             let x0h = self.model.schedule.x0_from(&xt, &out, &t, pred);
             let alpha_bar = self.model.schedule.alpha_bar_at(&t, device);
             // The x0 balance λ(t)/SNR_t (losses.epsilon_balance*), one table gather per
@@ -401,6 +401,12 @@ impl Trainer {
                 parts[4] = f.double_value(&[]);
                 loss += f * lc.floor;
             }
+            if let (true, Some(fl)) = (lc.wall > 0.0, &floor) {
+                let w = alpha_bar.pow_tensor_scalar(lc.wall_alpha_bar_power);
+                let f = wall_contact_loss(&x0h, &b.x, &b.mask, &fl.outlines, &w, &self.model.card.bounds);
+                parts[5] = f.double_value(&[]);
+                loss += f * lc.wall;
+            }
         }
         self.adam.lr = p.lr_at(self.step);
         self.adam.zero_grad();
@@ -417,6 +423,7 @@ impl Trainer {
             c2c: parts[2],
             collision: parts[3],
             floor: parts[4],
+            wall: parts[5],
             seconds: t0.elapsed().as_secs_f64(),
             lr: self.adam.lr,
         }
