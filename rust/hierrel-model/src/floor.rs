@@ -370,7 +370,9 @@ pub fn signed_back_gaps(x: &Tensor, edges: &FloorEdges, bounds: &Bounds) -> Tens
 /// piece's position as one of 8 box numbers in normalised units averaged over every
 /// slot; this term charges the one distance the data holds exactly, in metres, and is
 /// two-sided (a gap and a piece through the wall cost alike), so unlike the one-sided
-/// out-of-floor term it has no margin to learn. 0 on the ground truth.
+/// out-of-floor term it has no margin to learn. Only the position channels take its
+/// gradient: a piece meets its wall by moving, not by growing or turning. 0 on the
+/// ground truth.
 pub fn wall_contact_loss(
     x0_hat: &Tensor,
     x0: &Tensor,
@@ -387,7 +389,12 @@ pub fn wall_contact_loss(
             .logical_and(&real.to_kind(Kind::Bool))
             .to_kind(k)
     });
-    let miss = (signed_back_gaps(x0_hat, edges, bounds) - &want).abs() * &contact;
+    // Only the position takes the gradient: charged through the size and the yaw, the
+    // term closes a gap by deepening the box or turning it (a TV stand's depth grew from
+    // 0.20 to 0.29 m at 2 k steps) instead of moving it to its wall.
+    let d = x0_hat.size()[2];
+    let moved_only = Tensor::cat(&[x0_hat.narrow(-1, 0, 3), x0_hat.narrow(-1, 3, d - 3).detach()], -1);
+    let miss = (signed_back_gaps(&moved_only, edges, bounds) - &want).abs() * &contact;
     let per_room = miss.sum_dim_intlist(-1, false, k) / contact.sum_dim_intlist(-1, false, k).clamp_min(1.0);
     (per_room * weight.to_kind(k)).mean(k)
 }
@@ -726,5 +733,12 @@ mod tests {
         let l = wall_contact_loss(&moved, &x, &b.mask, &edges, &ones, &bounds).double_value(&[]);
         let want = 0.3 / n0 as f64 / ds.len() as f64;
         assert!((l - want).abs() < 0.02 * want, "{l} against {want} ({n0} wall pieces)");
+        // The gradient reaches the moved piece's position (x, z), never its size or yaw.
+        let probe = moved.detach().set_requires_grad(true);
+        wall_contact_loss(&probe, &x, &b.mask, &edges, &ones, &bounds).backward();
+        let g = probe.grad().get(0).get(slot as i64);
+        let g = Vec::<f64>::try_from(g.narrow(0, 0, 8)).expect("grad");
+        assert!(g[0].abs() + g[2].abs() > 1e-3, "{g:?}");
+        assert!(g[3..].iter().all(|v| *v == 0.0), "size or yaw charged: {g:?}");
     }
 }
