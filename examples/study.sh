@@ -60,8 +60,8 @@ for name in "${names[@]}"; do
       { [ -d "$run/eval" ] && (cd "$run" && find eval -name metrics.json) || true; } | while read -r m; do
         mkdir -p "$dest.new/$(dirname "$m")" && cp "$run/$m" "$dest.new/$m"
       done
-      # Scores kept beside the run's own (geometric-only seeds, default-sampling scores) stay.
-      for kept in geometric default; do
+      # Scores kept beside the run's own (geometric-only seeds, default-sampling scores, probes) stay.
+      for kept in geometric default probe; do
         [ -d "$dest/$kept" ] && cp -r "$dest/$kept" "$dest.new/"
       done
       rm -rf "$dest" && mv "$dest.new" "$dest"
