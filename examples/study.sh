@@ -6,6 +6,9 @@
 #                                     runs/NAME state on a fresh clone)
 #   examples/study.sh eval NAME...    score the snapshots not yet scored (a floor-
 #                                     conditioned run on the held-out test floors)
+#   examples/study.sh probe NAME...   the quick look at snapshot $STEP (default 0002000) of a
+#                                     floor run: 300 raw rooms of seed 7 on the test floors,
+#                                     geometric scores and wall gaps into runs/NAME/probe/
 #   examples/study.sh save NAME...    copy the resumable state into runs/NAME (commit it:
 #                                     the compact checkpoint, ~15-20 MB, replaces the last)
 #   examples/study.sh curves NAME...  plots and table into docs/study/
@@ -50,6 +53,16 @@ for name in "${names[@]}"; do
         done
       done
       ;;
+    probe)
+      room=$(config_room "$cfg"); step=${STEP:-0002000}
+      data=$(paper_data "$room"); rooms=out/probe/$name-$step; dest=runs/$name/probe/step-$step-s7-300
+      rm -rf "$rooms" && mkdir -p "runs/$name/probe"
+      "$bin" generate --overwrite --model "$run/snapshots/step-$step" --count 300 --seed 7 --no-render \
+        --floor "$(paper_test_floors "$room")" --guidance none --out "$rooms" | tail -1
+      "$bin" eval --generated "$rooms" --reference "$data" --floor-conditioned --geometric-only --out "$rooms-eval" > /dev/null
+      cp "$rooms-eval/metrics.json" "$dest-geometric.json"
+      .venv/bin/python examples/wall_gaps.py "$data/scenes.json" "$rooms" | tee "$dest-wallgaps.txt"
+      ;;
     save)
       dest=runs/$name
       rm -rf "$dest.new" && mkdir -p "$dest.new/eval"
@@ -68,7 +81,7 @@ for name in "${names[@]}"; do
       du -sh "$dest"
       ;;
     curves) ;;
-    *) echo "usage: examples/study.sh train|eval|save|curves NAME..." >&2; exit 2 ;;
+    *) echo "usage: examples/study.sh train|eval|probe|save|curves NAME..." >&2; exit 2 ;;
   esac
 done
 if [ "$what" = curves ]; then
