@@ -3,7 +3,7 @@
 
 use crate::guidance::GuidanceConfig;
 use crate::losses::RelationLossConfig;
-use crate::model::ModelConfig;
+use crate::model::{ModelConfig, Prediction};
 use crate::ConfigError;
 use hierrel_relations::TripletConfig;
 use hierrel_scene::RoomType;
@@ -122,6 +122,14 @@ pub struct TrainParams {
     /// alike) and `[0, inf]` ε's (SNR-weighted: the nearly clean steps dominate).
     /// Absent (the default): the target's own unweighted loss.
     pub snr_weight_clip: Option<[f64; 2]>,
+    /// Standard deviation (metres) of a Gaussian jitter added to each real object's
+    /// floor-plane position (x and z) in the network's input `x_t`, the target left
+    /// the clean layout: the steps near the clean end, which in training only ever see
+    /// noised data, learn to move a misplaced piece back to where the data has it (at
+    /// sampling they see the network's own layouts, off by centimetres: exposure
+    /// bias). Needs `model.prediction = "x0"` (under ε or v the target would absorb
+    /// the jitter divided by `√(1 − ᾱ_t)`). 0, the default: off.
+    pub position_jitter_m: f64,
     /// Steps at which a copy of the sampling model (float16) is kept in
     /// `snapshots/step-NNNNNNN/`, for quality-against-compute curves of one run.
     pub snapshots: Vec<u64>,
@@ -180,6 +188,7 @@ impl Default for TrainParams {
             warmup_steps: None,
             diffusion_loss: DiffusionLoss::PerPart,
             snr_weight_clip: None,
+            position_jitter_m: 0.0,
             snapshots: Vec::new(),
             compact_checkpoints: false,
         }
@@ -293,6 +302,18 @@ impl TrainConfig {
                     "field 'train.snr_weight_clip': expected [lo, hi] with 0 ≤ lo ≤ hi, hi > 0 (Min-SNR-5: [0, 5]), found [{lo}, {hi}]"
                 ));
             }
+        }
+        if !(t.position_jitter_m.is_finite() && (0.0..=1.0).contains(&t.position_jitter_m)) {
+            return Err(format!(
+                "field 'train.position_jitter_m': expected a standard deviation in metres from 0 (off) to 1, found {}",
+                t.position_jitter_m
+            ));
+        }
+        if t.position_jitter_m > 0.0 && self.model.prediction != Prediction::X0 {
+            return Err(format!(
+                "field 'train.position_jitter_m': needs model.prediction = \"x0\" (the target stays the clean layout), found \"{}\"",
+                self.model.prediction
+            ));
         }
         if !(t.grad_clip.is_finite() && t.grad_clip >= 0.0) {
             return Err(format!(

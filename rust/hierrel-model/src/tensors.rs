@@ -42,6 +42,23 @@ pub fn metric_boxes(x: &Tensor, bounds: &Bounds) -> MetricBoxes {
     MetricBoxes { position, half }
 }
 
+/// `x` (`[B, slots, dim]`, unit coordinates) with each real object's (`real [B,
+/// slots]`) floor-plane position moved by `sigma_m` metres times `noise` (`[B, slots,
+/// 2]`, standard normal: x then z), converted to unit coordinates by the bounds; the
+/// height, the rest of the slot and the empty slots are unchanged
+/// (`train.position_jitter_m`).
+pub fn jitter_floor_positions(x: &Tensor, real: &Tensor, noise: &Tensor, sigma_m: f64, bounds: &Bounds) -> Tensor {
+    let tb = &bounds.translations;
+    let real = real.to_kind(x.kind());
+    let moved = |axis: i64, k: i64| {
+        // A unit is half the range: one metre is 2 / (hi − lo) units.
+        let per_metre = 2.0 / (tb[axis as usize + 3] - tb[axis as usize]).max(1e-6) as f64;
+        x.narrow(-1, axis, 1) + (noise.narrow(-1, k, 1) * (sigma_m * per_metre)) * real.unsqueeze(-1)
+    };
+    let d = x.size()[2];
+    Tensor::cat(&[moved(0, 0), x.narrow(-1, 1, 1), moved(2, 1), x.narrow(-1, 3, d - 3)], -1)
+}
+
 /// The ground-plane footprint corners `[B, slots, 4, 2]` (x, z; metres) of a layout
 /// tensor `x` whose boxes in metres are `m`: local x axis (c, −s), local z axis
 /// (s, c) for the stored (cos, sin); corners (−,−), (+,−), (+,+), (−,+).
@@ -214,5 +231,35 @@ mod tests {
             assert_eq!(classes.sum(Kind::Float).double_value(&[]), 2.0 - cr.len() as f64);
             assert_eq!(last.abs().sum(Kind::Float).double_value(&[]), cr.len() as f64);
         }
+    }
+
+    #[test]
+    fn jitter_moves_real_objects_on_the_floor_plane_by_metres() {
+        let table = shipped_extent_table().expect("table");
+        let set = synthesize(&SynthConfig { room: RoomType::Bedroom, count: 64, seed: 3, test_fraction: 0.0 }, &table)
+            .expect("synth");
+        let scenes: Vec<&Scene> = set.scenes.iter().collect();
+        let bounds = Bounds::from_scenes(scenes.iter().copied(), true).expect("bounds");
+        let ds =
+            TensorDataset::from_scenes(&scenes, SlotLayout::new(RoomType::Bedroom), bounds, false).expect("encode");
+        let b = ds.batch(&(0..64).collect::<Vec<_>>(), Device::Cpu);
+        let noise = crate::diffusion::NoiseSource::new(9).randn(&[64, 12, 2], Device::Cpu);
+        let j = jitter_floor_positions(&b.x, &b.mask, &noise, 0.1, &ds.bounds);
+        let moved = metric_boxes(&j, &ds.bounds).position - metric_boxes(&b.x, &ds.bounds).position;
+        let real = b.mask.to_kind(Kind::Float);
+        let n = real.sum(Kind::Float).double_value(&[]);
+        for (axis, k) in [(0, 0), (2, 1)] {
+            let d = moved.select(-1, axis);
+            // Metres: the noise times 0.1 on the real objects (to float rounding) ...
+            let err = (&d - noise.select(-1, k) * 0.1 * &real).abs().max().double_value(&[]);
+            assert!(err < 1e-5, "axis {axis}: {err}");
+            let sd = ((&d * &d * &real).sum(Kind::Float).double_value(&[]) / n).sqrt();
+            assert!((sd - 0.1).abs() < 0.01, "axis {axis}: {sd}");
+        }
+        // ... nothing on the height, the rest of the slot or the empty slots.
+        assert_eq!(moved.select(-1, 1).abs().max().double_value(&[]), 0.0);
+        assert!(j.narrow(-1, 3, 59).equal(&b.x.narrow(-1, 3, 59)));
+        let empty = real.logical_not().unsqueeze(-1);
+        assert!(j.masked_select(&empty).equal(&b.x.masked_select(&empty)));
     }
 }

@@ -197,6 +197,26 @@ fn snr_weighting_trains_and_changes_the_loss() {
     assert!((plain - weighted).abs() > 1e-6 * plain, "{plain} {weighted}");
 }
 
+/// `train.position_jitter_m` trains an x0 run (finite losses) and changes its step: the
+/// network reads a jittered input against the same clean target.
+#[test]
+fn position_jitter_trains_an_x0_run_and_changes_its_step() {
+    let d = tmp("jitter");
+    let first = |name: &str, extra: &str| {
+        let text = tiny("t", 3, false, "")
+            .replace("diffusion_steps = 50", "diffusion_steps = 50\nprediction = \"x0\"")
+            .replace("[train]", &format!("[train]\n{extra}"));
+        let cfg = write(&d, &format!("{name}.toml"), &text);
+        let mut a = Trainer::open(&cfg, &d.join(name), false, Device::Cpu).expect("open");
+        let logs: Vec<f64> = (0..3).map(|_| a.train_step().diffusion).collect();
+        assert!(logs.iter().all(|l| l.is_finite() && *l > 0.0), "{name}: {logs:?}");
+        logs[0]
+    };
+    let plain = first("plain", "");
+    let jittered = first("jittered", "position_jitter_m = 0.1");
+    assert!((plain - jittered).abs() > 1e-6 * plain, "{plain} {jittered}");
+}
+
 /// `losses.epsilon_balance` leaves an ε-prediction run's step exactly as it was and
 /// reweights an x0 run's triplet terms (`ᾱ_t` → `1 − ᾱ_t`), its diffusion loss untouched.
 #[test]
@@ -310,6 +330,9 @@ fn bad_configurations_and_model_folders_are_named() {
         (tiny("t", 2, false, "sigma_ndc = nan"), "losses.sigma_ndc"),
         (tiny("t", 2, false, "").replace("[train]", "[train]\ngrad_clip = -1.0"), "train.grad_clip"),
         (tiny("t", 2, false, "").replace("[train]", "[train]\nsnr_weight_clip = [2.0, 1.0]"), "train.snr_weight_clip"),
+        (tiny("t", 2, false, "").replace("[train]", "[train]\nposition_jitter_m = -0.1"), "train.position_jitter_m"),
+        // Under ε the target would absorb the jitter: refused, naming the prediction.
+        (tiny("t", 2, false, "").replace("[train]", "[train]\nposition_jitter_m = 0.1"), "model.prediction = \"x0\""),
         (tiny("t", 2, false, "").replace("[model]", "[model]\nslots = 65"), "model.slots"),
     ];
     for (text, needle) in cases {

@@ -24,7 +24,7 @@ use crate::diffusion::NoiseSource;
 use crate::floor::{floor_mask, out_of_floor_loss, wall_contact_loss, FloorEdges};
 use crate::model::{warm_start_target_error, LayoutModel, ModelError, CARD_FILE};
 use crate::relation_loss::{box_collision_loss, relation_losses, TripletBatch};
-use crate::tensors::TensorDataset;
+use crate::tensors::{jitter_floor_positions, TensorDataset};
 use hierrel_config::model::ModelConfig;
 use hierrel_data::dataset::{rotate_quarter, Bounds};
 use hierrel_data::DataSource;
@@ -324,7 +324,13 @@ impl Trainer {
             let _ = b.x.narrow(-1, fr.start as i64, fr.len() as i64).zero_();
         }
         let noise = NoiseSource::new(rng.gen()).randn(&b.x.size(), device);
-        let xt = self.model.schedule.add_noise(&b.x, &noise, &t);
+        let mut xt = self.model.schedule.add_noise(&b.x, &noise, &t);
+        if p.position_jitter_m > 0.0 {
+            // The network sees each object a little off where the noise put it, and is
+            // asked for the clean layout all the same (x0-prediction only: validated).
+            let shift = NoiseSource::new(rng.gen()).randn(&[p.batch as i64, b.x.size()[1], 2], device);
+            xt = jitter_floor_positions(&xt, &b.mask, &shift, p.position_jitter_m, &self.model.card.bounds);
+        }
         let floor = (!self.floors.is_empty()).then(|| {
             let masks: Vec<&[u8]> = idx.iter().map(|&i| self.floors[i].as_slice()).collect();
             let outlines: Vec<&[[f32; 4]]> = idx.iter().map(|&i| self.floor_outlines[i].as_slice()).collect();
