@@ -69,6 +69,11 @@ const SLOT_GEOMETRY: i64 = 9;
 /// Version-4 per-slot inputs besides those: the distances to the first wall along
 /// −x, +x, −z and +z (4) and whether the slot's centre is on the floor (1).
 const SLOT_WALLS: i64 = 5;
+/// Version-5 per-slot inputs besides those: the vector from the midpoint of the slot's
+/// back edge (in the layout estimate) to the nearest point of the outline (2, the slots'
+/// unit coordinates) and that point's signed distance (1, metres, negative behind the
+/// wall): how far and which way the piece must move to stand its back on its wall.
+const SLOT_BACKS: i64 = 3;
 
 /// A batch's floors as the floor encoder reads them: the masks `[B, 1, 64, 64]`
 /// (float 0/1) and the outlines (version-4 models read the walls from them).
@@ -104,6 +109,8 @@ pub struct FloorEncoder {
     slot_mlp: nn::Sequential,
     frame: FloorFrame,
     walls_exact: bool,
+    /// Version 5: the bounds the slots' boxes are decoded with, for the back-edge inputs.
+    backs: Option<Bounds>,
 }
 
 fn zero_linear(p: nn::Path, i: i64, o: i64) -> nn::Linear {
@@ -117,9 +124,22 @@ fn zero_linear(p: nn::Path, i: i64, o: i64) -> nn::Linear {
 
 impl FloorEncoder {
     /// `global` and `slot` are the widths of the two outputs; `walls_exact` (model
-    /// version 4) reads the walls from the outline ([`FloorEncoder::forward`]).
-    pub fn new(p: nn::Path, global: i64, slot: i64, frame: FloorFrame, walls_exact: bool) -> Self {
-        let inputs = SAMPLED + SLOT_GEOMETRY + if walls_exact { SLOT_WALLS } else { 0 };
+    /// version 4) reads the walls from the outline, `backs` (version 5: the model's
+    /// bounds) adds each slot's back edge to its nearest wall ([`FloorEncoder::forward`];
+    /// it needs `walls_exact`).
+    pub fn new(
+        p: nn::Path,
+        global: i64,
+        slot: i64,
+        frame: FloorFrame,
+        walls_exact: bool,
+        backs: Option<Bounds>,
+    ) -> Self {
+        let backs = backs.filter(|_| walls_exact);
+        let inputs = SAMPLED
+            + SLOT_GEOMETRY
+            + if walls_exact { SLOT_WALLS } else { 0 }
+            + if backs.is_some() { SLOT_BACKS } else { 0 };
         let conv = |i: i64, o: i64, name: &str| {
             nn::conv2d(&p / name, i, o, 3, nn::ConvConfig { stride: 2, padding: 1, ..Default::default() })
         };
@@ -136,6 +156,7 @@ impl FloorEncoder {
                 .add(zero_linear(&p / "slot1", hidden, slot)),
             frame,
             walls_exact,
+            backs,
         }
     }
 
@@ -186,8 +207,9 @@ impl FloorEncoder {
     /// (translation first: the `x̄0` estimate, or `x_t`) → the two contexts. A
     /// version-4 encoder takes the room's extent from the outline and adds, per slot,
     /// the distances to the first wall along ±x and ±z ([`wall_distances`], in the
-    /// slots' unit coordinates) and whether the centre is on the floor; a version-3
-    /// one reads the extent off the mask's cells.
+    /// slots' unit coordinates) and whether the centre is on the floor; a version-5 one
+    /// also the way from each slot's back edge to its nearest wall
+    /// ([`nearest_outline_points`]); a version-3 one reads the extent off the mask's cells.
     pub fn forward(&self, floor: &FloorInput, x: &Tensor) -> Context {
         let masks = &floor.masks;
         let (b, s) = (x.size()[0], x.size()[1]);
@@ -218,8 +240,16 @@ impl FloorEncoder {
             let per_axis = Tensor::from_slice(&[scale(0), scale(0), scale(1), scale(1)])
                 .to_kind(Kind::Float)
                 .to_device(x.device());
-            parts.push(dist.to_kind(Kind::Float) * per_axis);
+            parts.push(dist.to_kind(Kind::Float) * &per_axis);
             parts.push(on_floor.to_kind(Kind::Float).unsqueeze(-1) * 2.0 - 1.0);
+            if let Some(bounds) = &self.backs {
+                let (to_wall, signed) = tch::no_grad(|| {
+                    let back = back_midpoints(&x.to_kind(Kind::Float), bounds);
+                    nearest_outline_points(&back, &floor.outlines)
+                });
+                parts.push(to_wall * per_axis.narrow(0, 1, 2));
+                parts.push(signed.unsqueeze(-1));
+            }
         }
         let feats = Tensor::cat(&parts, -1);
         Context { global, slots: self.slot_mlp.forward(&feats) }
@@ -316,6 +346,15 @@ impl FloorEdges {
 /// says inside, negative outside. Differentiable in the points (the inside test is taken
 /// as constant).
 pub fn signed_edge_distance(points: &Tensor, edges: &FloorEdges) -> Tensor {
+    let (_, dist) = edge_offsets(points, edges);
+    let nearest = dist.amin(-1, false); // [B, P]
+    let inside = tch::no_grad(|| inside_outline(points, edges));
+    nearest.where_self(&inside, &nearest.neg())
+}
+
+/// From each point `[B, P, 2]` to every edge of its room: the offset from the edge's
+/// nearest point to the point `[B, P, E, 2]` and its length `[B, P, E]` (1e6 on padding).
+fn edge_offsets(points: &Tensor, edges: &FloorEdges) -> (Tensor, Tensor) {
     let k = points.kind();
     let seg = edges.segments.to_kind(k).unsqueeze(1); // [B, 1, E, 4]
     let (x0, z0, x1, z1) = (seg.select(-1, 0), seg.select(-1, 1), seg.select(-1, 2), seg.select(-1, 3));
@@ -326,16 +365,35 @@ pub fn signed_edge_distance(points: &Tensor, edges: &FloorEdges) -> Tensor {
     let (ex, ez) = (&px - (&x0 + &t * &dx), &pz - (&z0 + &t * &dz));
     let valid = edges.valid.unsqueeze(1); // [B, 1, E]
     let dist = (&ex * &ex + &ez * &ez + 1e-12).sqrt().where_self(&valid, &Tensor::full([1], 1e6, (k, points.device())));
-    let nearest = dist.amin(-1, false); // [B, P]
-    let inside = tch::no_grad(|| {
-        let (px, pz) = (px.detach(), pz.detach());
-        let straddles = z0.gt_tensor(&pz).logical_xor(&z1.gt_tensor(&pz));
-        let dz_safe = dz.where_self(&dz.abs().gt(1e-12), &Tensor::full([1], 1e-12, (k, points.device())));
-        let x_cross = (&pz - &z0) * &dx / &dz_safe + &x0;
-        let crosses = straddles.logical_and(&px.lt_tensor(&x_cross)).logical_and(&valid);
-        crosses.to_kind(Kind::Int64).sum_dim_intlist(-1, false, Kind::Int64).remainder(2).eq(1)
-    });
-    nearest.where_self(&inside, &nearest.neg())
+    (Tensor::stack(&[ex, ez], -1), dist)
+}
+
+/// Whether each point `[B, P, 2]` lies inside its room's outline `[B, P]` (the crossing
+/// number of the +x ray; not differentiable).
+fn inside_outline(points: &Tensor, edges: &FloorEdges) -> Tensor {
+    let k = points.kind();
+    let seg = edges.segments.to_kind(k).unsqueeze(1); // [B, 1, E, 4]
+    let (x0, z0, x1, z1) = (seg.select(-1, 0), seg.select(-1, 1), seg.select(-1, 2), seg.select(-1, 3));
+    let (px, pz) = (points.select(-1, 0).unsqueeze(-1).detach(), points.select(-1, 1).unsqueeze(-1).detach());
+    let (dx, dz) = (&x1 - &x0, &z1 - &z0);
+    let straddles = z0.gt_tensor(&pz).logical_xor(&z1.gt_tensor(&pz));
+    let dz_safe = dz.where_self(&dz.abs().gt(1e-12), &Tensor::full([1], 1e-12, (k, points.device())));
+    let x_cross = (&pz - &z0) * &dx / &dz_safe + &x0;
+    let crosses = straddles.logical_and(&px.lt_tensor(&x_cross)).logical_and(&edges.valid.unsqueeze(1));
+    crosses.to_kind(Kind::Int64).sum_dim_intlist(-1, false, Kind::Int64).remainder(2).eq(1)
+}
+
+/// From each point `[B, P, 2]` (x, z metres) to the nearest point of its room's outline:
+/// the vector `[B, P, 2]` (metres; the way to the wall) and the signed distance `[B, P]`
+/// ([`signed_edge_distance`]: positive on the floor, negative behind the wall).
+pub fn nearest_outline_points(points: &Tensor, edges: &FloorEdges) -> (Tensor, Tensor) {
+    let (off, dist) = edge_offsets(points, edges);
+    let (nearest, which) = dist.min_dim(-1, true); // [B, P, 1]
+    let e = off.size()[3];
+    let to_wall = -off.gather(2, &which.unsqueeze(-1).expand([-1, -1, 1, e], false), false).squeeze_dim(2);
+    let nearest = nearest.squeeze_dim(-1);
+    let inside = inside_outline(points, edges);
+    (to_wall, nearest.where_self(&inside, &nearest.neg()))
 }
 
 /// How far (metres) each point `[B, P, 2]` lies outside its room's floor `[B, P]`
@@ -463,7 +521,7 @@ mod tests {
         // i.e. 0.04 units).
         let rect = [DVec2::new(-1.0, -1.0), DVec2::new(3.0, -1.0), DVec2::new(3.0, 2.0), DVec2::new(-1.0, 2.0)];
         let vs = nn::VarStore::new(tch::Device::Cpu);
-        let enc = FloorEncoder::new(vs.root(), 24, 40, frame(), false);
+        let enc = FloorEncoder::new(vs.root(), 24, 40, frame(), false, None);
         let e = Vec::<f32>::try_from(enc.extent(&mask_tensor(&rect)).view([-1])).expect("extent as floats");
         for (got, want) in e.iter().zip([-0.4f32, 1.2, -0.6, 0.6]) {
             assert!((got - want).abs() < 0.045, "{e:?}");
@@ -499,7 +557,7 @@ mod tests {
         let rect = [DVec2::new(-1.0, -1.0), DVec2::new(3.0, -1.0), DVec2::new(3.0, 2.0), DVec2::new(-1.0, 2.0)];
         for walls_exact in [false, true] {
             let vs = nn::VarStore::new(tch::Device::Cpu);
-            let enc = FloorEncoder::new(vs.root(), 24, 40, frame(), walls_exact);
+            let enc = FloorEncoder::new(vs.root(), 24, 40, frame(), walls_exact, None);
             // Zero-initialised outputs: a new encoder is "no context" …
             let x = Tensor::zeros([1, 3, 10], (Kind::Float, tch::Device::Cpu));
             let _ = x.get(0).get(1).get(0).fill_(0.9);
@@ -531,7 +589,7 @@ mod tests {
         let _ = x.get(0).get(1).get(0).fill_(0.3);
         for (walls_exact, differ) in [(false, false), (true, true)] {
             let vs = nn::VarStore::new(tch::Device::Cpu);
-            let enc = FloorEncoder::new(vs.root(), 24, 40, frame(), walls_exact);
+            let enc = FloorEncoder::new(vs.root(), 24, 40, frame(), walls_exact, None);
             wake(&vs);
             let d =
                 (enc.forward(&input(&a), &x).slots - enc.forward(&input(&b), &x).slots).abs().max().double_value(&[]);
@@ -540,11 +598,74 @@ mod tests {
         // The exact extent, in the frame's units (x: −1 → −0.4, 1.05 → 0.42; z: −1 →
         // −0.6, 2 → 0.6).
         let vs = nn::VarStore::new(tch::Device::Cpu);
-        let enc = FloorEncoder::new(vs.root(), 24, 40, frame(), true);
+        let enc = FloorEncoder::new(vs.root(), 24, 40, frame(), true, None);
         let e = Vec::<f32>::try_from(enc.outline_extent(&input(&b).outlines).view([-1])).expect("extent as floats");
         for (got, want) in e.iter().zip([-0.4f32, 0.42, -0.6, 0.6]) {
             assert!((got - want).abs() < 1e-5, "{e:?}");
         }
+    }
+
+    #[test]
+    fn nearest_outline_points_give_the_way_to_the_wall_of_an_l() {
+        // The 4 × 4 m L without its (+x, +z) quarter: (1, −0.2) is 0.2 m in front of the
+        // notch's z = 0 edge, (1, 0.3) in the notch 0.3 m behind it, (−1.5, 0.5) 0.5 m
+        // from the x = −2 wall.
+        let l = FloorEdges::outline_of(&l_floor());
+        let edges = FloorEdges::new(&[&l], Device::Cpu);
+        let pts = Tensor::from_slice(&[1.0f32, -0.2, 1.0, 0.3, -1.5, 0.5]).view([1, 3, 2]);
+        let (to_wall, signed) = nearest_outline_points(&pts, &edges);
+        let v = Vec::<f32>::try_from(to_wall.view([-1])).expect("vectors");
+        for (got, w) in v.iter().zip([0.0f32, 0.2, 0.0, -0.3, -0.5, 0.0]) {
+            assert!((got - w).abs() < 1e-5, "{v:?}");
+        }
+        let d = Vec::<f32>::try_from(signed.view([-1])).expect("distances");
+        for (got, w) in d.iter().zip([0.2f32, -0.3, 0.5]) {
+            assert!((got - w).abs() < 1e-5, "{d:?}");
+        }
+        // The same signed distances as the out-of-floor term's.
+        assert!(signed_edge_distance(&pts, &edges).allclose(&signed, 1e-6, 1e-6, false));
+    }
+
+    #[test]
+    fn back_edges_tell_a_piece_facing_its_wall_from_one_backing_onto_it() {
+        // A box 0.3 m from the +x wall of a square, turned by 0 or by 180°: the same
+        // centre, so the version-4 encoder gives both the same context; the version-5
+        // one reads where each back edge is and tells them apart.
+        let square = [DVec2::new(-2.0, -2.0), DVec2::new(2.0, -2.0), DVec2::new(2.0, 2.0), DVec2::new(-2.0, 2.0)];
+        let bounds = Bounds {
+            translations: [-2.5, 0.0, -2.0, 2.5, 3.0, 3.0],
+            sizes: [0.05, 0.05, 0.05, 1.0, 1.5, 1.0],
+            angles: [-std::f32::consts::PI, std::f32::consts::PI],
+            features: [-1.0, 1.0],
+        };
+        let slot = |cos: f32, sin: f32| {
+            let x = Tensor::zeros([1, 1, 10], (Kind::Float, tch::Device::Cpu));
+            let _ = x.get(0).get(0).get(0).fill_(0.68); // x = 1.7 m
+            let _ = x.get(0).get(0).get(2).fill_(-0.2); // z = 0.0 m
+            let _ = x.get(0).get(0).get(6).fill_(cos as f64);
+            let _ = x.get(0).get(0).get(7).fill_(sin as f64);
+            x
+        };
+        let (facing, backing) = (slot(0.0, 1.0), slot(0.0, -1.0));
+        for (backs, differ) in [(None, false), (Some(bounds.clone()), true)] {
+            let vs = nn::VarStore::new(tch::Device::Cpu);
+            let enc = FloorEncoder::new(vs.root(), 24, 40, frame(), true, backs);
+            wake(&vs);
+            let d = (enc.forward(&input(&square), &facing).slots - enc.forward(&input(&square), &backing).slots)
+                .abs()
+                .max()
+                .double_value(&[]);
+            assert_eq!(d > 1e-6, differ, "backs {differ}: {d}");
+        }
+        let back = back_midpoints(&backing, &bounds);
+        let (to_wall, signed) = nearest_outline_points(
+            &back,
+            &FloorEdges::new(&[&FloorEdges::outline_of(&FloorPlan::from_polygon(&square))], Device::Cpu),
+        );
+        // Half depth 0.525 m toward +x: the back at 2.225 m, 0.225 m through the wall.
+        let v = Vec::<f32>::try_from(to_wall.view([-1])).expect("vector");
+        assert!((v[0] + 0.225).abs() < 1e-4 && v[1].abs() < 1e-4, "{v:?}");
+        assert!((signed.double_value(&[0, 0]) + 0.225).abs() < 1e-4);
     }
 
     #[test]

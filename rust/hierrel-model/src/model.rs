@@ -139,9 +139,10 @@ impl LayoutModel {
         let net = Denoiser::new(&(vs.root() / "denoiser"), layout, &dcfg);
         let (global, slot) = net.context_dims();
         let frame = FloorFrame::new(&bounds, room);
-        let floor = cfg
-            .floor_conditioned
-            .then(|| FloorEncoder::new(vs.root() / "floor", global, slot, frame, enc.floor_walls_exact));
+        let floor = cfg.floor_conditioned.then(|| {
+            let backs = enc.floor_backs.then(|| bounds.clone());
+            FloorEncoder::new(vs.root() / "floor", global, slot, frame, enc.floor_walls_exact, backs)
+        });
         let card = ModelCard {
             format: MODEL_FORMAT.into(),
             version,
@@ -289,7 +290,7 @@ impl LayoutModel {
         }
         if src.floor_conditioned() && self.floor_conditioned() && !theirs.same_floor_reading(&ours) {
             return Err(format!(
-                "train.init_from: floor model '{}' is model version {} and this run builds version {}: their floor encoders read the floor differently (version 4 reads the walls from the outline), so its floor weights do not carry over; warm-start from an unconditional model (the floor encoder starts at zero) or train the source again with this build",
+                "train.init_from: floor model '{}' is model version {} and this run builds version {}: their floor encoders read the floor differently (version 4 reads the walls from the outline, version 5 also each back edge to its wall), so its floor weights do not carry over; warm-start from an unconditional model (the floor encoder starts at zero) or train the source again with this build",
                 src.card.name, src.card.version, self.card.version
             ));
         }
