@@ -49,12 +49,7 @@ pub const MODEL_FORMAT: &str = "hierrel.model";
 /// the distance to the first wall along ±x and ±z and whether the slot's centre is on
 /// the floor. Unconditional models are the same as version 3's (they load, resume
 /// and warm-start across the two); version-3 floor models keep the mask's walls.
-/// 5: floor models also read, per slot, the way from the back edge of its box (in the
-/// layout estimate) to the nearest point of the outline and that point's signed
-/// distance: where its wall is from the piece's back, not only from its centre along
-/// the axes. Unconditional models are version 3's and 4's; version-4 floor models keep
-/// their reading.
-pub const MODEL_VERSION: u32 = 5;
+pub const MODEL_VERSION: u32 = 4;
 
 /// What a card's version says about the numbers a model works on.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -72,9 +67,6 @@ pub struct Encoding {
     /// exact bounding box, and per slot the distances to the first wall along ±x and
     /// ±z and an on-floor flag; before, the bounding box of the mask's cells only.
     pub floor_walls_exact: bool,
-    /// The floor encoder reads, per slot, the vector from its box's back edge to the
-    /// nearest point of the outline and its signed distance (version 5).
-    pub floor_backs: bool,
 }
 
 impl Encoding {
@@ -83,7 +75,6 @@ impl Encoding {
     /// read under `x_t` and the version-2 `small` network.
     pub fn of_version(version: u32) -> Self {
         let floor_walls_exact = version >= 4;
-        let floor_backs = version >= 5;
         if version >= 3 {
             Self {
                 classes: ClassCode::Signed,
@@ -91,7 +82,6 @@ impl Encoding {
                 floor_under_x0: true,
                 legacy_small: false,
                 floor_walls_exact,
-                floor_backs,
             }
         } else {
             Self {
@@ -100,7 +90,6 @@ impl Encoding {
                 floor_under_x0: false,
                 legacy_small: true,
                 floor_walls_exact,
-                floor_backs,
             }
         }
     }
@@ -115,8 +104,7 @@ impl Encoding {
 
     /// True when a floor encoder reads the floor the same way under both encodings.
     pub fn same_floor_reading(&self, other: &Encoding) -> bool {
-        (self.floor_under_x0, self.floor_walls_exact, self.floor_backs)
-            == (other.floor_under_x0, other.floor_walls_exact, other.floor_backs)
+        (self.floor_under_x0, self.floor_walls_exact) == (other.floor_under_x0, other.floor_walls_exact)
     }
 }
 /// File name of a model folder's weights (safetensors, beside [`CARD_FILE`]).
@@ -156,6 +144,18 @@ pub struct ModelConfig {
     /// model to its largest room and records the count here.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub slots: Option<usize>,
+    /// Floor models (version 4 on): the floor encoder also reads, per slot, the vector
+    /// from the back edge of its box (in the layout estimate) to the nearest point of
+    /// the outline and that point's signed distance — where its wall is from the
+    /// piece's back, where the version-4 inputs give it from the centre along the axes.
+    /// Off by default (on the dining recipe at 2 k steps it did not bring the wall
+    /// pieces closer to their walls, docs/results.md).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub floor_back_edges: bool,
+}
+
+fn is_false(v: &bool) -> bool {
+    !*v
 }
 
 /// Most object slots a model may have.
@@ -183,6 +183,7 @@ impl Default for ModelConfig {
             diffusion_steps: 1000,
             diffuse_features: true,
             slots: None,
+            floor_back_edges: false,
         }
     }
 }

@@ -69,7 +69,7 @@ const SLOT_GEOMETRY: i64 = 9;
 /// Version-4 per-slot inputs besides those: the distances to the first wall along
 /// −x, +x, −z and +z (4) and whether the slot's centre is on the floor (1).
 const SLOT_WALLS: i64 = 5;
-/// Version-5 per-slot inputs besides those: the vector from the midpoint of the slot's
+/// Per-slot inputs besides those with `model.floor_back_edges`: the vector from the midpoint of the slot's
 /// back edge (in the layout estimate) to the nearest point of the outline (2, the slots'
 /// unit coordinates) and that point's signed distance (1, metres, negative behind the
 /// wall): how far and which way the piece must move to stand its back on its wall.
@@ -109,7 +109,8 @@ pub struct FloorEncoder {
     slot_mlp: nn::Sequential,
     frame: FloorFrame,
     walls_exact: bool,
-    /// Version 5: the bounds the slots' boxes are decoded with, for the back-edge inputs.
+    /// `model.floor_back_edges`: the bounds the slots' boxes are decoded with, for the
+    /// back-edge inputs.
     backs: Option<Bounds>,
 }
 
@@ -124,8 +125,8 @@ fn zero_linear(p: nn::Path, i: i64, o: i64) -> nn::Linear {
 
 impl FloorEncoder {
     /// `global` and `slot` are the widths of the two outputs; `walls_exact` (model
-    /// version 4) reads the walls from the outline, `backs` (version 5: the model's
-    /// bounds) adds each slot's back edge to its nearest wall ([`FloorEncoder::forward`];
+    /// version 4) reads the walls from the outline, `backs` (`model.floor_back_edges`: the
+    /// model's bounds) adds each slot's back edge to its nearest wall ([`FloorEncoder::forward`];
     /// it needs `walls_exact`).
     pub fn new(
         p: nn::Path,
@@ -207,7 +208,7 @@ impl FloorEncoder {
     /// (translation first: the `x̄0` estimate, or `x_t`) → the two contexts. A
     /// version-4 encoder takes the room's extent from the outline and adds, per slot,
     /// the distances to the first wall along ±x and ±z ([`wall_distances`], in the
-    /// slots' unit coordinates) and whether the centre is on the floor; a version-5 one
+    /// slots' unit coordinates) and whether the centre is on the floor; with `backs`
     /// also the way from each slot's back edge to its nearest wall
     /// ([`nearest_outline_points`]); a version-3 one reads the extent off the mask's cells.
     pub fn forward(&self, floor: &FloorInput, x: &Tensor) -> Context {
@@ -629,7 +630,7 @@ mod tests {
     #[test]
     fn back_edges_tell_a_piece_facing_its_wall_from_one_backing_onto_it() {
         // A box 0.3 m from the +x wall of a square, turned by 0 or by 180°: the same
-        // centre, so the version-4 encoder gives both the same context; the version-5
+        // centre, so the version-4 encoder gives both the same context; with back edges
         // one reads where each back edge is and tells them apart.
         let square = [DVec2::new(-2.0, -2.0), DVec2::new(2.0, -2.0), DVec2::new(2.0, 2.0), DVec2::new(-2.0, 2.0)];
         let bounds = Bounds {

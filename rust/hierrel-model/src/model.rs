@@ -134,13 +134,19 @@ impl LayoutModel {
             )));
         }
         cfg.check_slots()?;
+        if cfg.floor_back_edges && !(cfg.floor_conditioned && enc.floor_walls_exact) {
+            return Err(ModelError::Invalid(format!(
+                "model.floor_back_edges: expected a floor-conditioned model of version 4 or later (it reads the walls from the outline), found floor_conditioned = {} at version {version}",
+                cfg.floor_conditioned
+            )));
+        }
         let layout = SlotLayout::new(room).with_slots(cfg.slots_for(room)).with_classes(enc.classes);
         let vs = nn::VarStore::new(device);
         let net = Denoiser::new(&(vs.root() / "denoiser"), layout, &dcfg);
         let (global, slot) = net.context_dims();
         let frame = FloorFrame::new(&bounds, room);
         let floor = cfg.floor_conditioned.then(|| {
-            let backs = enc.floor_backs.then(|| bounds.clone());
+            let backs = cfg.floor_back_edges.then(|| bounds.clone());
             FloorEncoder::new(vs.root() / "floor", global, slot, frame, enc.floor_walls_exact, backs)
         });
         let card = ModelCard {
@@ -290,8 +296,17 @@ impl LayoutModel {
         }
         if src.floor_conditioned() && self.floor_conditioned() && !theirs.same_floor_reading(&ours) {
             return Err(format!(
-                "train.init_from: floor model '{}' is model version {} and this run builds version {}: their floor encoders read the floor differently (version 4 reads the walls from the outline, version 5 also each back edge to its wall), so its floor weights do not carry over; warm-start from an unconditional model (the floor encoder starts at zero) or train the source again with this build",
+                "train.init_from: floor model '{}' is model version {} and this run builds version {}: their floor encoders read the floor differently (version 4 reads the walls from the outline), so its floor weights do not carry over; warm-start from an unconditional model (the floor encoder starts at zero) or train the source again with this build",
                 src.card.name, src.card.version, self.card.version
+            ));
+        }
+        if src.floor_conditioned()
+            && self.floor_conditioned()
+            && src.card.model.floor_back_edges != self.card.model.floor_back_edges
+        {
+            return Err(format!(
+                "train.init_from: floor model '{}' has model.floor_back_edges = {} and this run {}: their floor encoders read different inputs, so its floor weights do not carry over; warm-start from an unconditional model (the floor encoder starts at zero)",
+                src.card.name, src.card.model.floor_back_edges, self.card.model.floor_back_edges
             ));
         }
         if src.card.room_type != self.card.room_type {

@@ -448,24 +448,27 @@ fn the_four_tasks() {
     let g = generate(&f, &Request { floors: vec![l.clone(), given.floor.clone()], ..req.clone() }, |_, _| {})
         .expect("floor-conditioned");
     assert_eq!(g[0].floor, l);
-    // This build's floor models are version 5: they read the walls from the outline,
-    // and each slot's back edge to its nearest wall.
+    // This build's floor models are version 4: they read the walls from the outline.
     let text = std::fs::read_to_string(d.join("f/checkpoint/model.json")).expect("card");
-    assert!(text.contains("\"version\": 5"), "{text}");
-    assert!(f.encoding().floor_walls_exact && f.encoding().floor_backs);
-    // A version-4 floor model (the shipped dining floor pair) loads and samples as it
-    // was trained, without the back-edge inputs, and a version-5 run may not
-    // warm-start its floor encoder from it.
-    let v4 = LayoutModel::new_of_version("v4", f.card.room_type, f.card.bounds.clone(), &f.card.model, Device::Cpu, 4)
-        .expect("version-4 model");
-    v4.save(&d.join("v4"), false).expect("save");
-    let v4 = LayoutModel::load(&d.join("v4"), Device::Cpu).expect("version-4 model loads");
-    assert!(v4.encoding().floor_walls_exact && !v4.encoding().floor_backs);
-    assert!(v4.card.parameters < f.card.parameters, "{} {}", v4.card.parameters, f.card.parameters);
-    generate(&v4, &Request { floors: vec![l.clone()], ..req.clone() }, |_, _| {}).expect("version-4 generates");
-    let warm = tiny("w4", 2, true, "").replace("threads = 1", "threads = 1\ninit_from = \"v4\"");
-    let e = Trainer::open(&write(&d, "w4.toml", &warm), &d.join("w4"), false, Device::Cpu).err().expect("refused");
-    assert!(e.to_string().contains("read the floor differently"), "{e}");
+    assert!(text.contains("\"version\": 4"), "{text}");
+    assert!(f.encoding().floor_walls_exact && !f.card.model.floor_back_edges);
+    assert!(!text.contains("floor_back_edges"), "off: not written, so older builds read the card");
+    // With model.floor_back_edges the encoder reads each slot's back edge to its wall
+    // too: more inputs, a model that trains and generates, and a floor warm start from
+    // a model without them is refused.
+    let backs = tiny("fb", 2, true, "")
+        .replace("floor_conditioned = true", "floor_conditioned = true\nfloor_back_edges = true");
+    let mut tb = Trainer::open(&write(&d, "fb.toml", &backs), &d.join("fb"), false, Device::Cpu).expect("open");
+    tb.run(|_| {}).expect("train");
+    let fb = LayoutModel::load(&d.join("fb"), Device::Cpu).expect("load");
+    assert!(fb.card.model.floor_back_edges && fb.card.parameters > f.card.parameters);
+    generate(&fb, &Request { floors: vec![l.clone()], ..req.clone() }, |_, _| {}).expect("back edges generate");
+    let warm = backs.replace("name = \"fb\"", "name = \"wb\"").replace("threads = 1", "threads = 1\ninit_from = \"f\"");
+    let e = Trainer::open(&write(&d, "wb.toml", &warm), &d.join("wb"), false, Device::Cpu).err().expect("refused");
+    assert!(e.to_string().contains("floor_back_edges"), "{e}");
+    let flat = tiny("ub", 2, false, "").replace("[model]", "[model]\nfloor_back_edges = true");
+    let e = Trainer::open(&write(&d, "ub.toml", &flat), &d.join("ub"), false, Device::Cpu).err().expect("refused");
+    assert!(e.to_string().contains("model.floor_back_edges"), "{e}");
     // A version-3 floor model (walls from the mask's cells) loads and samples as it
     // was trained.
     let old = LayoutModel::new_of_version("v3", f.card.room_type, f.card.bounds.clone(), &f.card.model, Device::Cpu, 3)
@@ -687,26 +690,22 @@ fn older_models_are_refused_for_warm_starts_and_resumes_and_compact_keeps_exact_
     assert!(d.join("c/checkpoint/training_weights.safetensors").is_file());
     let resumed = Trainer::open(&cfg, &d.join("c"), true, Device::Cpu).expect("resume");
     assert_eq!(weights(&resumed.model), weights(&t.model));
-    // The same checkpoint as if written by a version-3 or -4 build: an unconditional
-    // model is the same under 3, 4 and 5, so it resumes (and keeps its version) and
-    // warm-starts.
+    // The same checkpoint as if written by a version-3 build: an unconditional model
+    // is the same under 3 and 4, so it resumes (and stays version 3) and warm-starts.
     let card = d.join("c/checkpoint/model.json");
     let text = std::fs::read_to_string(&card).expect("card");
-    assert!(text.contains("\"version\": 5"), "{text}");
-    for old in [3, 4] {
-        std::fs::write(&card, text.replace("\"version\": 5", &format!("\"version\": {old}"))).expect("write");
-        let r =
-            Trainer::open(&cfg, &d.join("c"), true, Device::Cpu).expect("an older unconditional checkpoint resumes");
-        assert_eq!((r.model.card.version, weights(&r.model)), (old, weights(&t.model)));
-        for (name, floor) in [(format!("w{old}"), false), (format!("w{old}f"), true)] {
-            // Into an unconditional run and into a version-5 floor run (new floor encoder).
-            let warm = tiny(&name, 2, floor, "").replace("threads = 1", "threads = 1\ninit_from = \"c\"");
-            let cfg_w = write(&d, &format!("{name}.toml"), &warm);
-            Trainer::open(&cfg_w, &d.join(&name), false, Device::Cpu).expect("an older unconditional warm start");
-        }
+    assert!(text.contains("\"version\": 4"), "{text}");
+    std::fs::write(&card, text.replace("\"version\": 4", "\"version\": 3")).expect("write");
+    let v3 = Trainer::open(&cfg, &d.join("c"), true, Device::Cpu).expect("a version-3 checkpoint resumes");
+    assert_eq!((v3.model.card.version, weights(&v3.model)), (3, weights(&t.model)));
+    for (name, floor) in [("w3", false), ("w3f", true)] {
+        // Into an unconditional run and into a version-4 floor run (new floor encoder).
+        let warm3 = tiny(name, 2, floor, "").replace("threads = 1", "threads = 1\ninit_from = \"c\"");
+        let cfg3 = write(&d, &format!("{name}.toml"), &warm3);
+        Trainer::open(&cfg3, &d.join(name), false, Device::Cpu).expect("a version-3 warm start");
     }
     // As if written by a version-2 build: no resume, no warm start.
-    std::fs::write(&card, text.replace("\"version\": 5", "\"version\": 2")).expect("write");
+    std::fs::write(&card, text.replace("\"version\": 4", "\"version\": 2")).expect("write");
     let e = Trainer::open(&cfg, &d.join("c"), true, Device::Cpu).err().expect("refused");
     assert!(e.to_string().contains("older build") && e.to_string().contains("model.json"), "{e}");
     let warm = tiny("w", 2, false, "").replace("threads = 1", "threads = 1\ninit_from = \"c\"");
