@@ -203,14 +203,22 @@ mod tests {
     use hierrel_data::synth::{synthesize, SynthConfig};
     use hierrel_scene::RoomType;
 
-    #[test]
-    fn batches_have_the_layout_shape_and_decode_back() {
+    /// `count` synthetic bedrooms of `seed` (a quarter held out) and their tensors,
+    /// in the four rotations or not.
+    fn bedrooms(count: usize, seed: u64, rotations: bool) -> (hierrel_scene::SceneSet, TensorDataset) {
         let table = shipped_extent_table().expect("table");
-        let set = synthesize(&SynthConfig { room: RoomType::Bedroom, count: 8, seed: 5, test_fraction: 0.25 }, &table)
+        let set = synthesize(&SynthConfig { room: RoomType::Bedroom, count, seed, test_fraction: 0.25 }, &table)
             .expect("synth");
         let scenes: Vec<&Scene> = set.scenes.iter().collect();
         let bounds = Bounds::from_scenes(scenes.iter().copied(), true).expect("bounds");
-        let ds = TensorDataset::from_scenes(&scenes, SlotLayout::new(RoomType::Bedroom), bounds, true).expect("encode");
+        let ds =
+            TensorDataset::from_scenes(&scenes, SlotLayout::new(RoomType::Bedroom), bounds, rotations).expect("encode");
+        (set, ds)
+    }
+
+    #[test]
+    fn batches_have_the_layout_shape_and_decode_back() {
+        let (set, ds) = bedrooms(8, 5, true);
         assert_eq!(ds.len(), 32);
         let b = ds.batch(&[0, 5, 31], Device::Cpu);
         assert_eq!(b.x.size(), vec![3, 12, 62]);
@@ -235,13 +243,7 @@ mod tests {
 
     #[test]
     fn jitter_moves_real_objects_on_the_floor_plane_by_metres() {
-        let table = shipped_extent_table().expect("table");
-        let set = synthesize(&SynthConfig { room: RoomType::Bedroom, count: 64, seed: 3, test_fraction: 0.0 }, &table)
-            .expect("synth");
-        let scenes: Vec<&Scene> = set.scenes.iter().collect();
-        let bounds = Bounds::from_scenes(scenes.iter().copied(), true).expect("bounds");
-        let ds =
-            TensorDataset::from_scenes(&scenes, SlotLayout::new(RoomType::Bedroom), bounds, false).expect("encode");
+        let (_, ds) = bedrooms(64, 3, false);
         let b = ds.batch(&(0..64).collect::<Vec<_>>(), Device::Cpu);
         let noise = crate::diffusion::NoiseSource::new(9).randn(&[64, 12, 2], Device::Cpu);
         let j = jitter_floor_positions(&b.x, &b.mask, &noise, 0.1, &ds.bounds);

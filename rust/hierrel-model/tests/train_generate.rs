@@ -184,16 +184,8 @@ fn without_an_ema_the_checkpoint_holds_the_training_weights() {
 #[test]
 fn snr_weighting_trains_and_changes_the_loss() {
     let d = tmp("minsnr");
-    let first = |name: &str, extra: &str| {
-        let text = tiny("t", 3, false, "").replace("[train]", &format!("[train]\n{extra}"));
-        let cfg = write(&d, &format!("{name}.toml"), &text);
-        let mut a = Trainer::open(&cfg, &d.join(name), false, Device::Cpu).expect("open");
-        let logs: Vec<f64> = (0..3).map(|_| a.train_step().diffusion).collect();
-        assert!(logs.iter().all(|l| l.is_finite() && *l > 0.0), "{name}: {logs:?}");
-        logs[0]
-    };
-    let plain = first("plain", "");
-    let weighted = first("weighted", "snr_weight_clip = [0.0, 5.0]");
+    let plain = first_diffusion_loss(&d, "plain", "", "");
+    let weighted = first_diffusion_loss(&d, "weighted", "", "snr_weight_clip = [0.0, 5.0]");
     assert!((plain - weighted).abs() > 1e-6 * plain, "{plain} {weighted}");
 }
 
@@ -202,19 +194,23 @@ fn snr_weighting_trains_and_changes_the_loss() {
 #[test]
 fn position_jitter_trains_an_x0_run_and_changes_its_step() {
     let d = tmp("jitter");
-    let first = |name: &str, extra: &str| {
-        let text = tiny("t", 3, false, "")
-            .replace("diffusion_steps = 50", "diffusion_steps = 50\nprediction = \"x0\"")
-            .replace("[train]", &format!("[train]\n{extra}"));
-        let cfg = write(&d, &format!("{name}.toml"), &text);
-        let mut a = Trainer::open(&cfg, &d.join(name), false, Device::Cpu).expect("open");
-        let logs: Vec<f64> = (0..3).map(|_| a.train_step().diffusion).collect();
-        assert!(logs.iter().all(|l| l.is_finite() && *l > 0.0), "{name}: {logs:?}");
-        logs[0]
-    };
-    let plain = first("plain", "");
-    let jittered = first("jittered", "position_jitter_m = 0.1");
+    let x0 = "prediction = \"x0\"";
+    let plain = first_diffusion_loss(&d, "plain", x0, "");
+    let jittered = first_diffusion_loss(&d, "jittered", x0, "position_jitter_m = 0.1");
     assert!((plain - jittered).abs() > 1e-6 * plain, "{plain} {jittered}");
+}
+
+/// Three steps of a tiny run with `model` and `train` lines added to those sections:
+/// the losses are finite and positive; returns the first step's diffusion loss.
+fn first_diffusion_loss(d: &Path, name: &str, model: &str, train: &str) -> f64 {
+    let text = tiny("t", 3, false, "")
+        .replace("diffusion_steps = 50", &format!("diffusion_steps = 50\n{model}"))
+        .replace("[train]", &format!("[train]\n{train}"));
+    let cfg = write(d, &format!("{name}.toml"), &text);
+    let mut a = Trainer::open(&cfg, &d.join(name), false, Device::Cpu).expect("open");
+    let logs: Vec<f64> = (0..3).map(|_| a.train_step().diffusion).collect();
+    assert!(logs.iter().all(|l| l.is_finite() && *l > 0.0), "{name}: {logs:?}");
+    logs[0]
 }
 
 /// `losses.epsilon_balance` leaves an ε-prediction run's step exactly as it was and
