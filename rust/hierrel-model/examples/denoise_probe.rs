@@ -16,21 +16,14 @@
 //! interchangeable objects, such as dining chairs, swapping slots).
 
 use hierrel_model::diffusion::NoiseSource;
-use hierrel_model::floor::{floor_mask, signed_back_gaps, FloorEdges};
+use hierrel_model::floor::{against_wall, floor_mask, signed_back_gaps, FloorEdges};
 use hierrel_model::model::LayoutModel;
 use hierrel_model::tensors::{metric_boxes, TensorDataset};
+use hierrel_scene::metrics::{quantile, quantiles};
 use hierrel_scene::scene::Split;
 use hierrel_scene::Scene;
 use std::path::Path;
 use tch::{Device, Kind, Tensor};
-
-fn quantile(v: &mut [f64], q: f64) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v[((v.len() - 1) as f64 * q).round() as usize]
-}
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -62,10 +55,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         )
     });
     let real = b.mask.to_kind(Kind::Bool);
-    let wall = floor.as_ref().map(|f| {
-        let gaps = signed_back_gaps(&b.x, &f.outlines, &bounds);
-        gaps.ge(-0.01).logical_and(&gaps.le(0.10)).logical_and(&real)
-    });
+    let wall = floor.as_ref().map(|f| against_wall(&signed_back_gaps(&b.x, &f.outlines, &bounds)).logical_and(&real));
     let pos = |x: &Tensor| {
         let p = metric_boxes(x, &bounds).position;
         Tensor::stack(&[p.select(-1, 0), p.select(-1, 2)], -1)
@@ -81,9 +71,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     println!("| t | noise (m, x) | wall gap p25 | median | p75 | against | median error (m) | RMS error (m) |");
     println!("|---:|---:|---:|---:|---:|---:|---:|---:|");
+    // One draw of the noise, scaled to each step: the rows differ by the step alone.
+    let noise = NoiseSource::new(7).randn(&b.x.size(), Device::Cpu);
     for &step in &steps {
         let t = Tensor::full([scenes.len() as i64], step, (Kind::Int64, Device::Cpu));
-        let noise = NoiseSource::new(7).randn(&b.x.size(), Device::Cpu);
         let xt = model.schedule.add_noise(&b.x, &noise, &t);
         let x0 = tch::no_grad(|| {
             let f = floor.as_ref();
@@ -94,20 +85,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         });
         let walls = match (&floor, &wall) {
             (Some(f), Some(w)) => {
-                let g = signed_back_gaps(&x0, &f.outlines, &bounds).masked_select(w);
-                let mut gv: Vec<f64> = Vec::<f32>::try_from(&g)?.into_iter().map(f64::from).collect();
-                let against = gv.iter().filter(|v| (-0.01..=0.10).contains(*v)).count() as f64 / gv.len().max(1) as f64;
-                format!(
-                    "{:+.3} | {:+.3} | {:+.3} | {against:.3}",
-                    quantile(&mut gv, 0.25),
-                    quantile(&mut gv, 0.5),
-                    quantile(&mut gv, 0.75)
-                )
+                let g = signed_back_gaps(&x0, &f.outlines, &bounds);
+                let n = w.sum(Kind::Float).double_value(&[]).max(1.0);
+                let against = against_wall(&g).logical_and(w).sum(Kind::Float).double_value(&[]) / n;
+                let gv: Vec<f64> = Vec::<f32>::try_from(&g.masked_select(w))?.into_iter().map(f64::from).collect();
+                match quantiles(&gv, &[0.25, 0.5, 0.75]) {
+                    Some(q) => format!("{:+.3} | {:+.3} | {:+.3} | {against:.3}", q[0], q[1], q[2]),
+                    None => "– | – | – | –".into(),
+                }
             }
             _ => "– | – | – | –".into(),
         };
         let err = (pos(&x0) - &truth).square().sum_dim_intlist(-1, false, Kind::Float).masked_select(&real);
-        let mut ev: Vec<f64> = Vec::<f32>::try_from(&err)?.into_iter().map(|v| f64::from(v).sqrt()).collect();
+        let ev: Vec<f64> = Vec::<f32>::try_from(&err)?.into_iter().map(|v| f64::from(v).sqrt()).collect();
         let rms = err.mean(Kind::Float).double_value(&[]).sqrt();
         // The noise's size in metres along x at this step: √(1−ᾱ)/√ᾱ × the half range.
         let ab = model.schedule.alpha_bar(step);
@@ -115,7 +105,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         println!(
             "| {step} | {:.3} | {walls} | {:.3} | {rms:.3} |",
             ((1.0 - ab) / ab).sqrt() * half,
-            quantile(&mut ev, 0.5)
+            quantile(&ev, 0.5).unwrap_or(f64::NAN)
         );
     }
     Ok(())

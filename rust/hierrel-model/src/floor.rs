@@ -420,6 +420,13 @@ pub fn signed_back_gaps(x: &Tensor, edges: &FloorEdges, bounds: &Bounds) -> Tens
     signed_edge_distance(&back.view([b, s, 2]), edges)
 }
 
+/// Which signed back gaps (metres, [`signed_back_gaps`]) stand a piece against its wall,
+/// as the wall-adherence metric counts it: at most [`WALL_DISTANCE_M`] in front of the
+/// outline and at most [`WALL_BEHIND_TOL_M`] behind it (bool, the gaps' shape).
+pub fn against_wall(gaps: &Tensor) -> Tensor {
+    gaps.ge(-WALL_BEHIND_TOL_M).logical_and(&gaps.le(WALL_DISTANCE_M))
+}
+
 /// The wall-contact term on `x̄0` (`losses.wall`): per room, over its real objects whose
 /// ground-truth back stands against a wall (`x0`'s signed back gap within
 /// [`WALL_DISTANCE_M`] of the outline, at most [`WALL_BEHIND_TOL_M`] behind it: the
@@ -442,12 +449,7 @@ pub fn wall_contact_loss(
 ) -> Tensor {
     let k = x0_hat.kind();
     let want = tch::no_grad(|| signed_back_gaps(&x0.to_kind(k), edges, bounds));
-    let contact = tch::no_grad(|| {
-        want.ge(-WALL_BEHIND_TOL_M)
-            .logical_and(&want.le(WALL_DISTANCE_M))
-            .logical_and(&real.to_kind(Kind::Bool))
-            .to_kind(k)
-    });
+    let contact = tch::no_grad(|| against_wall(&want).logical_and(&real.to_kind(Kind::Bool)).to_kind(k));
     // Only the position takes the gradient: charged through the size and the yaw, the
     // term closes a gap by deepening the box or turning it (a TV stand's depth grew from
     // 0.20 to 0.29 m at 2 k steps) instead of moving it to its wall.
