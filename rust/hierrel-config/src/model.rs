@@ -22,6 +22,13 @@ pub enum Prediction {
     V,
     /// The clean layout `x0` itself (DiffuScene's `model_mean_type = 'x0'`).
     X0,
+    /// EDM's preconditioning (Karras et al., NeurIPS 2022) per channel, on this
+    /// schedule: `x̄0 = c_skip·x_t + c_out·F` with `c_skip = σ_d²·√ᾱ / D`,
+    /// `c_out = σ_d·√(1−ᾱ) / √D`, `D = 1 − ᾱ + ᾱ·σ_d²`, for each channel's data scale
+    /// `σ_d` ([`ModelConfig::sigma_data`], measured on the training rooms): the input
+    /// passes through at the clean end as under ε, the output is the layout's own at
+    /// the noisy end as under x0. At `σ_d = 1` it is v's parameterisation.
+    Edm,
 }
 
 impl std::fmt::Display for Prediction {
@@ -31,6 +38,7 @@ impl std::fmt::Display for Prediction {
             Prediction::Epsilon => "epsilon",
             Prediction::V => "v",
             Prediction::X0 => "x0",
+            Prediction::Edm => "edm",
         })
     }
 }
@@ -152,7 +160,18 @@ pub struct ModelConfig {
     /// pieces closer to their walls, docs/results.md).
     #[serde(default, skip_serializing_if = "is_false")]
     pub floor_back_edges: bool,
+    /// `model.prediction = "edm"`: the data's scale `σ_d` per slot channel (the root
+    /// mean square of each channel over the training entries, at least
+    /// [`MIN_SIGMA_DATA`]). Written by training into the model's card; a configuration
+    /// leaves it out (given, it must have one positive value per channel).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sigma_data: Vec<f64>,
 }
+
+/// The smallest per-channel data scale `σ_d` of an `edm` model: a channel the data
+/// holds at zero (the shape feature left out of the diffusion) keeps finite
+/// preconditioning.
+pub const MIN_SIGMA_DATA: f64 = 0.05;
 
 fn is_false(v: &bool) -> bool {
     !*v
@@ -184,6 +203,7 @@ impl Default for ModelConfig {
             diffuse_features: true,
             slots: None,
             floor_back_edges: false,
+            sigma_data: Vec::new(),
         }
     }
 }

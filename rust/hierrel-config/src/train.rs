@@ -315,6 +315,18 @@ impl TrainConfig {
                 self.model.prediction
             ));
         }
+        if !self.model.sigma_data.is_empty() && self.model.prediction != Prediction::Edm {
+            return Err(format!(
+                "field 'model.sigma_data': only an edm model has per-channel data scales, found model.prediction = \"{}\"",
+                self.model.prediction
+            ));
+        }
+        if self.model.prediction == Prediction::Edm
+            && t.snr_weight_clip.is_none()
+            && (l.epsilon_balance || l.balances_collision() || l.balances_floor())
+        {
+            return Err("field 'losses.epsilon_balance': with model.prediction = \"edm\" the diffusion loss weights each channel by its own data scale; give train.snr_weight_clip (its weights are x0's) to balance a term against it".into());
+        }
         if !(t.grad_clip.is_finite() && t.grad_clip >= 0.0) {
             return Err(format!(
                 "field 'train.grad_clip': expected a norm ≥ 0 (0: no clipping), found {}",

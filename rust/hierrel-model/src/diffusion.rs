@@ -1,7 +1,8 @@
 //! Noise schedules and samplers, kept apart from any network (as in HF diffusers).
 //!
 //! [`NoiseSchedule`] holds `β_t` and `ᾱ_t = Π(1 − β_i)` and does the forward process
-//! and the `x̄0` recovery for ε- and v-prediction. [`Sampler`]s turn a denoiser into
+//! and the `x̄0` recovery for every prediction target (ε, v, x0 and EDM's
+//! preconditioning, whose per-channel data scale it keeps). [`Sampler`]s turn a denoiser into
 //! samples: ancestral [`Ddpm`] over all steps (the paper's) and [`Ddim`] over a
 //! chosen number of steps. The reverse process itself, for any denoiser, is
 //! [`crate::pipeline`].
@@ -63,13 +64,17 @@ pub struct NoiseSchedule {
     pub betas: Vec<f64>,
     /// `ᾱ_t = Π_{i ≤ t}(1 − β_i)` per step, parallel to `betas`.
     pub alphas_cumprod: Vec<f64>,
+    /// The data scale `σ_d` per slot channel of EDM's preconditioning
+    /// ([`Prediction::Edm`]; empty otherwise, and read as 1 — v's parameterisation —
+    /// where an `edm` model has none).
+    pub sigma_data: Vec<f64>,
 }
 
 impl NoiseSchedule {
     /// The schedule a model configuration names.
     pub fn of_model(cfg: &crate::model::ModelConfig) -> Self {
         let (steps, start, end) = cfg.schedule_params();
-        Self::linear(steps, start, end)
+        Self { sigma_data: cfg.sigma_data.clone(), ..Self::linear(steps, start, end) }
     }
 
     /// Linear `β` from `beta_start` to `beta_end` over `steps` (DDPM: 1e-4 → 0.02, 1000).
@@ -92,7 +97,7 @@ impl NoiseSchedule {
                 acc
             })
             .collect();
-        Self { betas, alphas_cumprod }
+        Self { betas, alphas_cumprod, sigma_data: Vec::new() }
     }
 
     /// The paper's schedule: linear 1e-4 → 0.02 over 1000 steps.
@@ -139,7 +144,32 @@ impl NoiseSchedule {
                 let ab = self.gather(t, x0.device());
                 noise * ab.sqrt() - x0 * ab.neg().g_add_scalar(1.0).sqrt()
             }
+            Prediction::Edm => {
+                // F = (x0 − c_skip·x_t) / c_out.
+                let (skip, out) = self.edm_coefficients(t, x0.device());
+                (x0 - self.add_noise(x0, noise, t) * skip) / out
+            }
         }
+    }
+
+    /// EDM's `(c_skip, c_out)` on the VP input `x_t` at steps `t`, shaped `[B, 1, C]`
+    /// over the channels of [`Self::sigma_data`] (`[B, 1, 1]` at `σ_d = 1` when it is
+    /// empty): `x̄0 = c_skip·x_t + c_out·F`.
+    fn edm_coefficients(&self, t: &Tensor, device: Device) -> (Tensor, Tensor) {
+        let ab = self.gather(t, device);
+        let sd = self.sigma_data_tensor(device);
+        let var = sd.square();
+        // D = 1 − ᾱ + ᾱ·σ_d², the variance of x_t per channel.
+        let d = ab.neg().g_add_scalar(1.0) + &ab * &var;
+        let skip = &var * ab.sqrt() / &d;
+        let out = &sd * ab.neg().g_add_scalar(1.0).sqrt() / d.sqrt();
+        (skip, out)
+    }
+
+    /// [`Self::sigma_data`] as `[1, 1, C]` float32 (`[1, 1, 1]` of 1 when empty).
+    fn sigma_data_tensor(&self, device: Device) -> Tensor {
+        let sd = if self.sigma_data.is_empty() { vec![1.0] } else { self.sigma_data.clone() };
+        Tensor::from_slice(&sd).to_kind(Kind::Float).to_device(device).view([1, 1, -1])
     }
 
     /// Loss weights per batch element, shaped `[B, 1, 1]`, on the squared error of
@@ -149,16 +179,34 @@ impl NoiseSchedule {
     /// ε-prediction's (the nearly clean steps dominate). Normalised to a mean of 1 over
     /// the schedule's steps, so the diffusion loss keeps its scale against the other
     /// terms.
+    /// Under EDM the weights are per channel (`[B, 1, C]`: its own weight on the `x̄0`
+    /// error, `1/c_out² = SNR_t + 1/σ_d²`, depends on the channel's scale) and
+    /// normalised as x0's: its weighted loss is x0's with the same clip on the same
+    /// `x̄0` error, so the two differ only in how the network's output becomes `x̄0`.
     pub fn snr_clip_weights(&self, t: &Tensor, prediction: Prediction, clip: [f64; 2]) -> Tensor {
-        self.gather_table(&self.snr_clip_table(prediction, clip), t).view([-1, 1, 1])
+        match prediction {
+            Prediction::Edm => {
+                let x0_weights = self.gather_table(&self.snr_clip_table(Prediction::X0, clip), t).view([-1, 1, 1]);
+                let snr: Vec<f64> = self.alphas_cumprod.iter().map(|&ab| snr(ab)).collect();
+                let own = self.gather_table(&snr, t).view([-1, 1, 1])
+                    + self.sigma_data_tensor(t.device()).square().reciprocal();
+                x0_weights / own
+            }
+            _ => self.gather_table(&self.snr_clip_table(prediction, clip), t).view([-1, 1, 1]),
+        }
     }
 
     /// The weight `λ(t)` per batch element (`[B]`) that the diffusion loss of
     /// `prediction`, reweighted by `snr_clip` if given ([`Self::snr_clip_weights`]),
     /// puts on the squared `x̄0` error, divided by ε-prediction's `SNR_t`: 1 for plain
     /// ε; the factor that keeps a term's per-step balance against the diffusion loss
-    /// what it is under ε (`losses.epsilon_balance`).
+    /// what it is under ε (`losses.epsilon_balance`). EDM with a clip is x0 with it
+    /// ([`Self::snr_clip_weights`]); without one its weight differs per channel and this
+    /// takes their mean (the configuration refuses the balance there).
     pub fn epsilon_balance(&self, t: &Tensor, prediction: Prediction, snr_clip: Option<[f64; 2]>) -> Tensor {
+        if let (Prediction::Edm, Some(c)) = (prediction, snr_clip) {
+            return self.epsilon_balance(t, Prediction::X0, Some(c));
+        }
         let clip = snr_clip.map(|c| self.snr_clip_table(prediction, c));
         let table: Vec<f64> = self
             .alphas_cumprod
@@ -166,7 +214,7 @@ impl NoiseSchedule {
             .enumerate()
             .map(|(i, &ab)| {
                 let snr = snr(ab);
-                let own = own_x0_weight(prediction, snr) / own_x0_weight(Prediction::Epsilon, snr);
+                let own = self.own_x0_weight(prediction, snr) / snr.max(1e-12);
                 clip.as_ref().map_or(own, |c| own * c[i])
             })
             .collect();
@@ -180,7 +228,7 @@ impl NoiseSchedule {
             .iter()
             .map(|&ab| {
                 let snr = snr(ab);
-                snr.clamp(lo, hi) / own_x0_weight(prediction, snr)
+                snr.clamp(lo, hi) / self.own_x0_weight(prediction, snr)
             })
             .collect();
         let mean = table.iter().sum::<f64>() / table.len() as f64;
@@ -200,6 +248,10 @@ impl NoiseSchedule {
             Prediction::Epsilon => (x_t - out * ab.neg().g_add_scalar(1.0).sqrt()) / ab.sqrt(),
             Prediction::V => x_t * ab.sqrt() - out * ab.neg().g_add_scalar(1.0).sqrt(),
             Prediction::X0 => out.shallow_clone(),
+            Prediction::Edm => {
+                let (skip, c_out) = self.edm_coefficients(t, x_t.device());
+                x_t * skip + out * c_out
+            }
         }
     }
 
@@ -211,9 +263,30 @@ impl NoiseSchedule {
                 let ab = self.gather(t, x_t.device());
                 out * ab.sqrt() + x_t * ab.neg().g_add_scalar(1.0).sqrt()
             }
-            Prediction::X0 => {
+            Prediction::X0 | Prediction::Edm => {
                 let ab = self.gather(t, x_t.device());
-                (x_t - out * ab.sqrt()) / ab.neg().g_add_scalar(1.0).sqrt()
+                let x0 = self.x0_from(x_t, out, t, prediction);
+                (x_t - x0 * ab.sqrt()) / ab.neg().g_add_scalar(1.0).sqrt()
+            }
+        }
+    }
+
+    /// The weight that the plain squared error on `prediction`'s target puts on the
+    /// squared `x̄0` error at signal-to-noise ratio `snr` (`‖ε̂ − ε‖² = SNR·‖x̂0 − x0‖²`,
+    /// `‖v̂ − v‖² = (SNR + 1)·‖x̂0 − x0‖²`; EDM's `SNR + 1/σ_d²`, here at the channels'
+    /// mean `1/σ_d²`), kept away from 0.
+    fn own_x0_weight(&self, prediction: Prediction, snr: f64) -> f64 {
+        match prediction {
+            Prediction::Epsilon => snr.max(1e-12),
+            Prediction::V => snr + 1.0,
+            Prediction::X0 => 1.0,
+            Prediction::Edm => {
+                let inv = if self.sigma_data.is_empty() {
+                    1.0
+                } else {
+                    self.sigma_data.iter().map(|s| 1.0 / (s * s)).sum::<f64>() / self.sigma_data.len() as f64
+                };
+                snr + inv
             }
         }
     }
@@ -222,17 +295,6 @@ impl NoiseSchedule {
 /// `SNR_t = ᾱ_t / (1 − ᾱ_t)`, finite at `ᾱ_t = 1`.
 fn snr(alpha_bar: f64) -> f64 {
     alpha_bar / (1.0 - alpha_bar).max(1e-12)
-}
-
-/// The weight that the plain squared error on `prediction`'s target puts on the
-/// squared `x̄0` error at signal-to-noise ratio `snr` (`‖ε̂ − ε‖² = SNR·‖x̂0 − x0‖²`,
-/// `‖v̂ − v‖² = (SNR + 1)·‖x̂0 − x0‖²`), kept away from 0.
-fn own_x0_weight(prediction: Prediction, snr: f64) -> f64 {
-    match prediction {
-        Prediction::Epsilon => snr.max(1e-12),
-        Prediction::V => snr + 1.0,
-        Prediction::X0 => 1.0,
-    }
 }
 
 /// A reverse-process sampler.
@@ -332,15 +394,21 @@ mod tests {
         assert!(s.alphas_cumprod.windows(2).all(|w| w[1] < w[0]));
     }
 
+    /// A DDPM schedule with EDM data scales for 7 channels (small, as positions are,
+    /// to 1, as ±1 classes are).
+    fn edm_schedule() -> NoiseSchedule {
+        NoiseSchedule { sigma_data: vec![0.1, 0.3, 0.5, 0.8, 1.0, 1.0, 0.05], ..NoiseSchedule::ddpm() }
+    }
+
     #[test]
-    fn x0_recovery_is_exact_for_both_predictions() {
-        let s = NoiseSchedule::ddpm();
+    fn x0_recovery_is_exact_for_every_prediction() {
+        let s = edm_schedule();
         tch::manual_seed(0);
         let x0 = Tensor::randn([4, 5, 7], (Kind::Float, Device::Cpu)).clamp(-1.0, 1.0);
         let eps = Tensor::randn([4, 5, 7], (Kind::Float, Device::Cpu));
         let t = Tensor::from_slice(&[0i64, 10, 500, 999]);
         let xt = s.add_noise(&x0, &eps, &t);
-        for p in [Prediction::Epsilon, Prediction::V, Prediction::X0] {
+        for p in [Prediction::Epsilon, Prediction::V, Prediction::X0, Prediction::Edm] {
             let target = s.target(&x0, &eps, &t, p);
             let back = s.x0_from(&xt, &target, &t, p);
             let err = (back - &x0).abs().max().double_value(&[]);
@@ -348,6 +416,52 @@ mod tests {
             assert!(err < 2e-3, "{p:?} {err}");
             let e = s.eps_from(&xt, &target, &t, p);
             assert!((e - &eps).abs().max().double_value(&[]) < 1e-3);
+        }
+    }
+
+    /// EDM's preconditioning: at `σ_d = 1` it is v's parameterisation (`F = −v`); the
+    /// input passes through at the clean end (`c_skip → 1`, `c_out → 0`) and the output
+    /// is the layout at the noisy end (`c_skip → 0`, `c_out → σ_d`); its target has unit
+    /// variance per channel where the data has scale `σ_d` (EDM's aim).
+    #[test]
+    fn edm_preconditioning_is_vs_at_unit_scale_and_passes_the_input_through_when_clean() {
+        let t = Tensor::from_slice(&[0i64, 300, 999]);
+        let unit = NoiseSchedule { sigma_data: vec![1.0; 7], ..NoiseSchedule::ddpm() };
+        tch::manual_seed(3);
+        let (xt, out) = (
+            Tensor::randn([3, 5, 7], (Kind::Float, Device::Cpu)),
+            Tensor::randn([3, 5, 7], (Kind::Float, Device::Cpu)),
+        );
+        let edm = unit.x0_from(&xt, &out, &t, Prediction::Edm);
+        let v = unit.x0_from(&xt, &out.neg(), &t, Prediction::V);
+        assert!((edm - v).abs().max().double_value(&[]) < 1e-5);
+        let s = edm_schedule();
+        let (skip, c_out) = s.edm_coefficients(&t, Device::Cpu);
+        assert_eq!(skip.size(), [3, 1, 7]);
+        for c in 0..7i64 {
+            let sd = s.sigma_data[c as usize];
+            // t = 0: √(1 − ᾱ) = 0.01, so the skip is within σ_d⁻²·1e-4 of 1.
+            assert!((skip.double_value(&[0, 0, c]) - 1.0).abs() < 1e-4 / (sd * sd) + 1e-6, "{c}");
+            assert!(c_out.double_value(&[0, 0, c]) < 0.011, "{c}");
+            // t = 999: √ᾱ ≈ 0.0064 and D ≈ 1, so the skip is about σ_d²·0.0064.
+            assert!(skip.double_value(&[2, 0, c]) < 0.007 * sd * sd + 1e-6, "{c}");
+            assert!((c_out.double_value(&[2, 0, c]) - sd).abs() < 1e-3, "{c}");
+        }
+        // Data of scale σ_d per channel: the target's variance is 1 in every channel, at every step.
+        tch::manual_seed(4);
+        let sd = Tensor::from_slice(&s.sigma_data).to_kind(Kind::Float).view([1, 1, 7]);
+        let x0 = Tensor::randn([3000, 1, 7], (Kind::Float, Device::Cpu)) * &sd;
+        let eps = Tensor::randn([3000, 1, 7], (Kind::Float, Device::Cpu));
+        for step in [10i64, 200, 600, 990] {
+            let tt = Tensor::full([3000], step, (Kind::Int64, Device::Cpu));
+            let var = s.target(&x0, &eps, &tt, Prediction::Edm).square().mean_dim(&[0i64, 1][..], false, Kind::Float);
+            for c in 0..7i64 {
+                assert!(
+                    (var.double_value(&[c]) - 1.0).abs() < 0.1,
+                    "step {step} channel {c}: {}",
+                    var.double_value(&[c])
+                );
+            }
         }
     }
 
@@ -363,7 +477,7 @@ mod tests {
 
     impl Case {
         fn new(seed: i64, steps: &[i64]) -> Self {
-            let s = NoiseSchedule::ddpm();
+            let s = edm_schedule();
             tch::manual_seed(seed);
             let shape = [steps.len() as i64, 5, 7];
             let x0 = Tensor::randn(shape, (Kind::Float, Device::Cpu)).clamp(-1.0, 1.0);
@@ -414,6 +528,16 @@ mod tests {
             let plain = s.snr_clip_weights(&t, p, clip);
             assert!((plain - 1.0).abs().max().double_value(&[]) < 1e-5, "{p:?}");
         }
+        // EDM's weighted loss is x0's on the same x̄0, channel by channel: the two
+        // differ only in how the network's output becomes x̄0.
+        for clip in [[1.0, 5.0], [0.0, 5.0], [1.0, 1.0]] {
+            let x0_hat = s.x0_from(&xt, &out, &t, Prediction::Edm);
+            let on_f = (&out - s.target(&x0, &eps, &t, Prediction::Edm)).square()
+                * s.snr_clip_weights(&t, Prediction::Edm, clip);
+            let on_x0 = (&x0_hat - &x0).square() * s.snr_clip_weights(&t, Prediction::X0, clip);
+            let rel = ((&on_f - &on_x0).abs().max() / on_x0.abs().max()).double_value(&[]);
+            assert!(rel < 1e-3, "{clip:?}: {rel}");
+        }
     }
 
     /// `epsilon_balance · SNR_t` is exactly the weight the configured diffusion loss
@@ -424,8 +548,14 @@ mod tests {
         let steps = [3i64, 90, 250, 520, 800];
         let Case { s, x0, eps, out, t, xt } = Case::new(2, &steps);
         let per_room = |a: Tensor| a.mean_dim(&[1i64, 2][..], false, Kind::Float);
-        for p in [Prediction::Epsilon, Prediction::V, Prediction::X0] {
-            for clip in [None, Some([0.0, 5.0]), Some([1.0, 5.0])] {
+        for p in [Prediction::Epsilon, Prediction::V, Prediction::X0, Prediction::Edm] {
+            // EDM's own weight differs per channel: with no clip there is no one balance.
+            let clips: &[Option<[f64; 2]>] = if p == Prediction::Edm {
+                &[Some([0.0, 5.0]), Some([1.0, 5.0])]
+            } else {
+                &[None, Some([0.0, 5.0]), Some([1.0, 5.0])]
+            };
+            for &clip in clips {
                 let sq = (&out - s.target(&x0, &eps, &t, p)).square();
                 let on_target = per_room(match clip {
                     Some(c) => sq * s.snr_clip_weights(&t, p, c),

@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use tch::{nn, Device, Kind, Tensor};
 
 pub use hierrel_config::model::{
-    Encoding, ModelCard, ModelConfig, CARD_FILE, MODEL_FORMAT, MODEL_VERSION, WEIGHTS_FILE,
+    Encoding, ModelCard, ModelConfig, CARD_FILE, MIN_SIGMA_DATA, MODEL_FORMAT, MODEL_VERSION, WEIGHTS_FILE,
 };
 
 /// Errors of loading, saving and using models; each names the file and what was
@@ -141,6 +141,14 @@ impl LayoutModel {
             )));
         }
         let layout = SlotLayout::new(room).with_slots(cfg.slots_for(room)).with_classes(enc.classes);
+        let sd = &cfg.sigma_data;
+        if !sd.is_empty() && (sd.len() != layout.dim() || sd.iter().any(|s| !(s.is_finite() && *s >= MIN_SIGMA_DATA))) {
+            return Err(ModelError::Invalid(format!(
+                "model.sigma_data: expected {} per-channel data scales of at least {MIN_SIGMA_DATA} (training writes them for model.prediction = \"edm\"), found {} values",
+                layout.dim(),
+                sd.len()
+            )));
+        }
         let vs = nn::VarStore::new(device);
         let net = Denoiser::new(&(vs.root() / "denoiser"), layout, &dcfg);
         let (global, slot) = net.context_dims();
@@ -243,6 +251,12 @@ impl LayoutModel {
             ));
         }
         let card = ModelCard::load(&card_path)?;
+        if card.model.prediction == Prediction::Edm && card.model.sigma_data.is_empty() {
+            return Err(ModelError::file(
+                &card_path,
+                "field 'model.sigma_data': an edm model needs the data scale of every channel it was trained with; the card has none",
+            ));
+        }
         let room = card.room_type;
         let mut m = Self::new_of_version(&card.name, room, card.bounds.clone(), &card.model, device, card.version)
             .map_err(|e| ModelError::file(&card_path, e.to_string()))?;

@@ -170,6 +170,20 @@ impl TensorDataset {
         self.ids.is_empty()
     }
 
+    /// The root mean square of each slot channel over every entry and slot (empty
+    /// slots included: they are diffused too), `dim` values; zeros when empty.
+    pub fn channel_rms(&self) -> Vec<f64> {
+        let d = self.layout.dim();
+        let mut sum = vec![0.0f64; d];
+        for row in self.data.chunks_exact(d) {
+            for (s, v) in sum.iter_mut().zip(row) {
+                *s += (*v as f64) * (*v as f64);
+            }
+        }
+        let n = (self.data.len() / d.max(1)).max(1) as f64;
+        sum.into_iter().map(|s| (s / n).sqrt()).collect()
+    }
+
     /// The rooms at `indices` as a batch on `device`; out-of-range indices wrap.
     pub fn batch(&self, indices: &[usize], device: Device) -> RoomBatch {
         let (s, d) = (self.layout.slots, self.layout.dim());

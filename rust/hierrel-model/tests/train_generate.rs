@@ -330,6 +330,12 @@ fn bad_configurations_and_model_folders_are_named() {
         // Under ε the target would absorb the jitter: refused, naming the prediction.
         (tiny("t", 2, false, "").replace("[train]", "[train]\nposition_jitter_m = 0.1"), "model.prediction = \"x0\""),
         (tiny("t", 2, false, "").replace("[model]", "[model]\nslots = 65"), "model.slots"),
+        // Data scales belong to EDM; balancing a term against EDM's per-channel loss needs a clip.
+        (tiny("t", 2, false, "").replace("[model]", "[model]\nsigma_data = [0.5]"), "model.sigma_data"),
+        (
+            tiny("t", 2, false, "epsilon_balance = true").replace("[model]", "[model]\nprediction = \"edm\""),
+            "train.snr_weight_clip",
+        ),
     ];
     for (text, needle) in cases {
         let p = write(&d, "bad.toml", &text);
@@ -673,6 +679,46 @@ fn features_left_out_of_the_diffusion_are_retrieved_by_class_and_x0_prediction_t
     let c = generate(&m, &Request { task: Task::Complete(given.objects[..2].to_vec()), ..req }, |_, _| {})
         .expect("complete");
     assert_eq!(&c[0].objects[..2], &given.objects[..2]);
+}
+
+/// EDM's preconditioning: training measures the data scale of every channel into the
+/// card (a left-out feature part at the floor scale, the ±1 classes at 1), the model
+/// samples rooms, resumes to the same weights, and a card without the scales is refused
+/// naming the field.
+#[test]
+fn edm_training_measures_the_data_scales_samples_and_resumes() {
+    let d = tmp("edm");
+    let text = tiny("e", 4, false, "")
+        .replace("diffusion_steps = 50", "diffusion_steps = 50\ndiffuse_features = false\nprediction = \"edm\"");
+    let text = text.replace("[train]", "[train]\nsnr_weight_clip = [1.0, 5.0]");
+    let cfg = write(&d, "e.toml", &text);
+    let mut t = Trainer::open(&cfg, &d.join("e"), false, Device::Cpu).expect("open");
+    t.run(|r| assert!(r.diffusion.is_finite() && r.diffusion > 0.0, "{r:?}")).expect("run");
+    let m = LayoutModel::load(&d.join("e"), Device::Cpu).expect("load");
+    let sd = &m.card.model.sigma_data;
+    assert_eq!(sd.len(), m.layout.dim());
+    assert_eq!(m.schedule.sigma_data, *sd);
+    let (classes, features) = (m.layout.class_range(), m.layout.feature_range());
+    assert!(sd[classes].iter().all(|s| (s - 1.0).abs() < 1e-6), "±1 classes have scale 1: {sd:?}");
+    assert!(sd[features].iter().all(|s| *s == hierrel_model::model::MIN_SIGMA_DATA), "{sd:?}");
+    assert!(sd[..3].iter().all(|s| *s > 0.05 && *s < 1.0), "positions: {sd:?}");
+    let req = Request { count: 3, seed: 5, sampler: SamplerChoice::Ddim { steps: 6, eta: 0.0 }, ..Default::default() };
+    let rooms = generate(&m, &req, |_, _| {}).expect("generate");
+    assert_eq!(rooms.len(), 3);
+    // Resuming keeps the measured scales (they are not measured again).
+    let resumed = Trainer::open(&cfg, &d.join("e"), true, Device::Cpu).expect("resume");
+    assert_eq!(resumed.model.card.model.sigma_data, *sd);
+    assert_eq!(weights(&resumed.model), weights(&t.model));
+    let card = d.join("e/checkpoint/model.json");
+    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&card).expect("card")).expect("json");
+    v["model"].as_object_mut().expect("model").remove("sigma_data");
+    std::fs::write(&card, v.to_string()).expect("write");
+    let e = LayoutModel::load(&d.join("e"), Device::Cpu).err().expect("no scales");
+    assert!(e.to_string().contains("model.json") && e.to_string().contains("model.sigma_data"), "{e}");
+    v["model"]["sigma_data"] = serde_json::json!([0.5, 0.5]);
+    std::fs::write(&card, v.to_string()).expect("write");
+    let e = LayoutModel::load(&d.join("e"), Device::Cpu).err().expect("too few scales");
+    assert!(e.to_string().contains("model.sigma_data") && e.to_string().contains("found 2 values"), "{e}");
 }
 
 #[test]

@@ -20,7 +20,7 @@
 //! seed and the step number, so a resumed run sees the same batches as an
 //! uninterrupted one.
 
-use crate::diffusion::NoiseSource;
+use crate::diffusion::{NoiseSchedule, NoiseSource, Prediction};
 use crate::floor::{floor_mask, out_of_floor_loss, wall_contact_loss, FloorEdges};
 use crate::model::{warm_start_target_error, LayoutModel, ModelError, CARD_FILE};
 use crate::relation_loss::{box_collision_loss, relation_losses, TripletBatch};
@@ -250,6 +250,16 @@ impl Trainer {
         model.card.guidance = cfg.guidance.clone();
         let data = TensorDataset::from_scenes(&refs, model.layout, model.card.bounds.clone(), cfg.data.rotations)
             .map_err(|e| ModelError::Invalid(format!("data: {e}")))?;
+        if model.prediction() == Prediction::Edm && model.card.model.sigma_data.is_empty() {
+            // EDM's data scale per channel, measured once on the training entries and
+            // kept in the card (a left-out feature part is no data: the floor scale).
+            let mut sd = data.channel_rms();
+            if !model.card.model.diffuse_features {
+                sd[model.layout.feature_range()].fill(0.0);
+            }
+            model.card.model.sigma_data = sd.into_iter().map(|s| s.max(crate::model::MIN_SIGMA_DATA)).collect();
+            model.schedule = NoiseSchedule::of_model(&model.card.model);
+        }
         // Per entry (room × rotation): the mask and the outline.
         let (mut floors, mut floor_outlines) = (Vec::new(), Vec::new());
         if model.floor_conditioned() {
