@@ -23,11 +23,12 @@ pub enum Prediction {
     /// The clean layout `x0` itself (DiffuScene's `model_mean_type = 'x0'`).
     X0,
     /// EDM's preconditioning (Karras et al., NeurIPS 2022) per channel, on this
-    /// schedule: `x̄0 = c_skip·x_t + c_out·F` with `c_skip = σ_d²·√ᾱ / D`,
+    /// schedule, about each channel's data mean `μ` ([`ModelConfig::data_mean`]):
+    /// `x̄0 = μ + c_skip·(x_t − √ᾱ·μ) + c_out·F` with `c_skip = σ_d²·√ᾱ / D`,
     /// `c_out = σ_d·√(1−ᾱ) / √D`, `D = 1 − ᾱ + ᾱ·σ_d²`, for each channel's data scale
-    /// `σ_d` ([`ModelConfig::sigma_data`], measured on the training rooms): the input
-    /// passes through at the clean end as under ε, the output is the layout's own at
-    /// the noisy end as under x0. At `σ_d = 1` it is v's parameterisation.
+    /// `σ_d` ([`ModelConfig::sigma_data`]; both measured on the training rooms): the
+    /// input passes through at the clean end as under ε, the output is the layout's own
+    /// at the noisy end as under x0. At `μ = 0`, `σ_d = 1` it is v's parameterisation.
     Edm,
 }
 
@@ -160,12 +161,19 @@ pub struct ModelConfig {
     /// pieces closer to their walls, docs/results.md).
     #[serde(default, skip_serializing_if = "is_false")]
     pub floor_back_edges: bool,
-    /// `model.prediction = "edm"`: the data's scale `σ_d` per slot channel (the root
-    /// mean square of each channel over the training entries, at least
-    /// [`MIN_SIGMA_DATA`]). Written by training into the model's card; a configuration
-    /// leaves it out (given, it must have one positive value per channel).
+    /// `model.prediction = "edm"`: the data's scale `σ_d` per slot channel (the
+    /// standard deviation of each channel about [`ModelConfig::data_mean`] over the
+    /// training entries, at least [`MIN_SIGMA_DATA`]). Written by training into the
+    /// model's card; a configuration leaves it out (given, it must have one value per
+    /// channel).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub sigma_data: Vec<f64>,
+    /// `model.prediction = "edm"`: the data's mean `μ` per slot channel, the centre of
+    /// the preconditioning (a ±1 class channel is mostly −1). Written by training
+    /// beside `sigma_data`; empty reads as 0 (the first edm runs: `σ_d` was then the
+    /// root mean square).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub data_mean: Vec<f64>,
 }
 
 /// The smallest per-channel data scale `σ_d` of an `edm` model: a channel the data
@@ -204,6 +212,7 @@ impl Default for ModelConfig {
             slots: None,
             floor_back_edges: false,
             sigma_data: Vec::new(),
+            data_mean: Vec::new(),
         }
     }
 }

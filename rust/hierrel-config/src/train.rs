@@ -315,11 +315,13 @@ impl TrainConfig {
                 self.model.prediction
             ));
         }
-        if !self.model.sigma_data.is_empty() && self.model.prediction != Prediction::Edm {
-            return Err(format!(
-                "field 'model.sigma_data': only an edm model has per-channel data scales, found model.prediction = \"{}\"",
-                self.model.prediction
-            ));
+        for (field, given) in [("sigma_data", &self.model.sigma_data), ("data_mean", &self.model.data_mean)] {
+            if !given.is_empty() && self.model.prediction != Prediction::Edm {
+                return Err(format!(
+                    "field 'model.{field}': only an edm model has per-channel data statistics, found model.prediction = \"{}\"",
+                    self.model.prediction
+                ));
+            }
         }
         if self.model.prediction == Prediction::Edm
             && t.snr_weight_clip.is_none()

@@ -68,13 +68,16 @@ pub struct NoiseSchedule {
     /// ([`Prediction::Edm`]; empty otherwise, and read as 1 — v's parameterisation —
     /// where an `edm` model has none).
     pub sigma_data: Vec<f64>,
+    /// The data mean `μ` per slot channel EDM's preconditioning is centred on (empty
+    /// reads as 0).
+    pub data_mean: Vec<f64>,
 }
 
 impl NoiseSchedule {
     /// The schedule a model configuration names.
     pub fn of_model(cfg: &crate::model::ModelConfig) -> Self {
         let (steps, start, end) = cfg.schedule_params();
-        Self { sigma_data: cfg.sigma_data.clone(), ..Self::linear(steps, start, end) }
+        Self { sigma_data: cfg.sigma_data.clone(), data_mean: cfg.data_mean.clone(), ..Self::linear(steps, start, end) }
     }
 
     /// Linear `β` from `beta_start` to `beta_end` over `steps` (DDPM: 1e-4 → 0.02, 1000).
@@ -97,7 +100,7 @@ impl NoiseSchedule {
                 acc
             })
             .collect();
-        Self { betas, alphas_cumprod, sigma_data: Vec::new() }
+        Self { betas, alphas_cumprod, sigma_data: Vec::new(), data_mean: Vec::new() }
     }
 
     /// The paper's schedule: linear 1e-4 → 0.02 over 1000 steps.
@@ -145,9 +148,11 @@ impl NoiseSchedule {
                 noise * ab.sqrt() - x0 * ab.neg().g_add_scalar(1.0).sqrt()
             }
             Prediction::Edm => {
-                // F = (x0 − c_skip·x_t) / c_out.
+                // F = (y0 − c_skip·y_t) / c_out about the mean: y0 = x0 − μ, y_t = x_t − √ᾱ·μ.
                 let (skip, out) = self.edm_coefficients(t, x0.device());
-                (x0 - self.add_noise(x0, noise, t) * skip) / out
+                let mu = self.data_mean_tensor(x0.device());
+                let y0 = x0 - &mu;
+                (&y0 - self.add_noise(&y0, noise, t) * skip) / out
             }
         }
     }
@@ -164,6 +169,12 @@ impl NoiseSchedule {
         let skip = &var * ab.sqrt() / &d;
         let out = &sd * ab.neg().g_add_scalar(1.0).sqrt() / d.sqrt();
         (skip, out)
+    }
+
+    /// [`Self::data_mean`] as `[1, 1, C]` float32 (`[1, 1, 1]` of 0 when empty).
+    fn data_mean_tensor(&self, device: Device) -> Tensor {
+        let mu = if self.data_mean.is_empty() { vec![0.0] } else { self.data_mean.clone() };
+        Tensor::from_slice(&mu).to_kind(Kind::Float).to_device(device).view([1, 1, -1])
     }
 
     /// [`Self::sigma_data`] as `[1, 1, C]` float32 (`[1, 1, 1]` of 1 when empty).
@@ -250,7 +261,9 @@ impl NoiseSchedule {
             Prediction::X0 => out.shallow_clone(),
             Prediction::Edm => {
                 let (skip, c_out) = self.edm_coefficients(t, x_t.device());
-                x_t * skip + out * c_out
+                let mu = self.data_mean_tensor(x_t.device());
+                let ab = self.gather(t, x_t.device());
+                (x_t - &mu * ab.sqrt()) * skip + out * c_out + mu
             }
         }
     }
@@ -397,7 +410,11 @@ mod tests {
     /// A DDPM schedule with EDM data scales for 7 channels (small, as positions are,
     /// to 1, as ±1 classes are).
     fn edm_schedule() -> NoiseSchedule {
-        NoiseSchedule { sigma_data: vec![0.1, 0.3, 0.5, 0.8, 1.0, 1.0, 0.05], ..NoiseSchedule::ddpm() }
+        NoiseSchedule {
+            sigma_data: vec![0.1, 0.3, 0.5, 0.8, 1.0, 1.0, 0.05],
+            data_mean: vec![0.0, 0.2, -0.3, 0.0, -0.9, 0.0, 0.5],
+            ..NoiseSchedule::ddpm()
+        }
     }
 
     #[test]
@@ -447,10 +464,16 @@ mod tests {
             assert!(skip.double_value(&[2, 0, c]) < 0.007 * sd * sd + 1e-6, "{c}");
             assert!((c_out.double_value(&[2, 0, c]) - sd).abs() < 1e-3, "{c}");
         }
-        // Data of scale σ_d per channel: the target's variance is 1 in every channel, at every step.
+        // At the noisy end an output of 0 answers the data mean.
+        let zero = s.x0_from(&xt, &out.zeros_like(), &t, Prediction::Edm).select(0, 2);
+        let mu = Tensor::from_slice(&s.data_mean).to_kind(Kind::Float).view([1, 7]);
+        assert!((zero - mu).abs().max().double_value(&[]) < 0.03);
+        // Data of mean μ and scale σ_d per channel: the target's variance is 1 in every
+        // channel, at every step.
         tch::manual_seed(4);
         let sd = Tensor::from_slice(&s.sigma_data).to_kind(Kind::Float).view([1, 1, 7]);
-        let x0 = Tensor::randn([3000, 1, 7], (Kind::Float, Device::Cpu)) * &sd;
+        let mu = Tensor::from_slice(&s.data_mean).to_kind(Kind::Float).view([1, 1, 7]);
+        let x0 = Tensor::randn([3000, 1, 7], (Kind::Float, Device::Cpu)) * &sd + mu;
         let eps = Tensor::randn([3000, 1, 7], (Kind::Float, Device::Cpu));
         for step in [10i64, 200, 600, 990] {
             let tt = Tensor::full([3000], step, (Kind::Int64, Device::Cpu));

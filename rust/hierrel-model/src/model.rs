@@ -149,6 +149,14 @@ impl LayoutModel {
                 sd.len()
             )));
         }
+        let mu = &cfg.data_mean;
+        if !mu.is_empty() && (mu.len() != layout.dim() || mu.iter().any(|m| !m.is_finite())) {
+            return Err(ModelError::Invalid(format!(
+                "model.data_mean: expected {} finite per-channel means (training writes them for model.prediction = \"edm\"), found {} values",
+                layout.dim(),
+                mu.len()
+            )));
+        }
         let vs = nn::VarStore::new(device);
         let net = Denoiser::new(&(vs.root() / "denoiser"), layout, &dcfg);
         let (global, slot) = net.context_dims();

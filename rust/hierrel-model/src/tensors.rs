@@ -170,18 +170,22 @@ impl TensorDataset {
         self.ids.is_empty()
     }
 
-    /// The root mean square of each slot channel over every entry and slot (empty
-    /// slots included: they are diffused too), `dim` values; zeros when empty.
-    pub fn channel_rms(&self) -> Vec<f64> {
+    /// The mean and the standard deviation of each slot channel over every entry and
+    /// slot (empty slots included: they are diffused too), `dim` values each; zeros
+    /// when empty.
+    pub fn channel_moments(&self) -> (Vec<f64>, Vec<f64>) {
         let d = self.layout.dim();
-        let mut sum = vec![0.0f64; d];
+        let (mut sum, mut sq) = (vec![0.0f64; d], vec![0.0f64; d]);
         for row in self.data.chunks_exact(d) {
-            for (s, v) in sum.iter_mut().zip(row) {
-                *s += (*v as f64) * (*v as f64);
+            for ((s, q), v) in sum.iter_mut().zip(sq.iter_mut()).zip(row) {
+                *s += *v as f64;
+                *q += (*v as f64) * (*v as f64);
             }
         }
         let n = (self.data.len() / d.max(1)).max(1) as f64;
-        sum.into_iter().map(|s| (s / n).sqrt()).collect()
+        let mean: Vec<f64> = sum.iter().map(|s| s / n).collect();
+        let sd = sq.iter().zip(&mean).map(|(q, m)| (q / n - m * m).max(0.0).sqrt()).collect();
+        (mean, sd)
     }
 
     /// The rooms at `indices` as a batch on `device`; out-of-range indices wrap.

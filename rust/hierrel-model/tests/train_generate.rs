@@ -681,10 +681,10 @@ fn features_left_out_of_the_diffusion_are_retrieved_by_class_and_x0_prediction_t
     assert_eq!(&c[0].objects[..2], &given.objects[..2]);
 }
 
-/// EDM's preconditioning: training measures the data scale of every channel into the
-/// card (a left-out feature part at the floor scale, the ±1 classes at 1), the model
-/// samples rooms, resumes to the same weights, and a card without the scales is refused
-/// naming the field.
+/// EDM's preconditioning: training measures the data mean and scale of every channel
+/// into the card (a left-out feature part at 0 and the floor scale, the ±1 classes
+/// mostly −1), the model samples rooms, resumes to the same weights, and a card without
+/// the scales is refused naming the field.
 #[test]
 fn edm_training_measures_the_data_scales_samples_and_resumes() {
     let d = tmp("edm");
@@ -698,9 +698,13 @@ fn edm_training_measures_the_data_scales_samples_and_resumes() {
     let sd = &m.card.model.sigma_data;
     assert_eq!(sd.len(), m.layout.dim());
     assert_eq!(m.schedule.sigma_data, *sd);
+    let mu = &m.card.model.data_mean;
+    assert_eq!((mu.len(), &m.schedule.data_mean), (sd.len(), mu));
     let (classes, features) = (m.layout.class_range(), m.layout.feature_range());
-    assert!(sd[classes].iter().all(|s| (s - 1.0).abs() < 1e-6), "±1 classes have scale 1: {sd:?}");
-    assert!(sd[features].iter().all(|s| *s == hierrel_model::model::MIN_SIGMA_DATA), "{sd:?}");
+    assert!(mu[classes.clone()].iter().all(|m| *m < 0.0), "±1 classes, mostly −1: {mu:?}");
+    assert!(sd[classes].iter().all(|s| *s > 0.0 && *s <= 1.0), "{sd:?}");
+    assert!(sd[features.clone()].iter().all(|s| *s == hierrel_model::model::MIN_SIGMA_DATA), "{sd:?}");
+    assert!(mu[features].iter().all(|m| *m == 0.0), "{mu:?}");
     assert!(sd[..3].iter().all(|s| *s > 0.05 && *s < 1.0), "positions: {sd:?}");
     let req = Request { count: 3, seed: 5, sampler: SamplerChoice::Ddim { steps: 6, eta: 0.0 }, ..Default::default() };
     let rooms = generate(&m, &req, |_, _| {}).expect("generate");
@@ -719,6 +723,11 @@ fn edm_training_measures_the_data_scales_samples_and_resumes() {
     std::fs::write(&card, v.to_string()).expect("write");
     let e = LayoutModel::load(&d.join("e"), Device::Cpu).err().expect("too few scales");
     assert!(e.to_string().contains("model.sigma_data") && e.to_string().contains("found 2 values"), "{e}");
+    v["model"]["sigma_data"] = serde_json::json!(sd);
+    v["model"]["data_mean"] = serde_json::json!([0.0]);
+    std::fs::write(&card, v.to_string()).expect("write");
+    let e = LayoutModel::load(&d.join("e"), Device::Cpu).err().expect("too few means");
+    assert!(e.to_string().contains("model.data_mean") && e.to_string().contains("found 1 values"), "{e}");
 }
 
 #[test]

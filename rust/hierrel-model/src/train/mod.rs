@@ -251,13 +251,15 @@ impl Trainer {
         let data = TensorDataset::from_scenes(&refs, model.layout, model.card.bounds.clone(), cfg.data.rotations)
             .map_err(|e| ModelError::Invalid(format!("data: {e}")))?;
         if model.prediction() == Prediction::Edm && model.card.model.sigma_data.is_empty() {
-            // EDM's data scale per channel, measured once on the training entries and
-            // kept in the card (a left-out feature part is no data: the floor scale).
-            let mut sd = data.channel_rms();
+            // EDM's data mean and scale per channel, measured once on the training entries
+            // and kept in the card (a left-out feature part is no data: mean 0, the floor scale).
+            let (mut mean, mut sd) = data.channel_moments();
             if !model.card.model.diffuse_features {
+                mean[model.layout.feature_range()].fill(0.0);
                 sd[model.layout.feature_range()].fill(0.0);
             }
             model.card.model.sigma_data = sd.into_iter().map(|s| s.max(crate::model::MIN_SIGMA_DATA)).collect();
+            model.card.model.data_mean = mean;
             model.schedule = NoiseSchedule::of_model(&model.card.model);
         }
         // Per entry (room × rotation): the mask and the outline.
