@@ -29,7 +29,22 @@ pub enum Prediction {
     /// `σ_d` ([`ModelConfig::sigma_data`]; both measured on the training rooms): the
     /// input passes through at the clean end as under ε, the output is the layout's own
     /// at the noisy end as under x0. At `μ = 0`, `σ_d = 1` it is v's parameterisation.
+    /// A channel of scale 0 is predicted as under x0 ([`ModelConfig::edm_channels`]).
     Edm,
+}
+
+/// Which slot channels an `edm` model preconditions; the others it predicts as x0.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum EdmChannels {
+    /// The box (position, size, yaw: 8 numbers), nearly Gaussian; the ±1 class and the
+    /// feature channels stay x0's (preconditioned, a rare class's channel asks the
+    /// network for outputs near 10 where it is present, and the classes were decided
+    /// late: docs/results.md).
+    #[default]
+    Box,
+    /// Every channel.
+    All,
 }
 
 impl std::fmt::Display for Prediction {
@@ -163,9 +178,9 @@ pub struct ModelConfig {
     pub floor_back_edges: bool,
     /// `model.prediction = "edm"`: the data's scale `σ_d` per slot channel (the
     /// standard deviation of each channel about [`ModelConfig::data_mean`] over the
-    /// training entries, at least [`MIN_SIGMA_DATA`]). Written by training into the
-    /// model's card; a configuration leaves it out (given, it must have one value per
-    /// channel).
+    /// training entries, at least [`MIN_SIGMA_DATA`]; 0 for a channel predicted as x0).
+    /// Written by training into the model's card; a configuration leaves it out (given,
+    /// it must have one value per channel).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub sigma_data: Vec<f64>,
     /// `model.prediction = "edm"`: the data's mean `μ` per slot channel, the centre of
@@ -174,6 +189,15 @@ pub struct ModelConfig {
     /// root mean square).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub data_mean: Vec<f64>,
+    /// `model.prediction = "edm"`: the channels training measures a scale for and so
+    /// preconditions (`box`, the default, or `all`); the others get scale 0 and are
+    /// predicted as x0.
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub edm_channels: EdmChannels,
+}
+
+fn is_default<T: Default + PartialEq>(v: &T) -> bool {
+    *v == T::default()
 }
 
 /// The smallest per-channel data scale `σ_d` of an `edm` model: a channel the data
@@ -213,6 +237,7 @@ impl Default for ModelConfig {
             floor_back_edges: false,
             sigma_data: Vec::new(),
             data_mean: Vec::new(),
+            edm_channels: EdmChannels::Box,
         }
     }
 }

@@ -323,6 +323,12 @@ impl TrainConfig {
                 ));
             }
         }
+        if self.model.edm_channels != crate::model::EdmChannels::Box && self.model.prediction != Prediction::Edm {
+            return Err(format!(
+                "field 'model.edm_channels': has no effect unless model.prediction = \"edm\", found \"{}\"",
+                self.model.prediction
+            ));
+        }
         if self.model.prediction == Prediction::Edm
             && t.snr_weight_clip.is_none()
             && (l.epsilon_balance || l.balances_collision() || l.balances_floor())

@@ -160,6 +160,7 @@ impl NoiseSchedule {
     /// EDM's `(c_skip, c_out)` on the VP input `x_t` at steps `t`, shaped `[B, 1, C]`
     /// over the channels of [`Self::sigma_data`] (`[B, 1, 1]` at `σ_d = 1` when it is
     /// empty): `x̄0 = c_skip·x_t + c_out·F`.
+    /// A channel of scale 0 is x0's: `c_skip = 0`, `c_out = 1`.
     fn edm_coefficients(&self, t: &Tensor, device: Device) -> (Tensor, Tensor) {
         let ab = self.gather(t, device);
         let sd = self.sigma_data_tensor(device);
@@ -168,7 +169,8 @@ impl NoiseSchedule {
         let d = ab.neg().g_add_scalar(1.0) + &ab * &var;
         let skip = &var * ab.sqrt() / &d;
         let out = &sd * ab.neg().g_add_scalar(1.0).sqrt() / d.sqrt();
-        (skip, out)
+        let as_x0 = sd.eq(0.0);
+        (skip, out.masked_fill(&as_x0, 1.0))
     }
 
     /// [`Self::data_mean`] as `[1, 1, C]` float32 (`[1, 1, 1]` of 0 when empty).
@@ -199,8 +201,10 @@ impl NoiseSchedule {
             Prediction::Edm => {
                 let x0_weights = self.gather_table(&self.snr_clip_table(Prediction::X0, clip), t).view([-1, 1, 1]);
                 let snr: Vec<f64> = self.alphas_cumprod.iter().map(|&ab| snr(ab)).collect();
-                let own = self.gather_table(&snr, t).view([-1, 1, 1])
-                    + self.sigma_data_tensor(t.device()).square().reciprocal();
+                let sd = self.sigma_data_tensor(t.device());
+                // 1/c_out²: SNR_t + 1/σ_d², and 1 on a channel predicted as x0.
+                let own = (self.gather_table(&snr, t).view([-1, 1, 1]) + sd.square().reciprocal())
+                    .masked_fill(&sd.eq(0.0), 1.0);
                 x0_weights / own
             }
             _ => self.gather_table(&self.snr_clip_table(prediction, clip), t).view([-1, 1, 1]),
@@ -286,20 +290,19 @@ impl NoiseSchedule {
 
     /// The weight that the plain squared error on `prediction`'s target puts on the
     /// squared `x̄0` error at signal-to-noise ratio `snr` (`‖ε̂ − ε‖² = SNR·‖x̂0 − x0‖²`,
-    /// `‖v̂ − v‖² = (SNR + 1)·‖x̂0 − x0‖²`; EDM's `SNR + 1/σ_d²`, here at the channels'
-    /// mean `1/σ_d²`), kept away from 0.
+    /// `‖v̂ − v‖² = (SNR + 1)·‖x̂0 − x0‖²`; EDM's `SNR + 1/σ_d²`, 1 on a channel it
+    /// predicts as x0, here averaged over the channels), kept away from 0.
     fn own_x0_weight(&self, prediction: Prediction, snr: f64) -> f64 {
         match prediction {
             Prediction::Epsilon => snr.max(1e-12),
             Prediction::V => snr + 1.0,
             Prediction::X0 => 1.0,
             Prediction::Edm => {
-                let inv = if self.sigma_data.is_empty() {
-                    1.0
-                } else {
-                    self.sigma_data.iter().map(|s| 1.0 / (s * s)).sum::<f64>() / self.sigma_data.len() as f64
-                };
-                snr + inv
+                if self.sigma_data.is_empty() {
+                    return snr + 1.0;
+                }
+                let own = |s: f64| if s == 0.0 { 1.0 } else { snr + 1.0 / (s * s) };
+                self.sigma_data.iter().map(|&s| own(s)).sum::<f64>() / self.sigma_data.len() as f64
             }
         }
     }
@@ -408,10 +411,10 @@ mod tests {
     }
 
     /// A DDPM schedule with EDM data scales for 7 channels (small, as positions are,
-    /// to 1, as ±1 classes are).
+    /// to 1), channel 5 predicted as x0 (scale 0).
     fn edm_schedule() -> NoiseSchedule {
         NoiseSchedule {
-            sigma_data: vec![0.1, 0.3, 0.5, 0.8, 1.0, 1.0, 0.05],
+            sigma_data: vec![0.1, 0.3, 0.5, 0.8, 1.0, 0.0, 0.05],
             data_mean: vec![0.0, 0.2, -0.3, 0.0, -0.9, 0.0, 0.5],
             ..NoiseSchedule::ddpm()
         }
@@ -457,6 +460,13 @@ mod tests {
         assert_eq!(skip.size(), [3, 1, 7]);
         for c in 0..7i64 {
             let sd = s.sigma_data[c as usize];
+            if sd == 0.0 {
+                // Predicted as x0: the output is the layout at every step.
+                for i in 0..3 {
+                    assert_eq!((skip.double_value(&[i, 0, c]), c_out.double_value(&[i, 0, c])), (0.0, 1.0));
+                }
+                continue;
+            }
             // t = 0: √(1 − ᾱ) = 0.01, so the skip is within σ_d⁻²·1e-4 of 1.
             assert!((skip.double_value(&[0, 0, c]) - 1.0).abs() < 1e-4 / (sd * sd) + 1e-6, "{c}");
             assert!(c_out.double_value(&[0, 0, c]) < 0.011, "{c}");
@@ -478,7 +488,7 @@ mod tests {
         for step in [10i64, 200, 600, 990] {
             let tt = Tensor::full([3000], step, (Kind::Int64, Device::Cpu));
             let var = s.target(&x0, &eps, &tt, Prediction::Edm).square().mean_dim(&[0i64, 1][..], false, Kind::Float);
-            for c in 0..7i64 {
+            for c in (0..7i64).filter(|&c| s.sigma_data[c as usize] > 0.0) {
                 assert!(
                     (var.double_value(&[c]) - 1.0).abs() < 0.1,
                     "step {step} channel {c}: {}",

@@ -142,9 +142,11 @@ impl LayoutModel {
         }
         let layout = SlotLayout::new(room).with_slots(cfg.slots_for(room)).with_classes(enc.classes);
         let sd = &cfg.sigma_data;
-        if !sd.is_empty() && (sd.len() != layout.dim() || sd.iter().any(|s| !(s.is_finite() && *s >= MIN_SIGMA_DATA))) {
+        if !sd.is_empty()
+            && (sd.len() != layout.dim() || sd.iter().any(|s| !(s.is_finite() && (*s == 0.0 || *s >= MIN_SIGMA_DATA))))
+        {
             return Err(ModelError::Invalid(format!(
-                "model.sigma_data: expected {} per-channel data scales of at least {MIN_SIGMA_DATA} (training writes them for model.prediction = \"edm\"), found {} values",
+                "model.sigma_data: expected {} per-channel data scales, each 0 (predicted as x0) or at least {MIN_SIGMA_DATA} (training writes them for model.prediction = \"edm\"), found {} values",
                 layout.dim(),
                 sd.len()
             )));

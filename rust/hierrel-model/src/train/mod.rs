@@ -25,7 +25,7 @@ use crate::floor::{floor_mask, out_of_floor_loss, wall_contact_loss, FloorEdges}
 use crate::model::{warm_start_target_error, LayoutModel, ModelError, CARD_FILE};
 use crate::relation_loss::{box_collision_loss, relation_losses, TripletBatch};
 use crate::tensors::{jitter_floor_positions, TensorDataset};
-use hierrel_config::model::ModelConfig;
+use hierrel_config::model::{EdmChannels, ModelConfig};
 use hierrel_data::dataset::{rotate_quarter, Bounds};
 use hierrel_data::DataSource;
 use hierrel_relations::cache::TRIPLETS_FILE;
@@ -252,13 +252,23 @@ impl Trainer {
             .map_err(|e| ModelError::Invalid(format!("data: {e}")))?;
         if model.prediction() == Prediction::Edm && model.card.model.sigma_data.is_empty() {
             // EDM's data mean and scale per channel, measured once on the training entries
-            // and kept in the card (a left-out feature part is no data: mean 0, the floor scale).
-            let (mut mean, mut sd) = data.channel_moments();
+            // and kept in the card; the channels it does not precondition get scale 0 (x0),
+            // and a left-out feature part is no data (mean 0, the floor scale under `all`).
+            let (mut mean, sd) = data.channel_moments();
+            let mut sd: Vec<f64> = sd.into_iter().map(|s| s.max(crate::model::MIN_SIGMA_DATA)).collect();
             if !model.card.model.diffuse_features {
                 mean[model.layout.feature_range()].fill(0.0);
-                sd[model.layout.feature_range()].fill(0.0);
+                sd[model.layout.feature_range()].fill(crate::model::MIN_SIGMA_DATA);
             }
-            model.card.model.sigma_data = sd.into_iter().map(|s| s.max(crate::model::MIN_SIGMA_DATA)).collect();
+            if model.card.model.edm_channels == EdmChannels::Box {
+                let boxed = 0..hierrel_data::dataset::SlotLayout::ANGLE.end;
+                for (c, (m, s)) in mean.iter_mut().zip(sd.iter_mut()).enumerate() {
+                    if !boxed.contains(&c) {
+                        (*m, *s) = (0.0, 0.0);
+                    }
+                }
+            }
+            model.card.model.sigma_data = sd;
             model.card.model.data_mean = mean;
             model.schedule = NoiseSchedule::of_model(&model.card.model);
         }
