@@ -29,22 +29,33 @@ pub enum Prediction {
     /// `σ_d` ([`ModelConfig::sigma_data`]; both measured on the training rooms): the
     /// input passes through at the clean end as under ε, the output is the layout's own
     /// at the noisy end as under x0. At `μ = 0`, `σ_d = 1` it is v's parameterisation.
-    /// A channel of scale 0 is predicted as under x0 ([`ModelConfig::edm_channels`]).
+    /// A channel of scale 0 is predicted as under x0 ([`ModelConfig::edm_parts`]).
     Edm,
 }
 
-/// Which slot channels an `edm` model preconditions; the others it predicts as x0.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
+/// A part of the slot vector (`hierrel_data::dataset::SlotLayout`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
-pub enum EdmChannels {
-    /// The box (position, size, yaw: 8 numbers), nearly Gaussian; the ±1 class and the
-    /// feature channels stay x0's (preconditioned, a rare class's channel asks the
-    /// network for outputs near 10 where it is present, and the classes were decided
-    /// late: docs/results.md).
-    #[default]
-    Box,
-    /// Every channel.
-    All,
+pub enum SlotPart {
+    /// The position (x, y, z).
+    Translation,
+    /// The half-extents.
+    Size,
+    /// cos θ, sin θ of the yaw.
+    Angle,
+    /// The ±1 class one-hot with "empty".
+    Class,
+    /// The 32-d shape feature.
+    Feature,
+}
+
+/// The parts an `edm` model preconditions by default: position and size. Preconditioned
+/// on the bedrooms at 5 k steps, the yaw came out between its four data values (the
+/// input's noisy angle passed through: pieces turned off the walls' axes) and the ±1
+/// class channels were decided late (a rare class's channel asks the network for
+/// outputs near 10 where it is present); docs/results.md, "EDM's preconditioning".
+pub fn default_edm_parts() -> Vec<SlotPart> {
+    vec![SlotPart::Translation, SlotPart::Size]
 }
 
 impl std::fmt::Display for Prediction {
@@ -189,15 +200,15 @@ pub struct ModelConfig {
     /// root mean square).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub data_mean: Vec<f64>,
-    /// `model.prediction = "edm"`: the channels training measures a scale for and so
-    /// preconditions (`box`, the default, or `all`); the others get scale 0 and are
-    /// predicted as x0.
-    #[serde(default, skip_serializing_if = "is_default")]
-    pub edm_channels: EdmChannels,
+    /// `model.prediction = "edm"`: the parts whose channels training measures a scale
+    /// for and so preconditions ([`default_edm_parts`]: `["translation", "size"]`); the
+    /// others get scale 0 and are predicted as x0.
+    #[serde(default = "default_edm_parts", skip_serializing_if = "is_default_edm_parts")]
+    pub edm_parts: Vec<SlotPart>,
 }
 
-fn is_default<T: Default + PartialEq>(v: &T) -> bool {
-    *v == T::default()
+fn is_default_edm_parts(v: &Vec<SlotPart>) -> bool {
+    *v == default_edm_parts()
 }
 
 /// The smallest per-channel data scale `σ_d` of an `edm` model: a channel the data
@@ -237,7 +248,7 @@ impl Default for ModelConfig {
             floor_back_edges: false,
             sigma_data: Vec::new(),
             data_mean: Vec::new(),
-            edm_channels: EdmChannels::Box,
+            edm_parts: default_edm_parts(),
         }
     }
 }

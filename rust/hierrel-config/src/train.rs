@@ -323,11 +323,14 @@ impl TrainConfig {
                 ));
             }
         }
-        if self.model.edm_channels != crate::model::EdmChannels::Box && self.model.prediction != Prediction::Edm {
+        if self.model.edm_parts != crate::model::default_edm_parts() && self.model.prediction != Prediction::Edm {
             return Err(format!(
-                "field 'model.edm_channels': has no effect unless model.prediction = \"edm\", found \"{}\"",
+                "field 'model.edm_parts': has no effect unless model.prediction = \"edm\", found \"{}\"",
                 self.model.prediction
             ));
+        }
+        if self.model.prediction == Prediction::Edm && self.model.edm_parts.is_empty() {
+            return Err("field 'model.edm_parts': expected at least one of \"translation\", \"size\", \"angle\", \"class\", \"feature\" (with none, the model is x0's: model.prediction = \"x0\")".into());
         }
         if self.model.prediction == Prediction::Edm
             && t.snr_weight_clip.is_none()

@@ -332,7 +332,12 @@ fn bad_configurations_and_model_folders_are_named() {
         (tiny("t", 2, false, "").replace("[model]", "[model]\nslots = 65"), "model.slots"),
         // Data scales belong to EDM; balancing a term against EDM's per-channel loss needs a clip.
         (tiny("t", 2, false, "").replace("[model]", "[model]\nsigma_data = [0.5]"), "model.sigma_data"),
-        (tiny("t", 2, false, "").replace("[model]", "[model]\nedm_channels = \"all\""), "model.edm_channels"),
+        (tiny("t", 2, false, "").replace("[model]", "[model]\nedm_parts = [\"angle\"]"), "model.edm_parts"),
+        (
+            tiny("t", 2, false, "").replace("[model]", "[model]\nprediction = \"edm\"\nedm_parts = []"),
+            "model.edm_parts",
+        ),
+        (tiny("t", 2, false, "").replace("[model]", "[model]\nprediction = \"edm\"\nedm_parts = [\"yaw\"]"), "yaw"),
         (
             tiny("t", 2, false, "epsilon_balance = true").replace("[model]", "[model]\nprediction = \"edm\""),
             "train.snr_weight_clip",
@@ -682,10 +687,10 @@ fn features_left_out_of_the_diffusion_are_retrieved_by_class_and_x0_prediction_t
     assert_eq!(&c[0].objects[..2], &given.objects[..2]);
 }
 
-/// EDM's preconditioning: training measures the data mean and scale of the box channels
-/// into the card (the class and feature channels at scale 0: predicted as x0; under
-/// `edm_channels = "all"` the ±1 classes mostly −1 and a left-out feature part at the
-/// floor scale), the model samples rooms, resumes to the same weights, and a card
+/// EDM's preconditioning: training measures the data mean and scale of the position and
+/// size channels into the card (the yaw, class and feature channels at scale 0:
+/// predicted as x0; with every part the ±1 classes mostly −1 and a left-out feature part
+/// at the floor scale), the model samples rooms, resumes to the same weights, and a card
 /// without the scales is refused naming the field.
 #[test]
 fn edm_training_measures_the_data_scales_samples_and_resumes() {
@@ -702,10 +707,10 @@ fn edm_training_measures_the_data_scales_samples_and_resumes() {
     assert_eq!(m.schedule.sigma_data, *sd);
     let mu = &m.card.model.data_mean;
     assert_eq!((mu.len(), &m.schedule.data_mean), (sd.len(), mu));
-    assert!(sd[..8].iter().all(|s| *s > 0.05 && *s < 1.0), "the box: {sd:?}");
-    assert!(sd[8..].iter().chain(&mu[8..]).all(|v| *v == 0.0), "classes and features as x0: {sd:?} {mu:?}");
-    let all =
-        write(&d, "all.toml", &text.replace("prediction = \"edm\"", "prediction = \"edm\"\nedm_channels = \"all\""));
+    assert!(sd[..6].iter().all(|s| *s > 0.05 && *s < 1.0), "position and size: {sd:?}");
+    assert!(sd[6..].iter().chain(&mu[6..]).all(|v| *v == 0.0), "yaw, classes and features as x0: {sd:?} {mu:?}");
+    let every = "edm_parts = [\"translation\", \"size\", \"angle\", \"class\", \"feature\"]";
+    let all = write(&d, "all.toml", &text.replace("prediction = \"edm\"", &format!("prediction = \"edm\"\n{every}")));
     let a = Trainer::open(&all, &d.join("all"), false, Device::Cpu).expect("open all").model;
     let (asd, amu) = (&a.card.model.sigma_data, &a.card.model.data_mean);
     let (classes, features) = (a.layout.class_range(), a.layout.feature_range());

@@ -25,8 +25,8 @@ use crate::floor::{floor_mask, out_of_floor_loss, wall_contact_loss, FloorEdges}
 use crate::model::{warm_start_target_error, LayoutModel, ModelError, CARD_FILE};
 use crate::relation_loss::{box_collision_loss, relation_losses, TripletBatch};
 use crate::tensors::{jitter_floor_positions, TensorDataset};
-use hierrel_config::model::{EdmChannels, ModelConfig};
-use hierrel_data::dataset::{rotate_quarter, Bounds};
+use hierrel_config::model::{ModelConfig, SlotPart};
+use hierrel_data::dataset::{rotate_quarter, Bounds, SlotLayout};
 use hierrel_data::DataSource;
 use hierrel_relations::cache::TRIPLETS_FILE;
 use hierrel_relations::RoomTriplets;
@@ -260,12 +260,18 @@ impl Trainer {
                 mean[model.layout.feature_range()].fill(0.0);
                 sd[model.layout.feature_range()].fill(crate::model::MIN_SIGMA_DATA);
             }
-            if model.card.model.edm_channels == EdmChannels::Box {
-                let boxed = 0..hierrel_data::dataset::SlotLayout::ANGLE.end;
-                for (c, (m, s)) in mean.iter_mut().zip(sd.iter_mut()).enumerate() {
-                    if !boxed.contains(&c) {
-                        (*m, *s) = (0.0, 0.0);
-                    }
+            let l = model.layout;
+            let range = |p: SlotPart| match p {
+                SlotPart::Translation => SlotLayout::TRANSLATION,
+                SlotPart::Size => SlotLayout::SIZE,
+                SlotPart::Angle => SlotLayout::ANGLE,
+                SlotPart::Class => l.class_range(),
+                SlotPart::Feature => l.feature_range(),
+            };
+            let parts = &model.card.model.edm_parts;
+            for (c, (m, s)) in mean.iter_mut().zip(sd.iter_mut()).enumerate() {
+                if !parts.iter().any(|&p| range(p).contains(&c)) {
+                    (*m, *s) = (0.0, 0.0);
                 }
             }
             model.card.model.sigma_data = sd;
