@@ -199,13 +199,10 @@ impl NoiseSchedule {
     pub fn snr_clip_weights(&self, t: &Tensor, prediction: Prediction, clip: [f64; 2]) -> Tensor {
         match prediction {
             Prediction::Edm => {
+                // The F error is the x̄0 error over c_out: weighting it by c_out² makes it x0's.
                 let x0_weights = self.gather_table(&self.snr_clip_table(Prediction::X0, clip), t).view([-1, 1, 1]);
-                let snr: Vec<f64> = self.alphas_cumprod.iter().map(|&ab| snr(ab)).collect();
-                let sd = self.sigma_data_tensor(t.device());
-                // 1/c_out²: SNR_t + 1/σ_d², and 1 on a channel predicted as x0.
-                let own = (self.gather_table(&snr, t).view([-1, 1, 1]) + sd.square().reciprocal())
-                    .masked_fill(&sd.eq(0.0), 1.0);
-                x0_weights / own
+                let (_, c_out) = self.edm_coefficients(t, t.device());
+                x0_weights * c_out.square()
             }
             _ => self.gather_table(&self.snr_clip_table(prediction, clip), t).view([-1, 1, 1]),
         }
