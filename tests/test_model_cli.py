@@ -218,8 +218,8 @@ def test_shipped_models_load_and_generate(hierrel, tmp_path):
         for f in ("config.toml", "log.jsonl", "loss.png", "model.safetensors"):
             assert (ROOT / "assets" / "models" / n / f).exists(), (n, f)
     info = hierrel("model", "info", "bedroom-uncond").stdout
-    # The version-3 bedroom pair: the transformer denoiser, trained 30 k steps.
-    assert "2033918 parameters, preset transformer" in info and "trained: 30000 steps" in info, info
+    # The x0 bedroom pair (SNR-in-[1, 5] weights): the transformer denoiser, trained 30 k steps.
+    assert "2033918 parameters, preset transformer" in info and "trained: 30000 steps" in info and "x0-prediction" in info, info
     out = tmp_path / "g"
     hierrel("generate", "--room", "livingroom", "--count", "3", "--seed", "1", "--out", out)
     assert len(scenes_in(out)) == 3
@@ -240,7 +240,7 @@ def test_ablation_configs_are_valid():
     cfg = (ROOT / "out" / "paper" / "form" / "bedroom-finetune" / "mse" / "config.toml").read_text()
     assert 'form = "mse"' in cfg and "collision = 0.5" in cfg and "alpha_bar_weight = true" in cfg, cfg
     init = next(ln for ln in cfg.splitlines() if ln.startswith("init_from"))
-    assert init == f'init_from = "{ROOT / "assets" / "models" / "bedroom-uncond-baseline"}"', init
+    assert init == f'init_from = "{ROOT / "runs" / "bedroom-uncond-baseline-v3-epsilon"}"', init
     wrong = subprocess.run(["bash", script, "losses", "livingroom"], capture_output=True, text=True, env=v3)
     assert wrong.returncode == 2 and "field 'data.room' is 'bedroom', expected 'livingroom'" in wrong.stderr, wrong.stderr
     for cfg_path in sorted((ROOT / "examples" / "ablation").glob("*.toml")):
