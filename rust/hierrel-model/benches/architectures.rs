@@ -2,8 +2,10 @@
 //! ([`Trainer::train_step`]: diffusion loss per part, the paper's three triplet losses
 //! with exact IoU, DiffuScene's box-IoU term, Adam, EMA) on bedrooms, in samples per
 //! second, for the presets `small` (version 2: linear attention), `small`, `wide`,
-//! `transformer`, `relational`, `transformer_nofeat` (`diffuse_features = false`) and
-//! — a few steps only — `paper`
+//! `transformer`, `relational`, `transformer_nofeat` (`diffuse_features = false`),
+//! `transformer_nofeat_x0` (the shipped bedroom recipe: x0-prediction, loss weights the
+//! SNR clipped to [1, 5], triplets ε-balanced), `transformer_nofeat_edm` (the same with
+//! EDM's preconditioning on position and size) and — a few steps only — `paper`
 //! (`HIERREL_PRESETS=transformer,relational` runs a subset beside `small_v2`).
 //!
 //! `cargo bench -p hierrel-model --bench architectures` (threads: `HIERREL_THREADS`,
@@ -25,12 +27,17 @@ fn device() -> Device {
 
 fn config(preset: &str, batch: usize, threads: usize) -> String {
     // The `[model]` lines: a preset, or the version-2 network by hand (the preset
-    // name `small` means version 3's).
-    let model = match preset {
-        "small_v2" => "[model.denoiser]\npart_dim = 64\nbase = 104\nmults = [1, 2]\nblocks = 1\nheads = 4\nembed = 64\ngroups = 8\nfull_attention = false".to_string(),
+    // name `small` means version 3's); the prediction variants add to `[train]` and
+    // `[losses]` as well.
+    let nofeat = "preset = \"transformer\"\ndiffuse_features = false";
+    let clipped = ("snr_weight_clip = [1.0, 5.0]", "epsilon_balance = true");
+    let (model, train, losses) = match preset {
+        "small_v2" => ("[model.denoiser]\npart_dim = 64\nbase = 104\nmults = [1, 2]\nblocks = 1\nheads = 4\nembed = 64\ngroups = 8\nfull_attention = false".to_string(), "", ""),
         // The transformer with the shape feature left out of the diffusion.
-        "transformer_nofeat" => "preset = \"transformer\"\ndiffuse_features = false".to_string(),
-        p => format!("preset = \"{p}\""),
+        "transformer_nofeat" => (nofeat.to_string(), "", ""),
+        "transformer_nofeat_x0" => (format!("{nofeat}\nprediction = \"x0\""), clipped.0, clipped.1),
+        "transformer_nofeat_edm" => (format!("{nofeat}\nprediction = \"edm\""), clipped.0, clipped.1),
+        p => (format!("preset = \"{p}\""), "", ""),
     };
     format!(
         r#"name = "bench-{preset}"
@@ -45,6 +52,7 @@ batch = {batch}
 lr = 2e-4
 threads = {threads}
 ema_decay = 0.999
+{train}
 [losses]
 o2r = 0.025
 o2o = 0.05
@@ -52,6 +60,7 @@ c2c = 0.04
 iou = "exact"
 alpha_bar_weight = true
 collision = 0.5
+{losses}
 "#
     )
 }
@@ -72,6 +81,8 @@ fn main() {
         ("transformer", batches, 12),
         ("relational", batches, 12),
         ("transformer_nofeat", batches, 12),
+        ("transformer_nofeat_x0", batches, 12),
+        ("transformer_nofeat_edm", batches, 12),
         ("paper", &[32], 3),
     ];
     // HIERREL_PRESETS=a,b: only these (side by side in one run); small_v2 stays in
