@@ -5,8 +5,7 @@
 # Order matters: a <room>-uncond[-baseline] config with `init_from` continues from the
 # stage-1 run out/train/<room>-pretrain (trained here, not shipped; the version-3 bedroom
 # and living-room pairs train from scratch and need none), and the floor-conditioned models warm-start
-# from the packed unconditional ones (the ε bedroom floor pair from the ε bedroom pair it was
-# continued from, kept in runs/bedroom-uncond{,-baseline}-v3-epsilon).
+# from the packed unconditional ones.
 #   examples/train_shipped.sh                      # all twelve, in dependency order
 #   examples/train_shipped.sh bedroom-uncond ...   # some
 set -euo pipefail
