@@ -30,13 +30,14 @@ fn config(preset: &str, batch: usize, threads: usize) -> String {
     // name `small` means version 3's); the prediction variants add to `[train]` and
     // `[losses]` as well.
     let nofeat = "preset = \"transformer\"\ndiffuse_features = false";
-    let clipped = ("snr_weight_clip = [1.0, 5.0]", "epsilon_balance = true");
+    // The shipped bedroom recipe's loss: SNR-in-[1, 5] weights, the triplets ε-balanced.
+    let (clip, balance) = ("snr_weight_clip = [1.0, 5.0]", "epsilon_balance = true");
     let (model, train, losses) = match preset {
         "small_v2" => ("[model.denoiser]\npart_dim = 64\nbase = 104\nmults = [1, 2]\nblocks = 1\nheads = 4\nembed = 64\ngroups = 8\nfull_attention = false".to_string(), "", ""),
         // The transformer with the shape feature left out of the diffusion.
         "transformer_nofeat" => (nofeat.to_string(), "", ""),
-        "transformer_nofeat_x0" => (format!("{nofeat}\nprediction = \"x0\""), clipped.0, clipped.1),
-        "transformer_nofeat_edm" => (format!("{nofeat}\nprediction = \"edm\""), clipped.0, clipped.1),
+        "transformer_nofeat_x0" => (format!("{nofeat}\nprediction = \"x0\""), clip, balance),
+        "transformer_nofeat_edm" => (format!("{nofeat}\nprediction = \"edm\""), clip, balance),
         p => (format!("preset = \"{p}\""), "", ""),
     };
     format!(
