@@ -203,6 +203,23 @@ def test_guidance_is_on_by_default_and_none_is_raw(hierrel, bedrooms, tiny_model
     hierrel("eval", "--generated", tmp_path / "fl", "--reference", bedrooms, "--reference-split", "all",
             "--geometric-only", "--floor-conditioned", "--out", tmp_path / "fm")
     assert json.loads((tmp_path / "fm" / "metrics.json").read_text())["wall"] is not None
+    # Raw floor-conditioned samples keep the floor-support clamp: every footprint inside
+    # the floor's bounding box; --floor-clamp false gives the network's positions.
+    xs, zs = zip(*(p for poly in src["floor"]["polygons"] for p in poly))
+    for clamp in ("true", "false"):
+        hierrel("generate", "--model", f, "--count", "8", "--floor", given, "--guidance", "none", "--no-render",
+                "--floor-clamp", clamp, "--out", tmp_path / f"clamp-{clamp}")
+    def overshoot(room_file):
+        worst = 0.0
+        for o in json.loads(room_file.read_text())["objects"]:
+            (x, _, z), (hx, _, hz), yaw = o["position"], o["size"], o["yaw"]
+            ex = abs(math.cos(yaw)) * hx + abs(math.sin(yaw)) * hz
+            ez = abs(math.sin(yaw)) * hx + abs(math.cos(yaw)) * hz
+            if 2 * ex <= max(xs) - min(xs) and 2 * ez <= max(zs) - min(zs):
+                worst = max(worst, min(xs) - (x - ex), (x + ex) - max(xs), min(zs) - (z - ez), (z + ez) - max(zs))
+        return worst
+    assert max(overshoot(r) for r in scenes_in(tmp_path / "clamp-true")) < 2e-3
+    assert max(overshoot(r) for r in scenes_in(tmp_path / "clamp-false")) > 0.05
 
 
 SHIPPED = [f"{room}-{kind}{v}" for room in ("bedroom", "livingroom", "diningroom")

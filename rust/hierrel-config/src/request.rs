@@ -90,6 +90,10 @@ pub struct GuidanceOverrides {
     /// In the settle step, turn every near-axis yaw square where that adds no conflict.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub square_up: Option<bool>,
+    /// The floor-support clamp of every step's `x̄0` (floor models; default on, raw
+    /// sampling included): each footprint kept inside the floor's bounding box.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub floor_clamp: Option<bool>,
 }
 
 impl GuidanceOverrides {
@@ -105,6 +109,7 @@ impl GuidanceOverrides {
             clip_m: self.clip_m.or(base.clip_m),
             settle: self.settle.or(base.settle),
             square_up: self.square_up.or(base.square_up),
+            floor_clamp: self.floor_clamp.or(base.floor_clamp),
         }
     }
 
@@ -135,6 +140,9 @@ impl GuidanceOverrides {
         }
         if let Some(v) = self.square_up {
             g.settle_options.square_up = v;
+        }
+        if let Some(v) = self.floor_clamp {
+            g.floor_clamp = v;
         }
         g
     }

@@ -19,7 +19,7 @@
 
 use crate::diffusion::{room_seed, Ddim, Ddpm, Sampler};
 use crate::floor::{floor_mask, FloorEdges};
-use crate::guidance::{guidance_delta, GuidanceConfig, GuideGeometry};
+use crate::guidance::{floor_clamp_delta, guidance_delta, GuidanceConfig, GuideGeometry};
 use crate::model::{LayoutModel, ModelError};
 use crate::pipeline::{sample_guided, Known, SampleSpec};
 use hierrel_data::dataset::{canonical_order, SlotLayout};
@@ -359,6 +359,7 @@ pub fn generate_reported(
     let gcfg = &req.guidance;
     let guided = gcfg.guided_steps(n_steps);
     let clip = gcfg.clip(n_steps);
+    let clamp_floor = gcfg.floor_clamp && !req.floors.is_empty();
     let mut reports = Vec::new();
     let device = model.device();
     let (s, d) = (lay.slots as i64, lay.dim() as i64);
@@ -413,8 +414,15 @@ pub fn generate_reported(
             &spec,
             |xt, t, x0_prev| model.forward_at(xt, t, floor.as_ref(), x0_prev),
             |st| {
-                (guided > 0 && st.index + guided >= st.steps)
-                    .then(|| guidance_delta(gcfg, clip, st.x0, &movable, &geo, &model.card.bounds, &lay).0)
+                let bounds = &model.card.bounds;
+                // The floor-support clamp first (every step), then guidance on the
+                // clamped layout (its last steps).
+                let clamp = clamp_floor.then(|| floor_clamp_delta(st.x0, &movable, &geo, bounds, &lay));
+                let guide = (guided > 0 && st.index + guided >= st.steps).then(|| match &clamp {
+                    Some(c) => c + guidance_delta(gcfg, clip, &(st.x0 + c), &movable, &geo, bounds, &lay).0,
+                    None => guidance_delta(gcfg, clip, st.x0, &movable, &geo, bounds, &lay).0,
+                });
+                guide.or(clamp)
             },
             |_, _| {},
         );

@@ -62,12 +62,14 @@ pub struct GuideGeometry {
     floor: Option<(Tensor, Tensor, FloorEdges)>,
     /// Door clearance corners `[B, Z, 4, 2]` and validity `[B, Z]`.
     doors: Option<(Tensor, Tensor)>,
+    /// Each floor's bounding box `[B, 4]` (x min, z min, x max, z max; metres).
+    floor_box: Option<Tensor>,
 }
 
 impl GuideGeometry {
     /// No floor, no doors (unconditional rooms).
     pub fn none() -> Self {
-        Self { floor: None, doors: None }
+        Self { floor: None, doors: None, floor_box: None }
     }
 
     /// The floors and doors of the rooms of a batch, one entry per room.
@@ -126,7 +128,21 @@ impl GuideGeometry {
                 Tensor::from_slice(&valid).view([b as i64, nz as i64]).to_device(device),
             )
         });
-        Self { floor, doors }
+        let floor_box = (b > 0).then(|| {
+            let mut v = Vec::with_capacity(b * 4);
+            for f in floors {
+                let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+                for q in f.polygons.iter().flatten() {
+                    for k in 0..2 {
+                        lo[k] = lo[k].min(q[k]);
+                        hi[k] = hi[k].max(q[k]);
+                    }
+                }
+                v.extend_from_slice(&[lo[0], lo[1], hi[0], hi[1]]);
+            }
+            Tensor::from_slice(&v).view([b as i64, 4]).to_device(device)
+        });
+        Self { floor, doors, floor_box }
     }
 
     /// True when the batch has floor plans (built by [`GuideGeometry::new`] from at
@@ -352,6 +368,44 @@ pub fn guidance_delta(
     (delta, pen)
 }
 
+/// The floor-support clamp of a denoised layout `x0` (`[B, S, D]`, unit coordinates):
+/// the move (in `x0` units, translations x and z only) that brings each real, movable
+/// object's footprint (its rotated box's axis-aligned extent) inside its floor's
+/// bounding box, as `x̄0`'s clip to ±1 keeps it inside the data's range. An object
+/// wider than its floor is centred on it along that axis. Zero without a floor
+/// ([`GuideGeometry::none`]). Exact at the bounding box; an L-shaped floor's notch
+/// lies inside the box and is not clamped.
+pub fn floor_clamp_delta(
+    x0: &Tensor,
+    movable: &Tensor,
+    geo: &GuideGeometry,
+    bounds: &Bounds,
+    lay: &SlotLayout,
+) -> Tensor {
+    let x0 = x0.detach().to_kind(Kind::Float);
+    let delta = x0.zeros_like();
+    let Some(fb) = &geo.floor_box else { return delta };
+    let may = real_slots(&x0, lay).logical_and(movable).to_kind(Kind::Float);
+    let m = metric_boxes(&x0, bounds);
+    let (c, s) = (x0.select(-1, 6), x0.select(-1, 7));
+    let norm = (&c * &c + &s * &s).sqrt().clamp_min(1e-6);
+    let (c, s) = ((&c / &norm).abs(), (&s / &norm).abs());
+    let (hx, hz) = (m.half.select(-1, 0), m.half.select(-1, 2));
+    // The footprint's half extents along the world axes (local x is (c, −s), local z (s, c)).
+    let ext = [&c * &hx + &s * &hz, &s * &hx + &c * &hz];
+    let tb = &bounds.translations;
+    for (k, (ch, axis)) in [(0i64, 0usize), (2, 2)].into_iter().enumerate() {
+        let p = m.position.select(-1, ch);
+        let (lo, hi) = (fb.select(-1, k as i64).unsqueeze(-1), fb.select(-1, k as i64 + 2).unsqueeze(-1));
+        let (a, b) = (&lo + &ext[k], &hi - &ext[k]);
+        let centre = ((&lo + &hi) * 0.5).expand_as(&p);
+        let target = p.maximum(&a).minimum(&b).where_self(&a.le_tensor(&b), &centre);
+        let span = (0.5 * (tb[axis + 3] - tb[axis]) as f64).max(1e-6);
+        delta.select(-1, ch).copy_(&((target - &p) * &may / span));
+    }
+    delta
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -477,6 +531,48 @@ mod tests {
         let pen = pen.values();
         assert!(pen.floor == 0.0 && pen.door > 0.0, "{pen:?}");
         assert!(metres(&d, 2, 0).0 > 1e-3 && metres(&d, 1, 0).0.abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_floor_clamp_brings_footprints_inside_the_floor_box() {
+        // A 4 × 3 m floor (x −2..2, z −1.5..1.5). Room 0: a wardrobe 10 cm through the
+        // +x wall; a bed turned 90° whose turned extent (1.0 along x) crosses −x; a
+        // nightstand inside (stays); room 1: the same wardrobe but not movable, and a
+        // sofa inside.
+        let floor = FloorPlan::rectangle(DVec2::new(-2.0, -1.5), DVec2::new(2.0, 1.5));
+        let geo = GuideGeometry::new(&[&floor, &floor], &[&[], &[]], Device::Cpu);
+        let (x, lay) = layout(&[
+            vec![
+                obj("wardrobe", 1.8, 0.0, 0.3, 0.3),
+                SceneObject::on_floor("double_bed", -1.2, 0.2, [0.8, 0.4, 1.0], std::f32::consts::FRAC_PI_2),
+                obj("nightstand", 0.5, 0.5, 0.25, 0.25),
+            ],
+            vec![obj("wardrobe", 1.8, 0.0, 0.3, 0.3), obj("sofa", 0.4, 0.0, 1.4, 0.5)],
+        ]);
+        let movable = Tensor::ones([2, lay.slots as i64], (Kind::Bool, Device::Cpu));
+        let _ = movable.get(1).get(0).fill_(0);
+        let d = floor_clamp_delta(&x, &movable, &geo, &bounds(), &lay);
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-4;
+        let (dx, dz) = metres(&d, 0, 0);
+        assert!(close(dx, -0.1) && close(dz, 0.0), "wardrobe {dx} {dz}");
+        let (dx, dz) = metres(&d, 0, 1);
+        assert!(close(dx, 0.2) && close(dz, 0.0), "turned bed {dx} {dz}");
+        assert_eq!(metres(&d, 0, 2), (0.0, 0.0));
+        assert_eq!(metres(&d, 1, 0), (0.0, 0.0), "a fixed object stays");
+        // The sofa (0.4 ± 1.4 m along x) is inside: it stays.
+        assert_eq!(metres(&d, 1, 1), (0.0, 0.0));
+        // Empty slots never move; without a floor nothing does.
+        let rest = d.narrow(1, 3, lay.slots as i64 - 3).abs().max().double_value(&[]);
+        assert_eq!(rest, 0.0);
+        let none = floor_clamp_delta(&x, &movable, &GuideGeometry::none(), &bounds(), &lay);
+        assert_eq!(none.abs().max().double_value(&[]), 0.0);
+        // A 3 m sofa on a 2.8 m-wide floor (x −1..1.8): centred on it along x.
+        let (wide, _) = layout(&[vec![obj("sofa", 0.7, 0.0, 1.5, 0.5)]]);
+        let small = FloorPlan::rectangle(DVec2::new(-1.0, -1.5), DVec2::new(1.8, 1.5));
+        let g1 = GuideGeometry::new(&[&small], &[&[]], Device::Cpu);
+        let one = Tensor::ones([1, lay.slots as i64], (Kind::Bool, Device::Cpu));
+        let (dx, _) = metres(&floor_clamp_delta(&wide, &one, &g1, &bounds(), &lay), 0, 0);
+        assert!(close(dx, 0.4 - 0.7), "wider than its floor: centred, moved {dx}");
     }
 
     #[test]

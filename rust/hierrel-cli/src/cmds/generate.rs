@@ -91,7 +91,7 @@ enum SamplerArg {
 /// else guidance `all` with the settle step).
 #[derive(Args, Clone, Default)]
 pub struct GuidanceArgs {
-    /// none (raw samples, bit for bit as without guidance), collision, floor
+    /// none (raw samples: no guidance, no settle; floor models keep the floor clamp), collision, floor
     /// (out-of-floor and doors; floor-conditioned models) or all.
     #[arg(long)]
     pub guidance: Option<GuidanceMode>,
@@ -121,6 +121,11 @@ pub struct GuidanceArgs {
     /// where that adds no conflict (default: the card's setting, else false).
     #[arg(long)]
     pub square_up: Option<bool>,
+    /// The floor-support clamp, true or false (floor models; default true, with
+    /// --guidance none too): every step's denoised layout keeps each footprint inside
+    /// the floor's bounding box, as it is clipped to the data's range.
+    #[arg(long)]
+    pub floor_clamp: Option<bool>,
 }
 
 impl GuidanceArgs {
@@ -136,6 +141,7 @@ impl GuidanceArgs {
             clip_m: self.guidance_clip,
             settle: self.settle,
             square_up: self.square_up,
+            floor_clamp: self.floor_clamp,
         }
     }
 }
