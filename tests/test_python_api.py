@@ -141,6 +141,18 @@ def test_generate_and_metrics_through_the_worker(tmp_path):
     f = hierrel.generate(room="bedroom", count=2, floor=src, out=tmp_path / "f")
     assert all(np.allclose(s.floor[0], src.floor[0]) for s in f)
     assert (tmp_path / "f" / "sheet.png").exists()
+    # Raw floor samples keep the floor-support clamp unless asked otherwise.
+    pts = np.concatenate(src.floor)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    def overshoot(r):
+        c, s = np.abs(np.cos(r.yaws)), np.abs(np.sin(r.yaws))
+        ext = np.stack([c * r.sizes[:, 0] + s * r.sizes[:, 2], s * r.sizes[:, 0] + c * r.sizes[:, 2]], 1)
+        xz = r.positions[:, [0, 2]]
+        return float(np.max(np.maximum(lo - (xz - ext), (xz + ext) - hi)))
+    clamped = hierrel.generate(room="bedroom", count=4, seed=3, floor=src, guidance="none")
+    assert max(overshoot(r) for r in clamped) < 2e-3
+    free = hierrel.generate(room="bedroom", count=4, seed=3, floor=src, guidance="none", floor_clamp=False)
+    assert len(free) == 4 and all(len(r) > 0 for r in free)
     with pytest.raises(hierrel.HierrelError, match="no shipped model"):
         hierrel.generate(model="nope")
     # The full evaluation through the worker.

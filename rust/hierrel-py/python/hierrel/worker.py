@@ -80,6 +80,7 @@ def generate(
     guidance: Optional[str] = None,
     guidance_weight: Optional[float] = None,
     settle: Optional[bool] = None,
+    floor_clamp: Optional[bool] = None,
     overwrite: bool = False,
 ) -> list[Scene]:
     """Generates rooms with a trained model (a folder or a shipped model's name;
@@ -101,7 +102,10 @@ def generate(
     samples), ``"collision"``, ``"floor"`` or ``"all"``; ``guidance_weight`` sets the
     collision, floor and door weights together (relative weights of penalties in m²;
     0 switches guidance off while keeping the settle step);
-    ``settle`` switches the settle step (default: on unless ``guidance="none"``).
+    ``settle`` switches the settle step (default: on unless ``guidance="none"``);
+    ``floor_clamp`` the floor-support clamp of floor-conditioned models (default on,
+    raw samples included: every step keeps each footprint inside the floor's
+    bounding box; ``False`` gives the network's positions as they are).
     An ``out`` that holds rooms of an earlier run raises :class:`HierrelError` unless
     ``overwrite`` (then they are replaced). ``count`` and ``steps``, when given, must
     be whole numbers >= 1, else ValueError; the engine checks everything else and
@@ -111,7 +115,7 @@ def generate(
         if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
             raise ValueError(f"{name}: expected a whole number >= 1, found {v!r}")
     request: dict = {}
-    g = guidance_request(guidance, guidance_weight, settle)
+    g = guidance_request(guidance, guidance_weight, settle, floor_clamp)
     if g:
         request["guidance"] = g
     if model is not None:
@@ -150,7 +154,8 @@ def generate(
 GUIDANCE_MODES = ("none", "collision", "floor", "all")
 
 
-def guidance_request(guidance: Optional[str], weight: Optional[float], settle: Optional[bool]) -> dict:
+def guidance_request(guidance: Optional[str], weight: Optional[float], settle: Optional[bool],
+                     floor_clamp: Optional[bool] = None) -> dict:
     """The ``guidance`` part of a generation request (an absent key: the model card's
     setting); bad values raise :class:`HierrelError` before any process starts."""
     g: dict = {}
@@ -165,6 +170,8 @@ def guidance_request(guidance: Optional[str], weight: Optional[float], settle: O
         g.update(collision_weight=w, floor_weight=w, door_weight=w)
     if settle is not None:
         g["settle"] = bool(settle)
+    if floor_clamp is not None:
+        g["floor_clamp"] = bool(floor_clamp)
     return g
 
 
