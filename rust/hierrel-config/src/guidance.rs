@@ -87,7 +87,7 @@ pub struct GuidanceConfig {
     pub settle_options: SettleOptions,
     /// The floor-support clamp (floor-conditioned models; default on, in raw sampling
     /// too): at every step each real object's position in `x̄0` is clamped so its
-    /// footprint lies inside the floor's bounding box, as `x̄0` is clipped to the data's
+    /// footprint lies on the floor (its inner rectangles: an L's two arms), as `x̄0` is clipped to the data's
     /// range ±1 (`hierrel_model::guidance::floor_clamp_delta`). Not guidance: no
     /// penalty, no gradient; off gives the network's positions as they are.
     pub floor_clamp: bool,

@@ -91,7 +91,7 @@ pub struct GuidanceOverrides {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub square_up: Option<bool>,
     /// The floor-support clamp of every step's `x̄0` (floor models; default on, raw
-    /// sampling included): each footprint kept inside the floor's bounding box.
+    /// sampling included): each footprint kept on the floor (an L's notch included).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub floor_clamp: Option<bool>,
 }

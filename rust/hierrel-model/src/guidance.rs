@@ -62,14 +62,17 @@ pub struct GuideGeometry {
     floor: Option<(Tensor, Tensor, FloorEdges)>,
     /// Door clearance corners `[B, Z, 4, 2]` and validity `[B, Z]`.
     doors: Option<(Tensor, Tensor)>,
-    /// Each floor's bounding box `[B, 4]` (x min, z min, x max, z max; metres).
-    floor_box: Option<Tensor>,
+    /// Each floor's inner rectangles ([`FloorPlan::inner_rectangles`]) and, last, its
+    /// bounding box, `[B, R, 4]` (x min, z min, x max, z max; metres), and what
+    /// choosing each costs `[B, R]`: 0 for an inner rectangle, [`FALLBACK_COST`] for
+    /// the bounding box, [`PADDING_COST`] for padding.
+    floor_rects: Option<(Tensor, Tensor)>,
 }
 
 impl GuideGeometry {
     /// No floor, no doors (unconditional rooms).
     pub fn none() -> Self {
-        Self { floor: None, doors: None, floor_box: None }
+        Self { floor: None, doors: None, floor_rects: None }
     }
 
     /// The floors and doors of the rooms of a batch, one entry per room.
@@ -128,21 +131,35 @@ impl GuideGeometry {
                 Tensor::from_slice(&valid).view([b as i64, nz as i64]).to_device(device),
             )
         });
-        let floor_box = (b > 0).then(|| {
-            let mut v = Vec::with_capacity(b * 4);
-            for f in floors {
-                let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
-                for q in f.polygons.iter().flatten() {
-                    for k in 0..2 {
-                        lo[k] = lo[k].min(q[k]);
-                        hi[k] = hi[k].max(q[k]);
-                    }
+        let floor_rects = (b > 0).then(|| {
+            let rects: Vec<Vec<(glam::DVec2, glam::DVec2)>> = floors
+                .iter()
+                .map(|f| {
+                    let mut r = f.inner_rectangles();
+                    r.push(f.bounds());
+                    r
+                })
+                .collect();
+            let nr = rects.iter().map(|r| r.len()).max().unwrap_or(1);
+            let mut v = vec![0f32; b * nr * 4];
+            let mut rank = vec![PADDING_COST as f32; b * nr];
+            for (i, rs) in rects.iter().enumerate() {
+                for (k, (lo, hi)) in rs.iter().enumerate() {
+                    rank[i * nr + k] = if k + 1 == rs.len() { FALLBACK_COST as f32 } else { 0.0 };
+                    v[(i * nr + k) * 4..(i * nr + k + 1) * 4].copy_from_slice(&[
+                        lo.x as f32,
+                        lo.y as f32,
+                        hi.x as f32,
+                        hi.y as f32,
+                    ]);
                 }
-                v.extend_from_slice(&[lo[0], lo[1], hi[0], hi[1]]);
             }
-            Tensor::from_slice(&v).view([b as i64, 4]).to_device(device)
+            (
+                Tensor::from_slice(&v).view([b as i64, nr as i64, 4]).to_device(device),
+                Tensor::from_slice(&rank).view([b as i64, nr as i64]).to_device(device),
+            )
         });
-        Self { floor, doors, floor_box }
+        Self { floor, doors, floor_rects }
     }
 
     /// True when the batch has floor plans (built by [`GuideGeometry::new`] from at
@@ -368,13 +385,26 @@ pub fn guidance_delta(
     (delta, pen)
 }
 
+/// What [`floor_clamp_delta`] adds to a move (m²) into an inner rectangle along an
+/// axis the object is too wide for, into the bounding box rather than an inner
+/// rectangle, and into padding: each outweighs every real move (a room is at most a
+/// few metres across), so an object goes into an inner rectangle it fits in, else the
+/// bounding box.
+const TOO_WIDE_COST: f64 = 1e4;
+const FALLBACK_COST: f64 = 1e3;
+const PADDING_COST: f64 = 1e8;
+
 /// The floor-support clamp of a denoised layout `x0` (`[B, S, D]`, unit coordinates):
 /// the move (in `x0` units, translations x and z only) that brings each real, movable
-/// object's footprint (its rotated box's axis-aligned extent) inside its floor's
-/// bounding box, as `x̄0`'s clip to ±1 keeps it inside the data's range. An object
-/// wider than its floor is centred on it along that axis. Zero without a floor
-/// ([`GuideGeometry::none`]). Exact at the bounding box; an L-shaped floor's notch
-/// lies inside the box and is not clamped.
+/// object's footprint (its rotated box's axis-aligned extent) inside its floor, as
+/// `x̄0`'s clip to ±1 keeps it inside the data's range. The floor is its inner
+/// rectangles ([`FloorPlan::inner_rectangles`]: the room itself, an L's two arms, the
+/// bounding box of a floor with a slanted wall): each object goes into the one it
+/// needs the shortest move to, among those it fits in. An object that fits in none
+/// (a long sofa across an L's corner) is clamped into the bounding box instead, and
+/// one too wide for that too is centred on it along the axes it is too wide for.
+/// Zero without a floor
+/// ([`GuideGeometry::none`]).
 pub fn floor_clamp_delta(
     x0: &Tensor,
     movable: &Tensor,
@@ -384,7 +414,7 @@ pub fn floor_clamp_delta(
 ) -> Tensor {
     let x0 = x0.detach().to_kind(Kind::Float);
     let delta = x0.zeros_like();
-    let Some(fb) = &geo.floor_box else { return delta };
+    let Some((rects, rank)) = &geo.floor_rects else { return delta };
     let may = real_slots(&x0, lay).logical_and(movable).to_kind(Kind::Float);
     let m = metric_boxes(&x0, bounds);
     let (c, s) = (x0.select(-1, 6), x0.select(-1, 7));
@@ -393,13 +423,28 @@ pub fn floor_clamp_delta(
     let (hx, hz) = (m.half.select(-1, 0), m.half.select(-1, 2));
     // The footprint's half extents along the world axes (local x is (c, −s), local z (s, c)).
     let ext = [&c * &hx + &s * &hz, &s * &hx + &c * &hz];
+    // Per object and rectangle `[B, S, R]`: the clamped position along each axis, and
+    // whether the object fits there.
+    let mut targets = Vec::new();
+    let mut cost = rank.unsqueeze(1);
+    let inner = cost.lt(1.0);
+    for (k, ch) in [(0i64, 0i64), (1, 2)] {
+        let p = m.position.select(-1, ch).unsqueeze(-1);
+        let e = ext[k as usize].unsqueeze(-1);
+        let (lo, hi) = (rects.select(-1, k).unsqueeze(1), rects.select(-1, k + 2).unsqueeze(1));
+        let (a, b) = (&lo + &e, &hi - &e);
+        let fits = a.le_tensor(&b);
+        let target = p.maximum(&a).minimum(&b).where_self(&fits, &((&lo + &hi) * 0.5 + p.zeros_like()));
+        cost = cost
+            + (&target - &p).square()
+            + fits.logical_not().logical_and(&inner).to_kind(Kind::Float) * TOO_WIDE_COST;
+        targets.push(target);
+    }
+    let pick = cost.argmin(-1, true);
     let tb = &bounds.translations;
     for (k, (ch, axis)) in [(0i64, 0usize), (2, 2)].into_iter().enumerate() {
         let p = m.position.select(-1, ch);
-        let (lo, hi) = (fb.select(-1, k as i64).unsqueeze(-1), fb.select(-1, k as i64 + 2).unsqueeze(-1));
-        let (a, b) = (&lo + &ext[k], &hi - &ext[k]);
-        let centre = ((&lo + &hi) * 0.5).expand_as(&p);
-        let target = p.maximum(&a).minimum(&b).where_self(&a.le_tensor(&b), &centre);
+        let target = targets[k].gather(-1, &pick, false).squeeze_dim(-1);
         let span = (0.5 * (tb[axis + 3] - tb[axis]) as f64).max(1e-6);
         delta.select(-1, ch).copy_(&((target - &p) * &may / span));
     }
@@ -534,7 +579,7 @@ mod tests {
     }
 
     #[test]
-    fn the_floor_clamp_brings_footprints_inside_the_floor_box() {
+    fn the_floor_clamp_brings_footprints_inside_the_floor() {
         // A 4 × 3 m floor (x −2..2, z −1.5..1.5). Room 0: a wardrobe 10 cm through the
         // +x wall; a bed turned 90° whose turned extent (1.0 along x) crosses −x; a
         // nightstand inside (stays); room 1: the same wardrobe but not movable, and a
@@ -573,6 +618,30 @@ mod tests {
         let one = Tensor::ones([1, lay.slots as i64], (Kind::Bool, Device::Cpu));
         let (dx, _) = metres(&floor_clamp_delta(&wide, &one, &g1, &bounds(), &lay), 0, 0);
         assert!(close(dx, 0.4 - 0.7), "wider than its floor: centred, moved {dx}");
+        // An L of half-size 3 (notch x > 0, z > 0): a cabinet with its corner 20 cm into
+        // the notch from the lower arm moves 20 cm back down into it (the shorter way
+        // out); one in the lower arm stays; one wholly in the notch goes to the nearer arm.
+        let l = FloorPlan::l_shape(3.0);
+        let gl = GuideGeometry::new(&[&l], &[&[]], Device::Cpu);
+        let (xl, _) = layout(&[vec![
+            obj("cabinet", 1.5, -0.1, 0.5, 0.3),
+            obj("nightstand", 1.5, -1.0, 0.25, 0.25),
+            obj("wardrobe", 1.0, 1.5, 0.6, 0.3),
+        ]]);
+        let d = floor_clamp_delta(&xl, &one, &gl, &bounds(), &lay);
+        let (dx, dz) = metres(&d, 0, 0);
+        assert!(close(dx, 0.0) && close(dz, -0.2), "into the notch {dx} {dz}");
+        assert_eq!(metres(&d, 0, 1), (0.0, 0.0));
+        let (dx, dz) = metres(&d, 0, 2);
+        assert!(close(dx, -1.6) && close(dz, 0.0), "in the notch: to the left arm {dx} {dz}");
+        // A 3.2 m-square sofa fits neither 3 m-wide arm: clamped into the bounding box
+        // (x from 1.5 ± 1.6 to 1.4 ± 1.6; z stays).
+        let (big, _) = layout(&[vec![obj("sofa", 1.5, 0.5, 1.6, 1.6)]]);
+        let (dx, dz) = metres(&floor_clamp_delta(&big, &one, &gl, &bounds(), &lay), 0, 0);
+        assert!(close(dx, -0.1) && close(dz, 0.0), "into the box {dx} {dz}");
+        let (big, _) = layout(&[vec![obj("sofa", 2.0, 0.5, 1.6, 1.6)]]);
+        let (dx, dz) = metres(&floor_clamp_delta(&big, &one, &gl, &bounds(), &lay), 0, 0);
+        assert!(close(dx, -0.6) && close(dz, 0.0), "into the box {dx} {dz}");
     }
 
     #[test]

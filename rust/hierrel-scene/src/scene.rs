@@ -159,6 +159,9 @@ pub struct FloorPlan {
     pub polygons: Vec<Vec<[f32; 2]>>,
 }
 
+/// The most rectangles [`FloorPlan::inner_rectangles`] returns.
+pub const MAX_INNER_RECTANGLES: usize = 16;
+
 impl FloorPlan {
     /// The floor of the one polygon `poly` (`(x, z)` vertices, metres), stored in `f32`.
     pub fn from_polygon(poly: &[DVec2]) -> Self {
@@ -214,6 +217,62 @@ impl FloorPlan {
         let inside: f64 =
             self.polygons_f64().iter().map(|poly| geometry::area(&geometry::clip_by_convex(poly, &corners))).sum();
         (inside / a).clamp(0.0, 1.0)
+    }
+
+    /// The maximal axis-aligned rectangles `(min, max)` on a rectilinear floor (every
+    /// outline edge along x or along z): the rectangles of the grid of its vertex
+    /// coordinates that lie on the floor and that no other such rectangle contains —
+    /// one for a rectangle, the two arms for an L. Any box that fits on such a floor
+    /// along the axes fits in one of them. A floor with a slanted wall, or none found,
+    /// gives its bounding box alone. At most [`MAX_INNER_RECTANGLES`], largest first.
+    pub fn inner_rectangles(&self) -> Vec<(DVec2, DVec2)> {
+        let bbox = || vec![self.bounds()];
+        let edges = self.boundary_edges();
+        let tol = 1e-4;
+        if edges.is_empty() || edges.iter().any(|(a, b)| (a.x - b.x).abs() > tol && (a.y - b.y).abs() > tol) {
+            return bbox();
+        }
+        let axis = |f: fn(&DVec2) -> f64| {
+            let mut v: Vec<f64> = edges.iter().flat_map(|(a, b)| [f(a), f(b)]).collect();
+            v.sort_by(f64::total_cmp);
+            v.dedup_by(|a, b| (*a - *b).abs() < tol);
+            v
+        };
+        let (xs, zs) = (axis(|p| p.x), axis(|p| p.y));
+        if xs.len() < 2 || zs.len() < 2 || xs.len() > 17 || zs.len() > 17 {
+            return bbox();
+        }
+        let (nx, nz) = (xs.len() - 1, zs.len() - 1);
+        let on = |i: usize, j: usize| self.contains(DVec2::new(0.5 * (xs[i] + xs[i + 1]), 0.5 * (zs[j] + zs[j + 1])));
+        let cell: Vec<bool> = (0..nx * nz).map(|k| on(k % nx, k / nx)).collect();
+        let full = |i0: usize, i1: usize, j0: usize, j1: usize| (j0..j1).all(|j| (i0..i1).all(|i| cell[j * nx + i]));
+        let mut rects = Vec::new();
+        for i0 in 0..nx {
+            for i1 in i0 + 1..=nx {
+                for j0 in 0..nz {
+                    for j1 in j0 + 1..=nz {
+                        if !full(i0, i1, j0, j1) {
+                            continue;
+                        }
+                        // Maximal: no row or column can be added on any side.
+                        let grows = (i0 > 0 && full(i0 - 1, i0, j0, j1))
+                            || (i1 < nx && full(i1, i1 + 1, j0, j1))
+                            || (j0 > 0 && full(i0, i1, j0 - 1, j0))
+                            || (j1 < nz && full(i0, i1, j1, j1 + 1));
+                        if !grows {
+                            rects.push((DVec2::new(xs[i0], zs[j0]), DVec2::new(xs[i1], zs[j1])));
+                        }
+                    }
+                }
+            }
+        }
+        if rects.is_empty() {
+            return bbox();
+        }
+        let area = |r: &(DVec2, DVec2)| (r.1.x - r.0.x) * (r.1.y - r.0.y);
+        rects.sort_by(|a, b| area(b).total_cmp(&area(a)));
+        rects.truncate(MAX_INNER_RECTANGLES);
+        rects
     }
 
     /// The outline: edges used by exactly one polygon (shared edges between the
@@ -474,5 +533,38 @@ impl SceneSet {
     /// The scenes of one split.
     pub fn split(&self, split: Split) -> impl Iterator<Item = &Scene> {
         self.scenes.iter().filter(move |s| s.split == Some(split))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn close(a: (DVec2, DVec2), b: (DVec2, DVec2)) -> bool {
+        a.0.distance(b.0) < 1e-5 && a.1.distance(b.1) < 1e-5
+    }
+
+    #[test]
+    fn inner_rectangles_of_rectangles_ls_and_slanted_floors() {
+        let r = FloorPlan::rectangle(DVec2::new(-2.0, -1.5), DVec2::new(2.0, 1.5));
+        let got = r.inner_rectangles();
+        assert!(got.len() == 1 && close(got[0], (DVec2::new(-2.0, -1.5), DVec2::new(2.0, 1.5))), "{got:?}");
+        // The L of half-size 2 (the notch is x > 0, z > 0): its two arms, not the box.
+        let got = FloorPlan::l_shape(2.0).inner_rectangles();
+        assert_eq!(got.len(), 2, "{got:?}");
+        let arms = [(DVec2::new(-2.0, -2.0), DVec2::new(2.0, 0.0)), (DVec2::new(-2.0, -2.0), DVec2::new(0.0, 2.0))];
+        assert!(arms.iter().all(|a| got.iter().any(|g| close(*g, *a))), "{got:?}");
+        // The same rectangle as two triangles (a floor mesh): the shared diagonal is not
+        // an outline edge, so the floor is still one rectangle.
+        let (a, b, c, d) = (DVec2::new(0.0, 0.0), DVec2::new(3.0, 0.0), DVec2::new(3.0, 2.0), DVec2::new(0.0, 2.0));
+        let mesh = FloorPlan {
+            polygons: vec![vec![[0.0, 0.0], [3.0, 0.0], [3.0, 2.0]], vec![[0.0, 0.0], [3.0, 2.0], [0.0, 2.0]]],
+        };
+        let got = mesh.inner_rectangles();
+        assert!(got.len() == 1 && close(got[0], (a, c)), "{got:?}");
+        // A slanted wall: the bounding box alone.
+        let slanted = FloorPlan::from_polygon(&[a, b, DVec2::new(2.0, 2.0), d]);
+        let got = slanted.inner_rectangles();
+        assert!(got.len() == 1 && close(got[0], slanted.bounds()), "{got:?}");
     }
 }

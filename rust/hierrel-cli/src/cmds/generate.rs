@@ -123,7 +123,7 @@ pub struct GuidanceArgs {
     pub square_up: Option<bool>,
     /// The floor-support clamp, true or false (floor models; default true, with
     /// --guidance none too): every step's denoised layout keeps each footprint inside
-    /// the floor's bounding box, as it is clipped to the data's range.
+    /// the floor (out of an L's notch too), as it is clipped to the data's range.
     #[arg(long)]
     pub floor_clamp: Option<bool>,
 }

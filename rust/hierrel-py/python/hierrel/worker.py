@@ -104,8 +104,8 @@ def generate(
     0 switches guidance off while keeping the settle step);
     ``settle`` switches the settle step (default: on unless ``guidance="none"``);
     ``floor_clamp`` the floor-support clamp of floor-conditioned models (default on,
-    raw samples included: every step keeps each footprint inside the floor's
-    bounding box; ``False`` gives the network's positions as they are).
+    raw samples included: every step keeps each footprint on the floor, out of
+    an L's notch; ``False`` gives the network's positions as they are).
     An ``out`` that holds rooms of an earlier run raises :class:`HierrelError` unless
     ``overwrite`` (then they are replaced). ``count`` and ``steps``, when given, must
     be whole numbers >= 1, else ValueError; the engine checks everything else and
