@@ -3,7 +3,8 @@
 //! (batch 64), for a shipped unconditional and floor-conditioned model, runs
 //! interleaved (raw, guided, raw, guided, ...) so drift hits both alike.
 //! Run with `cargo bench -p hierrel-model --bench guidance` (both cores); prints a
-//! markdown table of medians and the guided/raw ratio.
+//! markdown table of medians and the guided/raw ratio; then raw sampling of the floor
+//! model with the floor-support clamp against without it, the same way.
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test and bench code: a failed step is the failure
 
 use hierrel_data::future::shipped_extent_table;
@@ -57,5 +58,34 @@ fn main() {
             let (r, g) = (median(tr), median(tg));
             println!("| {name} | {count} | {batch} | {r:.3} | {g:.3} | {:.2} | {runs} |", g / r);
         }
+    }
+    // The floor-support clamp (on in raw sampling): raw with it against raw without.
+    println!();
+    println!("| model | rooms | batch | raw, clamp off median s | raw, clamp on median s | ratio | runs |");
+    println!("|---|---:|---:|---:|---:|---:|---:|");
+    let dir = resolve_model("bedroom-floor").expect("shipped model (run from the workspace)");
+    let model = LayoutModel::load(&dir, tch::Device::Cpu).expect("load");
+    for (count, batch, runs) in [(1usize, 1usize, if quick { 3 } else { 11 }), (1000, 64, if quick { 1 } else { 2 })] {
+        let on = Request {
+            count,
+            seed: 1,
+            sampler: SamplerChoice::Ddim { steps: 50, eta: 1.0 },
+            batch,
+            floors: floors.iter().map(|s| s.floor.clone()).collect(),
+            doors: floors.iter().map(|s| s.doors.clone()).collect(),
+            guidance: GuidanceConfig::none(),
+            ..Default::default()
+        };
+        let off = Request { guidance: GuidanceConfig { floor_clamp: false, ..GuidanceConfig::none() }, ..on.clone() };
+        let (mut toff, mut ton) = (Vec::new(), Vec::new());
+        for _ in 0..runs {
+            for (req, out) in [(&off, &mut toff), (&on, &mut ton)] {
+                let t = Instant::now();
+                std::hint::black_box(generate_reported(&model, req, |_, _| {}).expect("generate"));
+                out.push(t.elapsed().as_secs_f64());
+            }
+        }
+        let (a, b) = (median(toff), median(ton));
+        println!("| bedroom-floor | {count} | {batch} | {a:.3} | {b:.3} | {:.2} | {runs} |", b / a);
     }
 }
