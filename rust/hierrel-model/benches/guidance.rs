@@ -4,7 +4,8 @@
 //! interleaved (raw, guided, raw, guided, ...) so drift hits both alike.
 //! Run with `cargo bench -p hierrel-model --bench guidance` (both cores); prints a
 //! markdown table of medians and the guided/raw ratio; then raw sampling of the floor
-//! model with the floor-support clamp against without it, the same way.
+//! model with the floor-support clamp against without it, the same way
+//! (`HIERREL_BENCH_ONLY=clamp` for that table alone).
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test and bench code: a failed step is the failure
 
 use hierrel_data::future::shipped_extent_table;
@@ -20,6 +21,20 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
+/// Median seconds of `a` and of `b` over `runs` interleaved runs (a, b, a, b, ...), so
+/// drift hits both alike.
+fn interleaved(model: &LayoutModel, a: &Request, b: &Request, runs: usize) -> (f64, f64) {
+    let (mut ta, mut tb) = (Vec::new(), Vec::new());
+    for _ in 0..runs {
+        for (req, out) in [(a, &mut ta), (b, &mut tb)] {
+            let t = Instant::now();
+            std::hint::black_box(generate_reported(model, req, |_, _| {}).expect("generate"));
+            out.push(t.elapsed().as_secs_f64());
+        }
+    }
+    (median(ta), median(tb))
+}
+
 fn main() {
     let quick = std::env::var("HIERREL_BENCH_QUICK").is_ok();
     let table = shipped_extent_table().expect("table");
@@ -27,9 +42,12 @@ fn main() {
         synthesize(&SynthConfig { room: RoomType::Bedroom, count: 200, seed: 777, test_fraction: 0.0 }, &table)
             .expect("synth")
             .scenes;
+    // HIERREL_BENCH_ONLY=clamp: the floor-clamp table alone.
+    let clamp_only = std::env::var("HIERREL_BENCH_ONLY").is_ok_and(|v| v == "clamp");
     println!("| model | rooms | batch | raw median s | guided + settle median s | ratio | runs |");
     println!("|---|---:|---:|---:|---:|---:|---:|");
-    for name in ["bedroom-uncond", "bedroom-floor"] {
+    let guided_models: &[&str] = if clamp_only { &[] } else { &["bedroom-uncond", "bedroom-floor"] };
+    for &name in guided_models {
         let dir = resolve_model(name).expect("shipped model (run from the workspace)");
         let model = LayoutModel::load(&dir, tch::Device::Cpu).expect("load");
         let floor = model.floor_conditioned();
@@ -47,15 +65,7 @@ fn main() {
             };
             let raw = Request { guidance: GuidanceConfig::none(), ..base.clone() };
             let guided = Request { guidance: GuidanceConfig::default(), ..base };
-            let (mut tr, mut tg) = (Vec::new(), Vec::new());
-            for _ in 0..runs {
-                for (req, out) in [(&raw, &mut tr), (&guided, &mut tg)] {
-                    let t = Instant::now();
-                    std::hint::black_box(generate_reported(&model, req, |_, _| {}).expect("generate"));
-                    out.push(t.elapsed().as_secs_f64());
-                }
-            }
-            let (r, g) = (median(tr), median(tg));
+            let (r, g) = interleaved(&model, &raw, &guided, runs);
             println!("| {name} | {count} | {batch} | {r:.3} | {g:.3} | {:.2} | {runs} |", g / r);
         }
     }
@@ -77,15 +87,7 @@ fn main() {
             ..Default::default()
         };
         let off = Request { guidance: GuidanceConfig { floor_clamp: false, ..GuidanceConfig::none() }, ..on.clone() };
-        let (mut toff, mut ton) = (Vec::new(), Vec::new());
-        for _ in 0..runs {
-            for (req, out) in [(&off, &mut toff), (&on, &mut ton)] {
-                let t = Instant::now();
-                std::hint::black_box(generate_reported(&model, req, |_, _| {}).expect("generate"));
-                out.push(t.elapsed().as_secs_f64());
-            }
-        }
-        let (a, b) = (median(toff), median(ton));
+        let (a, b) = interleaved(&model, &off, &on, runs);
         println!("| bedroom-floor | {count} | {batch} | {a:.3} | {b:.3} | {:.2} | {runs} |", b / a);
     }
 }
