@@ -3,7 +3,8 @@
 # raw sampling (DDIM-50, --guidance none), $PAPER_COUNT rooms (default 1000) per seed
 # in $SEEDS (default "1 2 3"), against the model's training rooms (the default
 # synthetic set, seed 0); floor-conditioned models on the held-out test floors,
-# cycled. GUIDANCE=all scores the default sampling instead.
+# cycled. GUIDANCE=all scores the default sampling instead; FLOOR_CLAMP=false samples
+# floor models without the floor-support clamp (folders named <model>-noclamp-...).
 #   examples/eval_shipped.sh bedroom-floor bedroom-floor-baseline
 # A model may also be given as a folder (an older version checked out elsewhere).
 # Writes out/ship/<model folder name>-<guidance>-s<seed>/{metrics.json,metrics.md,...} (kept when
@@ -12,18 +13,21 @@ source "$(dirname "${BASH_SOURCE[0]}")/paper_common.sh"
 models=("${rooms[@]}")
 n=${PAPER_COUNT:-1000}
 seeds=(${SEEDS:-1 2 3})
+clamp=${FLOOR_CLAMP:-true}
 names=()
 for model in "${models[@]}"; do
   [ -d "$model" ] || model=assets/models/$model
   card=$model/model.json
   [ -f "$card" ] || { echo "no model $card" >&2; exit 2; }
-  name=$(basename "$model"); names+=("$name")
+  name=$(basename "$model")
   room=$(.venv/bin/python -c "import json,sys; print(json.load(open(sys.argv[1]))['room_type'])" "$card")
   data=$(paper_data "$room")
   fl=(); ev=()
   if grep -q '"floor_conditioned": *true' "$card"; then
-    fl=(--floor "$(paper_test_floors "$room")"); ev=(--floor-conditioned)
+    fl=(--floor "$(paper_test_floors "$room")" --floor-clamp "$clamp"); ev=(--floor-conditioned)
+    [ "$clamp" = true ] || name=$name-noclamp
   fi
+  names+=("$name")
   for seed in "${seeds[@]}"; do
     paper_score "$model" "$seed" "out/ship/$name-$guidance-s$seed" "$data" "${fl[@]}" --guidance "$guidance" -- "${ev[@]}"
   done
