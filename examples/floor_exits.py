@@ -35,6 +35,8 @@ def inside(px, pz, poly):
 
 def report(folder):
     files = sorted(p for p in glob.glob(folder + "/*.json") if not p.endswith("settle.json"))
+    if not files:
+        sys.exit(f"{folder}: no room files (expected the *.json rooms of `hierrel generate --out`)")
     total, off, through, notch, depth, by_class, all_class = 0, 0, 0, 0, [], Counter(), Counter()
     for f in files:
         room = json.load(open(f))

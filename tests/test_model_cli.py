@@ -430,3 +430,23 @@ def test_wall_gaps_measures_the_back_edge_to_the_wall(tmp_path):
     bad = subprocess.run([sys.executable, script, str(tmp_path / "scenes.json"), str(tmp_path / "empty")],
                          capture_output=True, text=True)
     assert bad.returncode != 0 and f"{tmp_path / 'empty'}: no room files" in bad.stderr, bad.stderr
+
+
+def test_floor_exits_splits_straight_walls_from_notches(tmp_path):
+    # An L of half-size 2 (the notch is x > 0, z > 0): a cabinet inside, one 0.1 m through
+    # the outer wall at x = -2, one with a corner in the notch (on the bounding box).
+    l_floor = {"polygons": [[[-2.0, -2.0], [2.0, -2.0], [2.0, 0.0], [0.0, 0.0], [0.0, 2.0], [-2.0, 2.0]]]}
+
+    def obj(x, z):
+        return {"class": "cabinet", "size": [0.5, 0.4, 0.3], "position": [x, 0.4, z], "yaw": 0.0}
+    gen = tmp_path / "gen"
+    gen.mkdir()
+    room = {"floor": l_floor, "objects": [obj(-1.0, -1.0), obj(-1.6, 1.0), obj(0.8, -0.1)]}
+    (gen / "r0.json").write_text(json.dumps(room))
+    script = str(ROOT / "examples" / "floor_exits.py")
+    p = subprocess.run([sys.executable, script, str(gen)], capture_output=True, text=True, check=True)
+    assert "3 objects; off the floor 0.667: through a straight wall 0.333, in a notch only 0.333" in p.stdout, p.stdout
+    assert "median 0.100" in p.stdout and "cabinet 2 of 3" in p.stdout, p.stdout
+    (tmp_path / "empty").mkdir()
+    bad = subprocess.run([sys.executable, script, str(tmp_path / "empty")], capture_output=True, text=True)
+    assert bad.returncode != 0 and "no room files" in bad.stderr, bad.stderr
