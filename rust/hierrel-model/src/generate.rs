@@ -418,11 +418,14 @@ pub fn generate_reported(
                 // The floor-support clamp first (every step), then guidance on the
                 // clamped layout (its last steps).
                 let clamp = clamp_floor.then(|| floor_clamp_delta(st.x0, &movable, &geo, bounds, &lay));
-                let guide = (guided > 0 && st.index + guided >= st.steps).then(|| match &clamp {
-                    Some(c) => c + guidance_delta(gcfg, clip, &(st.x0 + c), &movable, &geo, bounds, &lay).0,
-                    None => guidance_delta(gcfg, clip, st.x0, &movable, &geo, bounds, &lay).0,
-                });
-                guide.or(clamp)
+                let clamped = clamp.as_ref().map(|c| st.x0 + c);
+                let x0 = clamped.as_ref().unwrap_or(st.x0);
+                let guide = (guided > 0 && st.index + guided >= st.steps)
+                    .then(|| guidance_delta(gcfg, clip, x0, &movable, &geo, bounds, &lay).0);
+                match (clamp, guide) {
+                    (Some(c), Some(g)) => Some(c + g),
+                    (c, g) => g.or(c),
+                }
             },
             |_, _| {},
         );

@@ -162,6 +162,11 @@ pub struct FloorPlan {
 /// The most rectangles [`FloorPlan::inner_rectangles`] returns.
 pub const MAX_INNER_RECTANGLES: usize = 16;
 
+/// The most distinct x (or z) coordinates of a floor outline
+/// [`FloorPlan::inner_rectangles`] searches (its search grows with their fourth power);
+/// a floor with more gets its bounding box.
+const MAX_GRID_COORDINATES: usize = 17;
+
 impl FloorPlan {
     /// The floor of the one polygon `poly` (`(x, z)` vertices, metres), stored in `f32`.
     pub fn from_polygon(poly: &[DVec2]) -> Self {
@@ -223,8 +228,9 @@ impl FloorPlan {
     /// outline edge along x or along z): the rectangles of the grid of its vertex
     /// coordinates that lie on the floor and that no other such rectangle contains —
     /// one for a rectangle, the two arms for an L. Any box that fits on such a floor
-    /// along the axes fits in one of them. A floor with a slanted wall, or none found,
-    /// gives its bounding box alone. At most [`MAX_INNER_RECTANGLES`], largest first.
+    /// along the axes fits in one of them. A floor with a slanted wall, more than
+    /// 17 distinct coordinates along an axis, or none found, gives its bounding
+    /// box alone. At most [`MAX_INNER_RECTANGLES`], largest first.
     pub fn inner_rectangles(&self) -> Vec<(DVec2, DVec2)> {
         let bbox = || vec![self.bounds()];
         let edges = self.boundary_edges();
@@ -239,7 +245,7 @@ impl FloorPlan {
             v
         };
         let (xs, zs) = (axis(|p| p.x), axis(|p| p.y));
-        if xs.len() < 2 || zs.len() < 2 || xs.len() > 17 || zs.len() > 17 {
+        if xs.len() < 2 || zs.len() < 2 || xs.len() > MAX_GRID_COORDINATES || zs.len() > MAX_GRID_COORDINATES {
             return bbox();
         }
         let (nx, nz) = (xs.len() - 1, zs.len() - 1);
