@@ -16,7 +16,8 @@
 //! the inward normal of each wall the footprint crosses (and the sum of two such
 //! pushes, for corners), out of a door zone, and the snap of a near-axis yaw — and
 //! keeps the one that lowers the room's conflict energy most per metre moved
-//! (energy: overlap + out-of-floor + door-zone areas, m², of the objects moved).
+//! (energy: overlap + door-zone areas + [`FLOOR_ENERGY_WEIGHT`] × out-of-floor area,
+//! m², of the objects moved).
 //! Fixed objects (kept objects of completion) never move. The loop is bounded by
 //! [`SettleOptions::max_iterations`] and stops early when an iteration changes
 //! nothing, so a room that cannot be resolved (more furniture than floor) is settled
@@ -32,6 +33,12 @@ use serde::{Deserialize, Serialize};
 pub const SETTLE_OUT_TOL: f64 = 1e-4;
 /// Objects whose bottom is below this height (m) must keep out of door clearances.
 pub const DOOR_HEIGHT_M: f64 = 2.0;
+/// Weight of a square metre of footprint off the floor in the conflict energy, against
+/// 1 for a square metre of overlap or of door clearance: standing on the floor comes
+/// first, so no move trades a door zone or a collision for a piece through a wall. (At
+/// equal weights the settle step slid a 2 m TV stand off its wall's end to clear the
+/// door beside it: 0.47 m through the wall, R_out 0.010-0.012 with default sampling.)
+pub const FLOOR_ENERGY_WEIGHT: f64 = 10.0;
 
 /// How the settle step works.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
@@ -158,11 +165,12 @@ impl Ctx<'_> {
         self.zones.iter().map(|z| box_intersection_area(&fp, z)).sum()
     }
 
-    /// The conflict energy (m²) that object `i` takes part in.
+    /// The conflict energy (m², the floor's weighted by [`FLOOR_ENERGY_WEIGHT`]) that
+    /// object `i` takes part in.
     fn energy(&self, objs: &[SceneObject], i: usize) -> f64 {
         let o = &objs[i];
         let pairs: f64 = objs.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, p)| pair_overlap(o, p)).sum();
-        pairs + self.outside(o) + self.door(o)
+        pairs + FLOOR_ENERGY_WEIGHT * self.outside(o) + self.door(o)
     }
 
     fn in_conflict(&self, objs: &[SceneObject], i: usize) -> bool {
@@ -232,6 +240,21 @@ fn sat_pushes(a: &OrientedBox, b: &OrientedBox, margin: f64) -> Vec<DVec2> {
         out.push(u * sign * (overlap + margin));
     }
     out
+}
+
+/// Pushes of `b` out of a door's clearance zone `zone`: per axis of either box, both
+/// ways (the far way past the zone's other side too: a piece across a door slides to
+/// whichever side of it has room, not only the nearer).
+fn zone_pushes(zone: &OrientedBox, b: &OrientedBox, margin: f64) -> Vec<DVec2> {
+    let near = sat_pushes(zone, b, margin);
+    let far = near.iter().map(|p| {
+        let u = p.normalize_or_zero();
+        let radius = |bx: &OrientedBox| bx.half.x * bx.axis_x().dot(u).abs() + bx.half.y * bx.axis_z().dot(u).abs();
+        let along = (b.center - zone.center).dot(u);
+        -u * (radius(zone) + radius(b) + along + margin)
+    });
+    let far: Vec<DVec2> = far.collect();
+    near.into_iter().chain(far).collect()
 }
 
 fn nearest_axis_yaw(yaw: f64) -> f64 {
@@ -312,7 +335,7 @@ pub fn settle(scene: &mut Scene, fixed: &[bool], opts: &SettleOptions) -> Settle
             }
             if ctx.opts.keep_doors_free && objs[i].vertical_range().0 < DOOR_HEIGHT_M {
                 for z in &ctx.zones {
-                    for push in sat_pushes(z, &fp, opts.margin_m) {
+                    for push in zone_pushes(z, &fp, opts.margin_m) {
                         cands.push(vec![(i, push, None)]);
                     }
                 }
@@ -560,6 +583,29 @@ mod tests {
         let r = settle(&mut s, &[], &SettleOptions::default());
         assert!(r.resolved(), "{r:?}");
         assert!(box_intersection_area(&s.objects[0].footprint(), &s.doors[0].clearance_zone()) <= COLLISION_TOL);
+    }
+
+    /// A living-floor room of the demo (seed 2026, room 5): a 2 m TV stand against the
+    /// east wall across the door. At equal energy weights the settle step slid it 1.5 m
+    /// along the wall, 0.47 m past the wall's end; standing on the floor comes first.
+    #[test]
+    fn a_door_zone_is_never_cleared_by_a_move_off_the_floor() {
+        let floor = FloorPlan::rectangle(DVec2::new(-3.585, -2.476), DVec2::new(3.585, 2.476));
+        let objects = vec![
+            obj("multi_seat_sofa", 0.89, 0.07, 1.25, 0.5, 1.58),
+            obj("tv_stand", 3.138, 0.42, 1.02, 0.23, -1.56),
+            obj("coffee_table", 2.21, 0.3, 0.44, 0.4, 1.56),
+            obj("lounge_chair", 2.76, -1.03, 0.32, 0.38, -1.53),
+            obj("corner_side_table", 2.55, 2.21, 0.23, 0.26, -3.13),
+            obj("corner_side_table", 0.19, 1.31, 0.22, 0.23, 1.59),
+        ];
+        let mut s = room(objects, floor);
+        s.doors.push(Door { center: [3.585, 0.362], width: 0.882, inward: [-1.0, 0.0] });
+        assert_eq!(out_of_floor(std::slice::from_ref(&s)).0, 0.0);
+        let r = settle(&mut s, &[], &SettleOptions::default());
+        assert_eq!(out_of_floor(std::slice::from_ref(&s)).0, 0.0, "{r:?}\n{:?}", s.objects);
+        assert_eq!(r.outside_left, 0, "{r:?}");
+        assert!(r.resolved(), "{r:?}\n{:?}", s.objects);
     }
 
     #[test]
