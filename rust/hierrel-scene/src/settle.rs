@@ -37,7 +37,7 @@ pub const DOOR_HEIGHT_M: f64 = 2.0;
 /// 1 for a square metre of overlap or of door clearance: standing on the floor comes
 /// first, so no move trades a door zone or a collision for a piece through a wall. (At
 /// equal weights the settle step slid a 2 m TV stand off its wall's end to clear the
-/// door beside it: 0.47 m through the wall, R_out 0.010-0.012 with default sampling.)
+/// door beside it: 0.47 m through the wall; R_out 0.012 on bedroom floors by default.)
 pub const FLOOR_ENERGY_WEIGHT: f64 = 10.0;
 
 /// How the settle step works.
