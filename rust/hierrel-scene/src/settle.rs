@@ -224,11 +224,14 @@ impl Ctx<'_> {
 
 /// Separating-axis pushes of `b` away from `a`: per axis of either box, the
 /// direction (from `a` towards `b`) and the overlap along it plus `margin`.
+/// Half the extent of `bx` along the unit direction `u`.
+fn radius(bx: &OrientedBox, u: DVec2) -> f64 {
+    bx.half.x * bx.axis_x().dot(u).abs() + bx.half.y * bx.axis_z().dot(u).abs()
+}
+
 fn sat_pushes(a: &OrientedBox, b: &OrientedBox, margin: f64) -> Vec<DVec2> {
     let axes = [a.axis_x(), a.axis_z(), b.axis_x(), b.axis_z()];
     let delta = b.center - a.center;
-    let radius =
-        |bx: &OrientedBox, u: DVec2| bx.half.x * bx.axis_x().dot(u).abs() + bx.half.y * bx.axis_z().dot(u).abs();
     let mut out = Vec::with_capacity(4);
     for u in axes {
         let along = delta.dot(u);
@@ -247,13 +250,13 @@ fn sat_pushes(a: &OrientedBox, b: &OrientedBox, margin: f64) -> Vec<DVec2> {
 /// whichever side of it has room, not only the nearer).
 fn zone_pushes(zone: &OrientedBox, b: &OrientedBox, margin: f64) -> Vec<DVec2> {
     let near = sat_pushes(zone, b, margin);
-    let far = near.iter().map(|p| {
-        let u = p.normalize_or_zero();
-        let radius = |bx: &OrientedBox| bx.half.x * bx.axis_x().dot(u).abs() + bx.half.y * bx.axis_z().dot(u).abs();
-        let along = (b.center - zone.center).dot(u);
-        -u * (radius(zone) + radius(b) + along + margin)
-    });
-    let far: Vec<DVec2> = far.collect();
+    let far: Vec<DVec2> = near
+        .iter()
+        .map(|p| {
+            let u = p.normalize_or_zero();
+            -u * (radius(zone, u) + radius(b, u) + (b.center - zone.center).dot(u) + margin)
+        })
+        .collect();
     near.into_iter().chain(far).collect()
 }
 
