@@ -5,6 +5,7 @@ the shipped models, and the errors users meet."""
 import json
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -220,6 +221,24 @@ def test_guidance_is_on_by_default_and_none_is_raw(hierrel, bedrooms, tiny_model
         return worst
     assert max(overshoot(r) for r in scenes_in(tmp_path / "clamp-true")) < 2e-3
     assert max(overshoot(r) for r in scenes_in(tmp_path / "clamp-false")) > 0.05
+    # The wall snap: training wrote the wall classes into the floor card; `model walls`
+    # measures them again (for an older card), refusing an unconditional model and a
+    # missing data set by name; --wall-snap false is accepted.
+    assert "double_bed" in json.loads((f / "model.json").read_text())["walls"]
+    again = tmp_path / "f-walls"
+    shutil.copytree(f, again)
+    card = json.loads((again / "model.json").read_text())
+    del card["walls"]
+    (again / "model.json").write_text(json.dumps(card))
+    out = hierrel("model", "walls", again, "--data", bedrooms).stdout
+    assert "wall classes" in out and "double_bed" in json.loads((again / "model.json").read_text())["walls"], out
+    r = hierrel("model", "walls", tiny_models["u"], "--data", bedrooms, check=False)
+    assert r.returncode == 1 and "model.json" in r.stderr and "floor_conditioned" in r.stderr, r.stderr
+    r = hierrel("model", "walls", again, "--data", tmp_path / "no-data", check=False)
+    assert r.returncode == 1 and "no-data" in r.stderr, r.stderr
+    hierrel("generate", "--model", f, "--count", "2", "--floor", given, "--guidance", "none", "--no-render",
+            "--wall-snap", "false", "--out", tmp_path / "unsnapped")
+    assert len(scenes_in(tmp_path / "unsnapped")) == 2
 
 
 SHIPPED = [f"{room}-{kind}{v}" for room in ("bedroom", "livingroom", "diningroom")
@@ -232,6 +251,8 @@ def test_shipped_models_load_and_generate(hierrel, tmp_path):
     for n in SHIPPED:
         card = json.loads((ROOT / "assets" / "models" / n / "model.json").read_text())
         assert card["name"] == n and card["step"] > 0
+        # Floor models carry their data's wall classes (the wall snap), unconditional ones none.
+        assert bool(card.get("walls")) == ("-floor" in n), n
         for f in ("config.toml", "log.jsonl", "loss.png", "model.safetensors"):
             assert (ROOT / "assets" / "models" / n / f).exists(), (n, f)
     info = hierrel("model", "info", "bedroom-uncond").stdout

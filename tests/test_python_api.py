@@ -153,6 +153,10 @@ def test_generate_and_metrics_through_the_worker(tmp_path):
     assert max(overshoot(r) for r in clamped) < 2e-3
     free = hierrel.generate(room="bedroom", count=4, seed=3, floor=src, guidance="none", floor_clamp=False)
     assert len(free) == 4 and all(len(r) > 0 for r in free)
+    # ... and the wall snap (the shipped floor cards list their wall classes): off, the
+    # wall pieces keep the network's distances from their walls.
+    unsnapped = hierrel.generate(room="bedroom", count=4, seed=3, floor=src, guidance="none", wall_snap=False)
+    assert any(not np.allclose(a.positions, b.positions) for a, b in zip(clamped, unsnapped))
     with pytest.raises(hierrel.HierrelError, match="no shipped model"):
         hierrel.generate(model="nope")
     # The full evaluation through the worker.

@@ -91,6 +91,14 @@ pub struct GuidanceConfig {
     /// range ±1 (`hierrel_model::guidance::floor_clamp_delta`). Not guidance: no
     /// penalty, no gradient; off gives the network's positions as they are.
     pub floor_clamp: bool,
+    /// The wall snap (floor-conditioned models whose card lists its wall classes,
+    /// `walls`; default on, in raw sampling too): at every step, after the clamp, each
+    /// real object of a wall class whose back faces a wall (within 20°) at most 0.5 m
+    /// away is moved square to that wall until its back stands at the data's gap
+    /// (`hierrel_model::guidance::wall_snap_delta`). The data stands every such piece
+    /// against its wall; the network leaves them ±5–30 cm off it. Off gives the
+    /// network's distances as they are.
+    pub wall_snap: bool,
 }
 
 impl Default for GuidanceConfig {
@@ -106,6 +114,7 @@ impl Default for GuidanceConfig {
             settle: None,
             settle_options: SettleOptions::default(),
             floor_clamp: true,
+            wall_snap: true,
         }
     }
 }

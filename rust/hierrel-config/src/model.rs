@@ -341,6 +341,12 @@ pub struct ModelCard {
     /// defaults of [`crate::guidance::GuidanceConfig`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub guidance: Option<crate::guidance::GuidanceConfig>,
+    /// Floor-conditioned models: the training rooms' wall classes, each with the median
+    /// gap (m) between an instance's back and its wall
+    /// (`hierrel_scene::metrics::wall_gaps`), for the sampler's wall snap (empty: no
+    /// snap; training writes it, `hierrel model walls` measures it for an older card).
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub walls: std::collections::BTreeMap<String, f32>,
 }
 
 impl ModelCard {
@@ -413,6 +419,18 @@ impl ModelCard {
         }
         if let Some(g) = &self.guidance {
             g.validate(self.model.diffusion_steps, self.model.floor_conditioned)?;
+        }
+        if !self.walls.is_empty() && !self.model.floor_conditioned {
+            return Err("field 'walls': only a floor-conditioned model has wall classes".into());
+        }
+        let (lo, hi) = (-hierrel_scene::metrics::WALL_BEHIND_TOL_M, hierrel_scene::metrics::WALL_DISTANCE_M);
+        for (class, gap) in &self.walls {
+            if !self.classes.contains(class) {
+                return Err(format!("field 'walls': '{class}' is not one of the {room} classes"));
+            }
+            if !(lo..=hi).contains(&(*gap as f64)) {
+                return Err(format!("field 'walls.{class}': expected a gap from {lo} to {hi} m, found {gap}"));
+            }
         }
         Ok(())
     }

@@ -94,6 +94,10 @@ pub struct GuidanceOverrides {
     /// sampling included): each footprint kept on the floor (an L's notch included).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub floor_clamp: Option<bool>,
+    /// The wall snap of every step's `x̄0` (floor models with wall classes; default
+    /// on, raw sampling included): wall pieces near a wall moved onto it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wall_snap: Option<bool>,
 }
 
 impl GuidanceOverrides {
@@ -110,6 +114,7 @@ impl GuidanceOverrides {
             settle: self.settle.or(base.settle),
             square_up: self.square_up.or(base.square_up),
             floor_clamp: self.floor_clamp.or(base.floor_clamp),
+            wall_snap: self.wall_snap.or(base.wall_snap),
         }
     }
 
@@ -143,6 +148,9 @@ impl GuidanceOverrides {
         }
         if let Some(v) = self.floor_clamp {
             g.floor_clamp = v;
+        }
+        if let Some(v) = self.wall_snap {
+            g.wall_snap = v;
         }
         g
     }

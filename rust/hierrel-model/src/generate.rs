@@ -19,7 +19,9 @@
 
 use crate::diffusion::{room_seed, Ddim, Ddpm, Sampler};
 use crate::floor::{floor_mask, FloorEdges};
-use crate::guidance::{floor_clamp_delta, guidance_delta, GuidanceConfig, GuideGeometry};
+use crate::guidance::{
+    floor_clamp_delta, guidance_delta, wall_gap_table, wall_snap_delta, GuidanceConfig, GuideGeometry,
+};
 use crate::model::{LayoutModel, ModelError};
 use crate::pipeline::{sample_guided, Known, SampleSpec};
 use hierrel_data::dataset::{canonical_order, SlotLayout};
@@ -360,6 +362,9 @@ pub fn generate_reported(
     let guided = gcfg.guided_steps(n_steps);
     let clip = gcfg.clip(n_steps);
     let clamp_floor = gcfg.floor_clamp && !req.floors.is_empty();
+    // The wall snap needs the data's wall classes (a card's `walls`).
+    let wall_gaps = (gcfg.wall_snap && !req.floors.is_empty() && !model.card.walls.is_empty())
+        .then(|| wall_gap_table(&model.card.classes, &model.card.walls));
     let mut reports = Vec::new();
     let device = model.device();
     let (s, d) = (lay.slots as i64, lay.dim() as i64);
@@ -415,17 +420,28 @@ pub fn generate_reported(
             |xt, t, x0_prev| model.forward_at(xt, t, floor.as_ref(), x0_prev),
             |st| {
                 let bounds = &model.card.bounds;
-                // The floor-support clamp first (every step), then guidance on the
-                // clamped layout (its last steps).
-                let clamp = clamp_floor.then(|| floor_clamp_delta(st.x0, &movable, &geo, bounds, &lay));
-                let clamped = clamp.as_ref().map(|c| st.x0 + c);
-                let x0 = clamped.as_ref().unwrap_or(st.x0);
-                let guide = (guided > 0 && st.index + guided >= st.steps)
-                    .then(|| guidance_delta(gcfg, clip, x0, &movable, &geo, bounds, &lay).0);
-                match (clamp, guide) {
-                    (Some(c), Some(g)) => Some(c + g),
-                    (c, g) => g.or(c),
+                // The floor-support clamp first, the wall snap on the clamped layout
+                // (every step), then guidance on the result (its last steps).
+                let mut moved: Option<Tensor> = None;
+                let add = |moved: &mut Option<Tensor>, d: Tensor| {
+                    *moved = Some(match moved.take() {
+                        Some(m) => m + d,
+                        None => d,
+                    })
+                };
+                if clamp_floor {
+                    add(&mut moved, floor_clamp_delta(st.x0, &movable, &geo, bounds, &lay));
                 }
+                if let Some(gaps) = &wall_gaps {
+                    let x0 = moved.as_ref().map(|m| st.x0 + m);
+                    add(&mut moved, wall_snap_delta(x0.as_ref().unwrap_or(st.x0), &movable, &geo, bounds, &lay, gaps));
+                }
+                if guided > 0 && st.index + guided >= st.steps {
+                    let x0 = moved.as_ref().map(|m| st.x0 + m);
+                    let g = guidance_delta(gcfg, clip, x0.as_ref().unwrap_or(st.x0), &movable, &geo, bounds, &lay).0;
+                    add(&mut moved, g);
+                }
+                moved
             },
             |_, _| {},
         );

@@ -67,12 +67,14 @@ pub struct GuideGeometry {
     /// choosing each costs `[B, R]`: 0 for an inner rectangle, [`FALLBACK_COST`] for
     /// the bounding box, [`PADDING_COST`] for padding.
     floor_rects: Option<(Tensor, Tensor)>,
+    /// Each floor's outline ([`FloorEdges::outline_of`]: its walls), for the wall snap.
+    walls: Option<FloorEdges>,
 }
 
 impl GuideGeometry {
     /// No floor, no doors (unconditional rooms).
     pub fn none() -> Self {
-        Self { floor: None, doors: None, floor_rects: None }
+        Self { floor: None, doors: None, floor_rects: None, walls: None }
     }
 
     /// The floors and doors of the rooms of a batch, one entry per room.
@@ -159,7 +161,12 @@ impl GuideGeometry {
                 Tensor::from_slice(&rank).view([b as i64, nr as i64]).to_device(device),
             )
         });
-        Self { floor, doors, floor_rects }
+        let walls = (b > 0).then(|| {
+            let outlines: Vec<Vec<[f32; 4]>> = floors.iter().map(|f| FloorEdges::outline_of(f)).collect();
+            let refs: Vec<&[[f32; 4]]> = outlines.iter().map(|o| o.as_slice()).collect();
+            FloorEdges::new(&refs, device)
+        });
+        Self { floor, doors, floor_rects, walls }
     }
 
     /// True when the batch has floor plans (built by [`GuideGeometry::new`] from at
@@ -451,6 +458,92 @@ pub fn floor_clamp_delta(
     delta
 }
 
+/// Farthest (m) the wall snap moves a piece towards the wall behind it.
+pub const WALL_SNAP_M: f64 = 0.5;
+/// Farthest (m) it moves a piece out of the wall (the clamp has taken it onto the floor
+/// before): a wall *in front of* a piece, a piece's depth away, is never snapped to.
+pub const WALL_SNAP_OUT_M: f64 = 0.1;
+/// Largest angle (degrees) between a piece's back and a wall's normal the snap acts on.
+pub const WALL_SNAP_DEGREES: f64 = 20.0;
+
+/// Per class of a model's slot layout (the empty class last), the data's gap between a
+/// wall piece's back and its wall (a card's `walls`, m), NaN for a class that is no
+/// wall class: the `gaps` of [`wall_snap_delta`].
+pub fn wall_gap_table(classes: &[String], walls: &std::collections::BTreeMap<String, f32>) -> Tensor {
+    let v: Vec<f32> = classes.iter().map(|c| walls.get(c).copied().unwrap_or(f32::NAN)).chain([f32::NAN]).collect();
+    Tensor::from_slice(&v)
+}
+
+/// The wall snap of a denoised layout `x0` (`[B, S, D]`, unit coordinates): the move
+/// (in `x0` units, translations x and z only) that brings each real, movable object of
+/// a wall class back onto the wall behind it. `gaps [C + 1]` is [`wall_gap_table`]. A
+/// wall is behind an object when its normal lies within [`WALL_SNAP_DEGREES`] of the
+/// object's back (local −z) and the midpoint of the back edge projects onto the wall
+/// segment; the move is square to that wall and leaves the back corner nearest it at
+/// the class's gap, and is taken when it is at most [`WALL_SNAP_M`] towards the wall
+/// (or [`WALL_SNAP_OUT_M`] out of it) — of several walls, the one needing the shortest
+/// move. The data stands its wall pieces at their gap exactly; a network leaves them
+/// ±5–30 cm about it (docs/results.md "Why x0 models miss their walls"), and like the
+/// floor clamp this puts them where the data's support is. Zero without a floor
+/// ([`GuideGeometry::none`]).
+pub fn wall_snap_delta(
+    x0: &Tensor,
+    movable: &Tensor,
+    geo: &GuideGeometry,
+    bounds: &Bounds,
+    lay: &SlotLayout,
+    gaps: &Tensor,
+) -> Tensor {
+    let x0 = x0.detach().to_kind(Kind::Float);
+    let delta = x0.zeros_like();
+    let Some(walls) = &geo.walls else { return delta };
+    let cls = x0.narrow(-1, lay.class_range().start as i64, (lay.n_classes() + 1) as i64).argmax(-1, false);
+    let gap = gaps.to_device(x0.device()).to_kind(Kind::Float).index_select(0, &cls.flatten(0, -1)).view_as(&cls);
+    let snaps = gap.isfinite().logical_and(movable); // the empty class has no gap
+    let gap = gap.nan_to_num(0.0, 0.0, 0.0).unsqueeze(-1);
+    let m = metric_boxes(&x0, bounds);
+    let (c, s) = (x0.select(-1, 6), x0.select(-1, 7));
+    let norm = (&c * &c + &s * &s).sqrt().clamp_min(1e-6);
+    let (c, s) = (&c / &norm, &s / &norm);
+    let (px, pz) = (m.position.select(-1, 0), m.position.select(-1, 2));
+    let (hx, hz) = (m.half.select(-1, 0), m.half.select(-1, 2));
+    // The front is (s, c), local x (c, −s): the back edge's midpoint and its corners.
+    let (mx, mz) = (&px - &hz * &s, &pz - &hz * &c);
+    let corners = [(&mx - &hx * &c, &mz + &hx * &s), (&mx + &hx * &c, &mz - &hx * &s)];
+    let seg = walls.segments.to_kind(Kind::Float).unsqueeze(1); // [B, 1, E, 4]
+    let (ax, az) = (seg.select(-1, 0), seg.select(-1, 1));
+    let (dx, dz) = (seg.select(-1, 2) - &ax, seg.select(-1, 3) - &az);
+    let len = (&dx * &dx + &dz * &dz).sqrt().clamp_min(1e-9);
+    let (ux, uz) = (&dx / &len, &dz / &len);
+    // The wall's unit normal, turned to point the way the object's back does.
+    // n = (−uz, ux) and the back (−s, −c): k = n · back.
+    let k = &uz * s.unsqueeze(-1) - &ux * c.unsqueeze(-1);
+    let sign = k.sign().where_self(&k.ne(0.0), &k.ones_like());
+    let (nx, nz) = (-&uz * &sign, &ux * &sign);
+    let facing = k.abs().ge(WALL_SNAP_DEGREES.to_radians().cos());
+    // How far each back corner is from the wall's line along that normal.
+    let reach = |(qx, qz): &(Tensor, Tensor)| (&ax - qx.unsqueeze(-1)) * &nx + (&az - qz.unsqueeze(-1)) * &nz;
+    let mv = reach(&corners[0]).minimum(&reach(&corners[1])) - &gap; // [B, S, E]
+    let along = (mx.unsqueeze(-1) - &ax) * &ux + (mz.unsqueeze(-1) - &az) * &uz;
+    let ok = facing
+        .logical_and(&along.ge(0.0))
+        .logical_and(&along.le_tensor(&len))
+        .logical_and(&mv.le(WALL_SNAP_M))
+        .logical_and(&mv.ge(-WALL_SNAP_OUT_M))
+        .logical_and(&walls.valid.unsqueeze(1))
+        .logical_and(&snaps.unsqueeze(-1));
+    let pick = mv.abs().where_self(&ok, &mv.full_like(1e9)).argmin(-1, true);
+    let take = |t: &Tensor| t.expand_as(&mv).gather(-1, &pick, false).squeeze_dim(-1);
+    let chosen = take(&ok.to_kind(Kind::Float));
+    let step = take(&mv) * chosen;
+    let tb = &bounds.translations;
+    for (ch, axis, n) in [(0i64, 0usize, take(&nx)), (2, 2, take(&nz))] {
+        let span = (0.5 * (tb[axis + 3] - tb[axis]) as f64).max(1e-6);
+        delta.select(-1, ch).copy_(&(&step * n / span));
+    }
+    delta
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -642,6 +735,65 @@ mod tests {
         let (big, _) = layout(&[vec![obj("sofa", 2.0, 0.5, 1.6, 1.6)]]);
         let (dx, dz) = metres(&floor_clamp_delta(&big, &one, &gl, &bounds(), &lay), 0, 0);
         assert!(close(dx, -0.6) && close(dz, 0.0), "into the box {dx} {dz}");
+    }
+
+    #[test]
+    fn the_wall_snap_moves_wall_pieces_near_a_wall_onto_it() {
+        // A 4 × 3 m floor (x −2..2, z −1.5..1.5); wardrobes (half 0.6 × 0.3) are the one
+        // wall class, at a 2 cm gap. One per room: back 32 cm off the −z wall; 70 cm off
+        // (too far); turned 45° (no wall behind it); turned 10° with its nearest back
+        // corner 30 cm off; facing the −z wall 5 cm from it (the wall is in front); 5 cm
+        // through the −z wall; a nightstand (no wall class) 20 cm off; the first
+        // wardrobe again but fixed.
+        let floor = FloorPlan::rectangle(DVec2::new(-2.0, -1.5), DVec2::new(2.0, 1.5));
+        let ward = |z: f32, yaw: f32| SceneObject::on_floor("wardrobe", 0.0, z, [0.6, 1.0, 0.3], yaw);
+        let ten = 10f32.to_radians();
+        // Turned 10°, its back corner nearest the wall is 0.6·sin 10° + 0.3·cos 10° below the centre.
+        let reach10 = 0.6 * ten.sin() + 0.3 * ten.cos();
+        let rooms = vec![
+            vec![ward(-1.5 + 0.3 + 0.32, 0.0)],
+            vec![ward(-1.5 + 0.3 + 0.70, 0.0)],
+            vec![ward(-0.5, std::f32::consts::FRAC_PI_4)],
+            vec![ward(-1.5 + reach10 + 0.30, ten)],
+            vec![ward(-1.5 + 0.3 + 0.05, std::f32::consts::PI)],
+            vec![ward(-1.5 + 0.3 - 0.05, 0.0)],
+            vec![obj("nightstand", 0.0, -1.5 + 0.25 + 0.2, 0.25, 0.25)],
+            vec![ward(-1.5 + 0.3 + 0.32, 0.0)],
+        ];
+        let floors: Vec<&FloorPlan> = rooms.iter().map(|_| &floor).collect();
+        let doors: Vec<&[Door]> = rooms.iter().map(|_| &[] as &[Door]).collect();
+        let geo = GuideGeometry::new(&floors, &doors, Device::Cpu);
+        let (x, lay) = layout(&rooms);
+        let classes: Vec<String> = RoomType::Bedroom.classes().iter().map(|c| c.to_string()).collect();
+        let gaps = wall_gap_table(&classes, &[("wardrobe".to_string(), 0.02f32)].into_iter().collect());
+        let movable = Tensor::ones([rooms.len() as i64, lay.slots as i64], (Kind::Bool, Device::Cpu));
+        let _ = movable.get(7).get(0).fill_(0);
+        let d = wall_snap_delta(&x, &movable, &geo, &bounds(), &lay, &gaps);
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-4;
+        let (dx, dz) = metres(&d, 0, 0);
+        assert!(close(dx, 0.0) && close(dz, -0.30), "onto the wall at the gap: {dx} {dz}");
+        assert_eq!(metres(&d, 1, 0), (0.0, 0.0), "too far from the wall");
+        assert_eq!(metres(&d, 2, 0), (0.0, 0.0), "turned 45°");
+        let (dx, dz) = metres(&d, 3, 0);
+        assert!(close(dx, 0.0) && close(dz, -0.28), "turned 10°: square to the wall {dx} {dz}");
+        assert_eq!(metres(&d, 4, 0), (0.0, 0.0), "the wall in front is not snapped to");
+        let (dx, dz) = metres(&d, 5, 0);
+        assert!(close(dx, 0.0) && close(dz, 0.07), "out of the wall to the gap {dx} {dz}");
+        assert_eq!(metres(&d, 6, 0), (0.0, 0.0), "no wall class");
+        assert_eq!(metres(&d, 7, 0), (0.0, 0.0), "a fixed object stays");
+        assert_eq!(d.narrow(1, 1, lay.slots as i64 - 1).abs().max().double_value(&[]), 0.0, "empty slots");
+        let none = wall_snap_delta(&x, &movable, &GuideGeometry::none(), &bounds(), &lay, &gaps);
+        assert_eq!(none.abs().max().double_value(&[]), 0.0);
+        // In an L (half-size 3, notch x > 0, z > 0) the notch's walls are walls too: a
+        // wardrobe in the lower arm with its back 25 cm below the notch's lower wall
+        // (z = 0), facing −z, goes up onto it.
+        let l = FloorPlan::l_shape(3.0);
+        let gl = GuideGeometry::new(&[&l], &[&[]], Device::Cpu);
+        let (xl, _) =
+            layout(&[vec![SceneObject::on_floor("wardrobe", 1.5, -0.3 - 0.25, [0.6, 1.0, 0.3], std::f32::consts::PI)]]);
+        let one = Tensor::ones([1, lay.slots as i64], (Kind::Bool, Device::Cpu));
+        let (dx, dz) = metres(&wall_snap_delta(&xl, &one, &gl, &bounds(), &lay, &gaps), 0, 0);
+        assert!(close(dx, 0.0) && close(dz, 0.23), "onto the notch's wall {dx} {dz}");
     }
 
     #[test]

@@ -182,6 +182,7 @@ impl LayoutModel {
             feature_source: Default::default(),
             training: String::new(),
             guidance: None,
+            walls: Default::default(),
         };
         Ok(Self { vs, net, floor, schedule: NoiseSchedule::of_model(cfg), layout, card })
     }

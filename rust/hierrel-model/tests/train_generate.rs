@@ -598,6 +598,34 @@ fn guidance_and_settle_make_rooms_valid_and_none_is_raw() {
         g.scenes.iter().zip(&g.settle).filter(|(_, r)| r.resolved()).map(|(s, _)| s.clone()).collect();
     assert_eq!(out_of_floor(&resolved).0, 0.0);
     assert_eq!(collisions(&resolved).col_obj, 0.0);
+    // Training measured where its data stands the wall pieces; the wall snap (on in raw
+    // sampling too) stands more of them against a wall than the network alone, and a
+    // card naming a class it does not have, or a gap the data cannot have, is refused.
+    assert!(f.card.walls.contains_key("wardrobe") && f.card.walls.contains_key("double_bed"), "{:?}", f.card.walls);
+    assert!(f.card.walls.values().all(|g| (0.0..=0.1).contains(g)), "{:?}", f.card.walls);
+    let raw_on_l = Request { floors: vec![FloorPlan::l_shape(2.0)], count: 12, ..raw_req.clone() };
+    let snapped = generate_reported(&f, &raw_on_l, |_, _| {}).expect("snapped").scenes;
+    let free_req = Request { guidance: GuidanceConfig { wall_snap: false, ..GuidanceConfig::none() }, ..raw_on_l };
+    let free = generate_reported(&f, &free_req, |_, _| {}).expect("free").scenes;
+    let against = |sc: &[hierrel_scene::Scene]| -> usize {
+        hierrel_scene::metrics::wall_counts(sc)
+            .iter()
+            .filter(|(c, _)| f.card.walls.contains_key(*c))
+            .map(|(_, n)| n.1)
+            .sum()
+    };
+    assert_ne!(snapped, free);
+    assert!(against(&snapped) > against(&free), "{} vs {}", against(&snapped), against(&free));
+    let card_path = d.join("f/checkpoint/model.json");
+    let card_path = if card_path.is_file() { card_path } else { d.join("f/model.json") };
+    let text = std::fs::read_to_string(&card_path).expect("card");
+    for (walls, needle) in [(("unicorn", 0.02), "'walls'"), (("wardrobe", 0.5), "'walls.wardrobe'")] {
+        let mut card: serde_json::Value = serde_json::from_str(&text).expect("json");
+        card["walls"] = serde_json::json!({ walls.0: walls.1 });
+        let bad = card.to_string();
+        let e = hierrel_config::model::ModelCard::from_json(&card_path, &bad).expect_err("refused").to_string();
+        assert!(e.contains("model.json") && e.contains(needle), "{e}");
+    }
     // Bad settings: refused before sampling, naming the setting.
     let bad = |g: GuidanceConfig| {
         generate_reported(&m, &Request { guidance: g, ..req.clone() }, |_, _| {}).expect_err("refused").to_string()

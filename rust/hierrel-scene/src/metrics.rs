@@ -559,6 +559,32 @@ pub fn wall_counts(scenes: &[Scene]) -> BTreeMap<String, (usize, usize)> {
     m
 }
 
+/// The wall classes of `scenes` (those whose instances stand with their back to a
+/// wall, [`back_to_wall`], in at least [`WALL_CLASS_SHARE`] of cases) with the median
+/// gap (m) between the back and the wall over the instances that do: where the data
+/// puts those pieces. A model card keeps it (`walls`) for the sampler's wall snap.
+pub fn wall_gaps(scenes: &[Scene]) -> BTreeMap<String, f32> {
+    let mut gaps: BTreeMap<String, (usize, Vec<f64>)> = BTreeMap::new();
+    for s in scenes {
+        let edges = s.floor.boundary_edges();
+        if edges.is_empty() {
+            continue;
+        }
+        for o in &s.objects {
+            let e = gaps.entry(o.class.clone()).or_default();
+            e.0 += 1;
+            let g = signed_back_gap(o, &s.floor, &edges);
+            if (-WALL_BEHIND_TOL_M..=WALL_DISTANCE_M).contains(&g) {
+                e.1.push(g);
+            }
+        }
+    }
+    gaps.into_iter()
+        .filter(|(_, (n, against))| *n > 0 && against.len() as f64 / *n as f64 >= WALL_CLASS_SHARE)
+        .filter_map(|(class, (_, against))| quantile(&against, 0.5).map(|g| (class, g as f32)))
+        .collect()
+}
+
 /// One wall class: the share of its instances with the back to a wall.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct WallRow {
@@ -828,6 +854,11 @@ mod tests {
         let rows = wall_adherence(&[room(vec![against.clone(), away.clone(), through.clone(), on])], &data);
         assert_eq!(rows.len(), 1, "{rows:?}");
         assert_eq!((rows[0].class.as_str(), rows[0].reference, rows[0].generated), ("wardrobe", 1.0, Some(0.5)));
+        // The same wall class with its data gap; the wine cabinet mid-room is none.
+        let gaps = wall_gaps(&data);
+        assert_eq!(gaps.keys().collect::<Vec<_>>(), vec!["wardrobe"]);
+        assert!((gaps["wardrobe"] - 0.05).abs() < 1e-6, "{gaps:?}");
+        assert!(wall_gaps(&[room(vec![away.clone()])]).is_empty());
         let r = room(Vec::new());
         let edges = r.floor.boundary_edges();
         for (o, want) in [(&against, 0.05), (&away, 0.5), (&through, -0.05)] {

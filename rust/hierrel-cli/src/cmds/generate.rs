@@ -126,6 +126,11 @@ pub struct GuidanceArgs {
     /// the floor (out of an L's notch too), as it is clipped to the data's range.
     #[arg(long)]
     pub floor_clamp: Option<bool>,
+    /// The wall snap, true or false (floor models whose card lists wall classes;
+    /// default true, with --guidance none too): every step's denoised layout moves
+    /// each wall piece whose back is within 0.5 m of a wall onto it, at the data's gap.
+    #[arg(long)]
+    pub wall_snap: Option<bool>,
 }
 
 impl GuidanceArgs {
@@ -142,6 +147,7 @@ impl GuidanceArgs {
             settle: self.settle,
             square_up: self.square_up,
             floor_clamp: self.floor_clamp,
+            wall_snap: self.wall_snap,
         }
     }
 }

@@ -4,7 +4,7 @@
 use super::curves;
 use anyhow::{bail, Context, Result};
 use clap::Subcommand;
-use hierrel_model::model::{resolve_model, LayoutModel, CARD_FILE};
+use hierrel_model::model::{resolve_model, LayoutModel, ModelCard, CARD_FILE};
 use hierrel_model::train::{log_up_to, write_curve, CONFIG_FILE, CURVE_FILE, LOG_FILE};
 use hierrel_scene::io as sio;
 use std::path::PathBuf;
@@ -27,6 +27,16 @@ pub enum ModelCmd {
         /// rooms it generates) [default: the run's name].
         #[arg(long)]
         name: Option<String>,
+    },
+    /// Measure a floor-conditioned model's wall classes and their gaps from its
+    /// training data (its non-test rooms) into its card (`walls`, for the sampler's
+    /// wall snap), as training does: for a model trained before training wrote them.
+    Walls {
+        /// The model folder (its `model.json` is rewritten, atomically; the weights stay).
+        model: PathBuf,
+        /// The data set the model was trained on (a folder holding `scenes.json`).
+        #[arg(long)]
+        data: PathBuf,
     },
     /// Quality against compute for training runs: each run's scored snapshots
     /// (`<run>/eval/step-NNNNNNN/s<seed>/metrics.json`, from examples/study.sh) against
@@ -58,8 +68,40 @@ pub fn run(c: ModelCmd) -> Result<()> {
             );
             println!("  trained: {} steps", c.step);
             println!("  features: {:?}", c.feature_source);
+            if !c.walls.is_empty() {
+                let list: Vec<String> = c.walls.iter().map(|(k, g)| format!("{k} {g:.3} m")).collect();
+                println!("  wall classes (snap): {}", list.join(", "));
+            }
         }
         ModelCmd::Curves { runs, out } => curves::run(&runs, &out)?,
+        ModelCmd::Walls { model, data } => {
+            let path = model.join(CARD_FILE);
+            let mut card = ModelCard::load(&path)?;
+            if !card.model.floor_conditioned {
+                bail!("{}: field 'model.floor_conditioned': the wall snap is for floor-conditioned models; this one is unconditional", path.display());
+            }
+            let rooms = hierrel_data::DataSource::Folder(data.clone()).training_rooms(card.room_type)?;
+            card.walls = hierrel_scene::metrics::wall_gaps(&rooms);
+            if card.walls.is_empty() {
+                bail!(
+                    "{}: no class of its {} rooms stands against a wall in most of them: nothing to snap",
+                    data.display(),
+                    rooms.len()
+                );
+            }
+            let text = serde_json::to_string_pretty(&card)?;
+            // The card as it would be loaded: a measure it refuses is not written.
+            ModelCard::from_json(&path, &text)?;
+            sio::atomic_write(&path, text.as_bytes())?;
+            let list: Vec<String> = card.walls.iter().map(|(c, g)| format!("{c} {:.3} m", g)).collect();
+            println!(
+                "{}: {} wall classes from {} rooms: {}",
+                path.display(),
+                card.walls.len(),
+                rooms.len(),
+                list.join(", ")
+            );
+        }
         ModelCmd::Pack { run, out, full, name } => {
             let mut m = LayoutModel::load(&run, tch::Device::Cpu)?;
             if let Some(n) = name {

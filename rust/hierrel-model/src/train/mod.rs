@@ -248,6 +248,10 @@ impl Trainer {
         model.card.training = text.clone();
         model.card.feature_source = scenes[0].feature_source.clone();
         model.card.guidance = cfg.guidance.clone();
+        if model.floor_conditioned() {
+            // Where the data stands its wall pieces, for the sampler's wall snap.
+            model.card.walls = hierrel_scene::metrics::wall_gaps(&scenes);
+        }
         let data = TensorDataset::from_scenes(&refs, model.layout, model.card.bounds.clone(), cfg.data.rotations)
             .map_err(|e| ModelError::Invalid(format!("data: {e}")))?;
         if model.prediction() == Prediction::Edm && model.card.model.sigma_data.is_empty() {
