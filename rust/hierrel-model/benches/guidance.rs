@@ -4,8 +4,9 @@
 //! interleaved (raw, guided, raw, guided, ...) so drift hits both alike.
 //! Run with `cargo bench -p hierrel-model --bench guidance` (both cores); prints a
 //! markdown table of medians and the guided/raw ratio; then raw sampling of the floor
-//! model with the floor-support clamp against without it, the same way
-//! (`HIERREL_BENCH_ONLY=clamp` for that table alone).
+//! model with the floor-support clamp, and with the clamp and the wall snap (both on by
+//! default), against neither, the same way (`HIERREL_BENCH_ONLY=clamp` for that table
+//! alone).
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test and bench code: a failed step is the failure
 
 use hierrel_data::future::shipped_extent_table;
@@ -21,18 +22,24 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-/// Median seconds of `a` and of `b` over `runs` interleaved runs (a, b, a, b, ...), so
-/// drift hits both alike.
-fn interleaved(model: &LayoutModel, a: &Request, b: &Request, runs: usize) -> (f64, f64) {
-    let (mut ta, mut tb) = (Vec::new(), Vec::new());
+/// Median seconds of each request over `runs` interleaved runs (a, b, ..., a, b, ...),
+/// so drift hits them alike.
+fn interleaved_all(model: &LayoutModel, reqs: &[&Request], runs: usize) -> Vec<f64> {
+    let mut times = vec![Vec::new(); reqs.len()];
     for _ in 0..runs {
-        for (req, out) in [(a, &mut ta), (b, &mut tb)] {
+        for (req, out) in reqs.iter().zip(times.iter_mut()) {
             let t = Instant::now();
             std::hint::black_box(generate_reported(model, req, |_, _| {}).expect("generate"));
             out.push(t.elapsed().as_secs_f64());
         }
     }
-    (median(ta), median(tb))
+    times.into_iter().map(median).collect()
+}
+
+/// [`interleaved_all`] of two requests.
+fn interleaved(model: &LayoutModel, a: &Request, b: &Request, runs: usize) -> (f64, f64) {
+    let t = interleaved_all(model, &[a, b], runs);
+    (t[0], t[1])
 }
 
 fn main() {
@@ -69,10 +76,13 @@ fn main() {
             println!("| {name} | {count} | {batch} | {r:.3} | {g:.3} | {:.2} | {runs} |", g / r);
         }
     }
-    // The floor-support clamp (on in raw sampling): raw with it against raw without.
+    // The floor-support clamp and the wall snap (both on in raw sampling): raw with the
+    // clamp, and with both, against raw with neither.
     println!();
-    println!("| model | rooms | batch | raw, clamp off median s | raw, clamp on median s | ratio | runs |");
-    println!("|---|---:|---:|---:|---:|---:|---:|");
+    println!(
+        "| model | rooms | batch | raw, neither median s | clamp median s | clamp + snap median s | ratios | runs |"
+    );
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|");
     let dir = resolve_model("bedroom-floor").expect("shipped model (run from the workspace)");
     let model = LayoutModel::load(&dir, tch::Device::Cpu).expect("load");
     for (count, batch, runs) in [(1usize, 1usize, if quick { 3 } else { 11 }), (1000, 64, if quick { 1 } else { 2 })] {
@@ -86,8 +96,18 @@ fn main() {
             guidance: GuidanceConfig::none(),
             ..Default::default()
         };
-        let off = Request { guidance: GuidanceConfig { floor_clamp: false, ..GuidanceConfig::none() }, ..on.clone() };
-        let (a, b) = interleaved(&model, &off, &on, runs);
-        println!("| bedroom-floor | {count} | {batch} | {a:.3} | {b:.3} | {:.2} | {runs} |", b / a);
+        let none = GuidanceConfig::none();
+        let off =
+            Request { guidance: GuidanceConfig { floor_clamp: false, wall_snap: false, ..none.clone() }, ..on.clone() };
+        let clamp = Request { guidance: GuidanceConfig { wall_snap: false, ..none }, ..on.clone() };
+        let t = interleaved_all(&model, &[&off, &clamp, &on], runs);
+        println!(
+            "| bedroom-floor | {count} | {batch} | {:.3} | {:.3} | {:.3} | {:.2} / {:.2} | {runs} |",
+            t[0],
+            t[1],
+            t[2],
+            t[1] / t[0],
+            t[2] / t[0]
+        );
     }
 }
