@@ -4,7 +4,8 @@
 # in $SEEDS (default "1 2 3"), against the model's training rooms (the default
 # synthetic set, seed 0); floor-conditioned models on the held-out test floors,
 # cycled. GUIDANCE=all scores the default sampling instead; FLOOR_CLAMP=false samples
-# floor models without the floor-support clamp (folders named <model>-noclamp-...).
+# floor models without the floor-support clamp (folders named <model>-noclamp-...),
+# WALL_SNAP=false without the wall snap (<model>-nosnap-...).
 #   examples/eval_shipped.sh bedroom-floor bedroom-floor-baseline
 # A model may also be given as a folder (an older version checked out elsewhere).
 # Writes out/ship/<model folder name>-<guidance>-s<seed>/{metrics.json,metrics.md,...} (kept when
@@ -14,6 +15,7 @@ models=("${rooms[@]}")
 n=${PAPER_COUNT:-1000}
 seeds=(${SEEDS:-1 2 3})
 clamp=${FLOOR_CLAMP:-true}
+snap=${WALL_SNAP:-true}
 names=()
 for model in "${models[@]}"; do
   [ -d "$model" ] || model=assets/models/$model
@@ -24,8 +26,9 @@ for model in "${models[@]}"; do
   data=$(paper_data "$room")
   fl=(); ev=()
   if grep -q '"floor_conditioned": *true' "$card"; then
-    fl=(--floor "$(paper_test_floors "$room")" --floor-clamp "$clamp"); ev=(--floor-conditioned)
+    fl=(--floor "$(paper_test_floors "$room")" --floor-clamp "$clamp" --wall-snap "$snap"); ev=(--floor-conditioned)
     [ "$clamp" = true ] || name=$name-noclamp
+    [ "$snap" = true ] || name=$name-nosnap
   fi
   names+=("$name")
   for seed in "${seeds[@]}"; do
