@@ -428,7 +428,7 @@ impl ModelCard {
             if !self.classes.contains(class) {
                 return Err(format!("field 'walls': '{class}' is not one of the {room} classes"));
             }
-            if !(lo..=hi).contains(&(*gap as f64)) {
+            if !hierrel_scene::metrics::against_wall(*gap as f64) {
                 return Err(format!("field 'walls.{class}': expected a gap from {lo} to {hi} m, found {gap}"));
             }
         }

@@ -373,11 +373,7 @@ pub fn guidance_delta(
         // length ℓ: P = ℓd, |g| = ℓ, a move of d), then clipped.
         let g2 = (&g * &g).sum_dim_intlist(-1, true, Kind::Float).clamp_min(1e-9);
         let step = (-&g * share.unsqueeze(-1) / g2).clamp(-clip_m, clip_m) * may.unsqueeze(-1);
-        let tb = &bounds.translations;
-        for (ch, axis, k) in [(0i64, 0i64, 0usize), (2, 1, 2)] {
-            let span = (0.5 * (tb[k + 3] - tb[k]) as f64).max(1e-6);
-            delta.select(-1, ch).copy_(&(step.select(-1, axis) / span));
-        }
+        set_ground_move(&delta, &step.select(-1, 0), &step.select(-1, 1), bounds);
     }
     if guide_angle {
         let g = yaw.grad();
@@ -448,13 +444,12 @@ pub fn floor_clamp_delta(
         targets.push(target);
     }
     let pick = cost.argmin(-1, true);
-    let tb = &bounds.translations;
-    for (k, (ch, axis)) in [(0i64, 0usize), (2, 2)].into_iter().enumerate() {
-        let p = m.position.select(-1, ch);
-        let target = targets[k].gather(-1, &pick, false).squeeze_dim(-1);
-        let span = (0.5 * (tb[axis + 3] - tb[axis]) as f64).max(1e-6);
-        delta.select(-1, ch).copy_(&((target - &p) * &may / span));
-    }
+    let moves: Vec<Tensor> = [0i64, 2]
+        .into_iter()
+        .zip(&targets)
+        .map(|(ch, target)| (target.gather(-1, &pick, false).squeeze_dim(-1) - m.position.select(-1, ch)) * &may)
+        .collect();
+    set_ground_move(&delta, &moves[0], &moves[1], bounds);
     delta
 }
 
@@ -536,12 +531,19 @@ pub fn wall_snap_delta(
     let take = |t: &Tensor| t.expand_as(&mv).gather(-1, &pick, false).squeeze_dim(-1);
     let chosen = take(&ok.to_kind(Kind::Float));
     let step = take(&mv) * chosen;
-    let tb = &bounds.translations;
-    for (ch, axis, n) in [(0i64, 0usize, take(&nx)), (2, 2, take(&nz))] {
-        let span = (0.5 * (tb[axis + 3] - tb[axis]) as f64).max(1e-6);
-        delta.select(-1, ch).copy_(&(&step * n / span));
-    }
+    set_ground_move(&delta, &(&step * take(&nx)), &(&step * take(&nz)), bounds);
     delta
+}
+
+/// Writes a ground-plane move in metres (`dx`, `dz`, `[B, S]`) into the x and z
+/// translation channels of `delta` (`[B, S, D]`, `x0` units: metres over the bounds'
+/// half span), as the guidance, the floor clamp and the wall snap hand their moves back.
+fn set_ground_move(delta: &Tensor, dx: &Tensor, dz: &Tensor, bounds: &Bounds) {
+    let tb = &bounds.translations;
+    for (ch, axis, metres) in [(0i64, 0usize, dx), (2, 2, dz)] {
+        let span = (0.5 * (tb[axis + 3] - tb[axis]) as f64).max(1e-6);
+        delta.select(-1, ch).copy_(&(metres / span));
+    }
 }
 
 #[cfg(test)]

@@ -43,6 +43,11 @@ impl OrientedBox {
         DVec2::new(s, c)
     }
 
+    /// Half the box's extent along the unit direction `u` (its projection radius).
+    pub fn half_extent_along(&self, u: DVec2) -> f64 {
+        self.half.x * self.axis_x().dot(u).abs() + self.half.y * self.axis_z().dot(u).abs()
+    }
+
     /// Maps a point of the box's local frame to the ground plane.
     pub fn to_world(&self, local: DVec2) -> DVec2 {
         self.center + self.axis_x() * local.x + self.axis_z() * local.y

@@ -542,7 +542,19 @@ pub fn back_to_wall(
     floor: &crate::scene::FloorPlan,
     edges: &[(glam::DVec2, glam::DVec2)],
 ) -> bool {
-    (-WALL_BEHIND_TOL_M..=WALL_DISTANCE_M).contains(&signed_back_gap(o, floor, edges))
+    against_wall(signed_back_gap(o, floor, edges))
+}
+
+/// True when a signed back gap ([`signed_back_gap`], m) stands against the wall: on the
+/// floor within [`WALL_DISTANCE_M`], or at most [`WALL_BEHIND_TOL_M`] behind it.
+pub fn against_wall(gap: f64) -> bool {
+    (-WALL_BEHIND_TOL_M..=WALL_DISTANCE_M).contains(&gap)
+}
+
+/// True when `against` of a class's `n` instances stand against a wall in at least
+/// [`WALL_CLASS_SHARE`] of cases: a wall class.
+fn is_wall_class(n: usize, against: usize) -> bool {
+    n > 0 && against as f64 / n as f64 >= WALL_CLASS_SHARE
 }
 
 /// Per class: instances and how many stand with their back to a wall.
@@ -567,20 +579,17 @@ pub fn wall_gaps(scenes: &[Scene]) -> BTreeMap<String, f32> {
     let mut gaps: BTreeMap<String, (usize, Vec<f64>)> = BTreeMap::new();
     for s in scenes {
         let edges = s.floor.boundary_edges();
-        if edges.is_empty() {
-            continue;
-        }
         for o in &s.objects {
             let e = gaps.entry(o.class.clone()).or_default();
             e.0 += 1;
             let g = signed_back_gap(o, &s.floor, &edges);
-            if (-WALL_BEHIND_TOL_M..=WALL_DISTANCE_M).contains(&g) {
+            if against_wall(g) {
                 e.1.push(g);
             }
         }
     }
     gaps.into_iter()
-        .filter(|(_, (n, against))| *n > 0 && against.len() as f64 / *n as f64 >= WALL_CLASS_SHARE)
+        .filter(|(_, (n, against))| is_wall_class(*n, against.len()))
         .filter_map(|(class, (_, against))| quantile(&against, 0.5).map(|g| (class, g as f32)))
         .collect()
 }
@@ -607,7 +616,7 @@ pub struct WallRow {
 pub fn wall_adherence(generated: &[Scene], reference: &[Scene]) -> Vec<WallRow> {
     let (g, r) = (wall_counts(generated), wall_counts(reference));
     r.into_iter()
-        .filter(|(_, (n, w))| *n > 0 && *w as f64 / *n as f64 >= WALL_CLASS_SHARE)
+        .filter(|(_, (n, w))| is_wall_class(*n, *w))
         .map(|(class, (n, w))| {
             let (gn, gw) = g.get(&class).copied().unwrap_or((0, 0));
             WallRow {

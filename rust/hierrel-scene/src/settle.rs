@@ -224,18 +224,13 @@ impl Ctx<'_> {
 
 /// Separating-axis pushes of `b` away from `a`: per axis of either box, the
 /// direction (from `a` towards `b`) and the overlap along it plus `margin`.
-/// Half the extent of `bx` along the unit direction `u`.
-fn radius(bx: &OrientedBox, u: DVec2) -> f64 {
-    bx.half.x * bx.axis_x().dot(u).abs() + bx.half.y * bx.axis_z().dot(u).abs()
-}
-
 fn sat_pushes(a: &OrientedBox, b: &OrientedBox, margin: f64) -> Vec<DVec2> {
     let axes = [a.axis_x(), a.axis_z(), b.axis_x(), b.axis_z()];
     let delta = b.center - a.center;
     let mut out = Vec::with_capacity(4);
     for u in axes {
         let along = delta.dot(u);
-        let overlap = radius(a, u) + radius(b, u) - along.abs();
+        let overlap = a.half_extent_along(u) + b.half_extent_along(u) - along.abs();
         if overlap <= 0.0 {
             return Vec::new();
         }
@@ -254,7 +249,7 @@ fn zone_pushes(zone: &OrientedBox, b: &OrientedBox, margin: f64) -> Vec<DVec2> {
         .iter()
         .map(|p| {
             let u = p.normalize_or_zero();
-            -u * (radius(zone, u) + radius(b, u) + (b.center - zone.center).dot(u) + margin)
+            -u * (zone.half_extent_along(u) + b.half_extent_along(u) + (b.center - zone.center).dot(u) + margin)
         })
         .collect();
     near.into_iter().chain(far).collect()

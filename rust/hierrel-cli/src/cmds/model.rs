@@ -50,6 +50,11 @@ pub enum ModelCmd {
     },
 }
 
+/// A card's wall classes with their gaps, for printing.
+fn wall_list(walls: &std::collections::BTreeMap<String, f32>) -> String {
+    walls.iter().map(|(c, g)| format!("{c} {g:.3} m")).collect::<Vec<_>>().join(", ")
+}
+
 /// Runs a `hierrel model` subcommand.
 pub fn run(c: ModelCmd) -> Result<()> {
     match c {
@@ -69,8 +74,7 @@ pub fn run(c: ModelCmd) -> Result<()> {
             println!("  trained: {} steps", c.step);
             println!("  features: {:?}", c.feature_source);
             if !c.walls.is_empty() {
-                let list: Vec<String> = c.walls.iter().map(|(k, g)| format!("{k} {g:.3} m")).collect();
-                println!("  wall classes (snap): {}", list.join(", "));
+                println!("  wall classes (snap): {}", wall_list(&c.walls));
             }
         }
         ModelCmd::Curves { runs, out } => curves::run(&runs, &out)?,
@@ -93,13 +97,12 @@ pub fn run(c: ModelCmd) -> Result<()> {
             // The card as it would be loaded: a measure it refuses is not written.
             ModelCard::from_json(&path, &text)?;
             sio::atomic_write(&path, text.as_bytes())?;
-            let list: Vec<String> = card.walls.iter().map(|(c, g)| format!("{c} {:.3} m", g)).collect();
             println!(
                 "{}: {} wall classes from {} rooms: {}",
                 path.display(),
                 card.walls.len(),
                 rooms.len(),
-                list.join(", ")
+                wall_list(&card.walls)
             );
         }
         ModelCmd::Pack { run, out, full, name } => {
