@@ -107,7 +107,7 @@ def against(control, paths):
 
 def over_seeds(paths):
     groups = seed_groups(paths)
-    cols = COLUMNS + [("wall", wall_mean, 3), ("facing", "facing_generated", 3)]
+    cols = COLUMNS + [("wall", wall_mean, 3), ("facing", "facing_generated", 3), ("doors blocked", "doors_blocked", 3)]
     print("| model | seeds | " + " | ".join(c[0] for c in cols) + " |")
     print("|---|---:|" + "---:|" * len(cols))
     for name, ms in groups.items():

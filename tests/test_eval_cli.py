@@ -104,6 +104,8 @@ def test_geometric_only_and_errors(hierrel, bedrooms, tmp_path):
     m = json.loads((out / "metrics.json").read_text())
     assert m["fid"] is None and m["backbone"] is None
     assert m["d_obj"] == 0.0 and m["ckl_x100"] == 0.0 and m["r_out"] == 0.0
+    # The data keeps every door's clearance free.
+    assert m["doors_blocked"] == 0.0
     assert any(p["a"] == "double_bed" or p["b"] == "nightstand" for p in m["pairs"])
     # The data against itself: no colliding pair, every contact's generated gaps the
     # reference's, and the nightstand-bed contact's gaps those of an independent

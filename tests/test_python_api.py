@@ -113,6 +113,7 @@ def test_generate_and_metrics_through_the_worker(tmp_path):
     scenes = hierrel.synthesize("bedroom", 30, seed=4)
     m = hierrel.geometric_metrics(scenes, scenes)
     assert m["col_obj"] == 0.0 and m["d_obj"] == 0.0 and m["ckl_x100"] == 0.0
+    assert m["doors_blocked"] == 0.0
     assert any(p[0] == "double_bed" for p in m["pairs"])
     with pytest.raises(hierrel.HierrelError, match="livingroom"):
         hierrel.geometric_metrics(hierrel.synthesize("livingroom", 2), scenes)
@@ -157,6 +158,12 @@ def test_generate_and_metrics_through_the_worker(tmp_path):
     # wall pieces keep the network's distances from their walls.
     unsnapped = hierrel.generate(room="bedroom", count=4, seed=3, floor=src, guidance="none", wall_snap=False)
     assert any(not np.allclose(a.positions, b.positions) for a, b in zip(clamped, unsnapped))
+    # ... and the door clamp (off by default): on, fewer of these raw rooms have a piece
+    # in the door's clearance (the network does not see the doors).
+    blocked = lambda rooms: hierrel.geometric_metrics(rooms, scenes)["doors_blocked"]
+    eight = hierrel.generate(room="bedroom", count=8, seed=3, floor=src, guidance="none")
+    cleared = hierrel.generate(room="bedroom", count=8, seed=3, floor=src, guidance="none", door_clamp=True)
+    assert blocked(cleared) < blocked(eight), (blocked(cleared), blocked(eight))
     with pytest.raises(hierrel.HierrelError, match="no shipped model"):
         hierrel.generate(model="nope")
     # The full evaluation through the worker.

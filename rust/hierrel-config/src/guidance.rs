@@ -99,6 +99,15 @@ pub struct GuidanceConfig {
     /// against its wall; the network leaves them ±5–30 cm off it. Off gives the
     /// network's distances as they are.
     pub wall_snap: bool,
+    /// The door clamp (floor-conditioned models, with the floor clamp; default off):
+    /// the floor clamp also keeps every object below 2 m out of the doors' clearance
+    /// zones where it fits beside them (`hierrel_model::guidance::floor_clamp_delta`).
+    /// The network sees the floor but not its doors, and stands a piece across one in
+    /// 44–68 % of the raw rooms; this takes them out as it samples, and the network
+    /// furnishes the room around the cleared door (the default sampling leaves them to
+    /// the settle step). Off by default: it costs 3–7 % of FID (docs/results.md,
+    /// "Doors").
+    pub door_clamp: bool,
 }
 
 impl Default for GuidanceConfig {
@@ -115,6 +124,7 @@ impl Default for GuidanceConfig {
             settle_options: SettleOptions::default(),
             floor_clamp: true,
             wall_snap: true,
+            door_clamp: false,
         }
     }
 }
@@ -123,6 +133,12 @@ impl GuidanceConfig {
     /// Raw sampling: no guidance, no settle.
     pub fn none() -> Self {
         Self { mode: GuidanceMode::None, ..Self::default() }
+    }
+
+    /// Whether the floor clamp keeps door clearances free too (`door_clamp`, with the
+    /// floor clamp on).
+    pub fn clamps_doors(&self) -> bool {
+        self.floor_clamp && self.door_clamp
     }
 
     /// Whether the settle step runs.

@@ -98,6 +98,10 @@ pub struct GuidanceOverrides {
     /// on, raw sampling included): wall pieces near a wall moved onto it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub wall_snap: Option<bool>,
+    /// The door clamp of every step's `x̄0` (floor models, with the floor clamp;
+    /// default off): pieces kept out of the doors' clearances where they fit beside them.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub door_clamp: Option<bool>,
 }
 
 impl GuidanceOverrides {
@@ -115,6 +119,7 @@ impl GuidanceOverrides {
             square_up: self.square_up.or(base.square_up),
             floor_clamp: self.floor_clamp.or(base.floor_clamp),
             wall_snap: self.wall_snap.or(base.wall_snap),
+            door_clamp: self.door_clamp.or(base.door_clamp),
         }
     }
 
@@ -151,6 +156,9 @@ impl GuidanceOverrides {
         }
         if let Some(v) = self.wall_snap {
             g.wall_snap = v;
+        }
+        if let Some(v) = self.door_clamp {
+            g.door_clamp = v;
         }
         g
     }
@@ -419,6 +427,14 @@ mod tests {
         let top = GuidanceOverrides { clip_m: Some(0.3), settle: Some(false), ..Default::default() };
         let both = top.over(&o);
         assert_eq!((both.mode, both.clip_m, both.settle), (Some(GuidanceMode::Collision), Some(0.3), Some(false)));
+        // The door clamp: off unless asked for, never without the floor clamp.
+        assert!(!GuidanceConfig::default().clamps_doors() && !GuidanceConfig::none().clamps_doors());
+        let raw_doors =
+            GuidanceOverrides { door_clamp: Some(true), ..Default::default() }.apply(Some(&GuidanceConfig::none()));
+        assert!(raw_doors.clamps_doors());
+        assert!(!GuidanceConfig { floor_clamp: false, ..raw_doors }.clamps_doors());
+        let off = GuidanceOverrides { door_clamp: Some(false), ..Default::default() }.apply(None);
+        assert!(!off.clamps_doors());
     }
 
     #[test]

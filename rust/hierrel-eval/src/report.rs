@@ -129,6 +129,11 @@ pub struct EvalReport {
     /// R_out: share of generated objects leaving the floor polygon, in [0, 1];
     /// `None` unless the evaluation is floor-conditioned.
     pub r_out: Option<f64>,
+    /// Doors blocked: share of the generated rooms with a door in which a piece stands
+    /// in a door's clearance ([`metrics::doors_blocked`]); `None` unless the evaluation
+    /// is floor-conditioned (or no room has a door, or an older report).
+    #[serde(default)]
+    pub doors_blocked: Option<f64>,
     /// D_obj: mean absolute difference of the frequent pairs' expected normalised
     /// distances, generated vs reference (0 ideal, at most 2√2).
     pub d_obj: f64,
@@ -255,6 +260,7 @@ pub fn evaluate(
         col_by_pair: col.by_class_pair.iter().take(COLLIDING_PAIR_ROWS).cloned().collect(),
         contacts: metrics::contacts(generated, reference),
         r_out: opts.floor_conditioned.then_some(r_out),
+        doors_blocked: metrics::doors_blocked(generated).filter(|_| opts.floor_conditioned),
         d_obj,
         objects_per_room_generated: per_room(generated),
         objects_per_room_reference: per_room(reference),
@@ -387,6 +393,9 @@ pub fn markdown(r: &EvalReport) -> String {
         fmt(r.facing_generated, 3),
         fmt(r.facing_reference, 3)
     );
+    if let Some(d) = r.doors_blocked {
+        s += &format!("Rooms with a piece in a door's clearance (1 m deep, below 2 m): {d:.3}.\n");
+    }
     if let Some(st) = &r.settle {
         s += &format!(
             "Settle step: objects moved {:.3} m on average, at most {:.3} m; {} room(s) left with a conflict.\n",

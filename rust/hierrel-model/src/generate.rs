@@ -362,6 +362,7 @@ pub fn generate_reported(
     let guided = gcfg.guided_steps(n_steps);
     let clip = gcfg.clip(n_steps);
     let clamp_floor = gcfg.floor_clamp && !req.floors.is_empty();
+    let clamp_doors = gcfg.clamps_doors();
     // The wall snap needs the data's wall classes (a card's `walls`).
     let wall_gaps = (gcfg.wall_snap && !req.floors.is_empty() && !model.card.walls.is_empty())
         .then(|| wall_gap_table(&model.card.classes, &model.card.walls));
@@ -421,7 +422,12 @@ pub fn generate_reported(
             |st| {
                 let bounds = &model.card.bounds;
                 // The floor-support clamp first, the wall snap on the clamped layout
-                // (every step), then guidance on the result (its last steps).
+                // (every step), then guidance on the result (its last steps) and, after
+                // a guided move, the clamp and the snap once more: the hard constraints
+                // have the last word, so no guided step leaves a piece through a wall or
+                // off the wall it stood on (guidance last let the final step's move
+                // stand: R_out 0.061 and a tenth of the wall pieces off their walls
+                // before the settle step, bedroom floors).
                 let mut moved: Option<Tensor> = None;
                 let add = |moved: &mut Option<Tensor>, d: Tensor| {
                     *moved = Some(match moved.take() {
@@ -429,17 +435,23 @@ pub fn generate_reported(
                         None => d,
                     })
                 };
-                if clamp_floor {
-                    add(&mut moved, floor_clamp_delta(st.x0, &movable, &geo, bounds, &lay));
-                }
-                if let Some(gaps) = &wall_gaps {
-                    let x0 = moved.as_ref().map(|m| st.x0 + m);
-                    add(&mut moved, wall_snap_delta(x0.as_ref().unwrap_or(st.x0), &movable, &geo, bounds, &lay, gaps));
-                }
+                let constrain = |moved: &mut Option<Tensor>| {
+                    if clamp_floor {
+                        let x0 = moved.as_ref().map(|m| st.x0 + m);
+                        let x0 = x0.as_ref().unwrap_or(st.x0);
+                        add(moved, floor_clamp_delta(x0, &movable, &geo, bounds, &lay, clamp_doors));
+                    }
+                    if let Some(gaps) = &wall_gaps {
+                        let x0 = moved.as_ref().map(|m| st.x0 + m);
+                        add(moved, wall_snap_delta(x0.as_ref().unwrap_or(st.x0), &movable, &geo, bounds, &lay, gaps));
+                    }
+                };
+                constrain(&mut moved);
                 if guided > 0 && st.index + guided >= st.steps {
                     let x0 = moved.as_ref().map(|m| st.x0 + m);
                     let g = guidance_delta(gcfg, clip, x0.as_ref().unwrap_or(st.x0), &movable, &geo, bounds, &lay).0;
                     add(&mut moved, g);
+                    constrain(&mut moved);
                 }
                 moved
             },

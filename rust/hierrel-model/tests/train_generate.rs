@@ -616,6 +616,39 @@ fn guidance_and_settle_make_rooms_valid_and_none_is_raw() {
     };
     assert_ne!(snapped, free);
     assert!(against(&snapped) > against(&free), "{} vs {}", against(&snapped), against(&free));
+    // Guided without the settle step: the clamp has the last word over the guided moves,
+    // so every footprint ends on the floor.
+    let rect = FloorPlan::rectangle(glam::DVec2::new(-2.5, -2.0), glam::DVec2::new(2.5, 2.0));
+    let guided_only = Request {
+        floors: vec![rect.clone()],
+        count: 12,
+        guidance: GuidanceConfig { settle: Some(false), ..GuidanceConfig::default() },
+        ..raw_req.clone()
+    };
+    let g = generate_reported(&f, &guided_only, |_, _| {}).expect("guided, no settle");
+    assert!(g.settle.is_empty());
+    assert_eq!(out_of_floor(&g.scenes).0, 0.0);
+    // A door: the door clamp keeps its clearance free of what fits beside it, where the
+    // same rooms sampled without the door block it; without it (raw sampling by
+    // default) the clamp keeps to the floor alone, and the door changes nothing.
+    let door = hierrel_scene::Door { center: [0.0, -2.0], width: 0.9, inward: [0.0, 1.0] };
+    let with_door = |r: &Request| Request { doors: vec![vec![door.clone()]], ..r.clone() };
+    let door_clamp = Request {
+        guidance: GuidanceConfig { door_clamp: true, ..guided_only.guidance.clone() },
+        ..guided_only.clone()
+    };
+    let mut blind = generate_reported(&f, &door_clamp, |_, _| {}).expect("no door").scenes;
+    blind.iter_mut().for_each(|s| s.doors = vec![door.clone()]);
+    let seen = generate_reported(&f, &with_door(&door_clamp), |_, _| {}).expect("door").scenes;
+    let (before, after) = (
+        hierrel_scene::metrics::doors_blocked(&blind).expect("doors"),
+        hierrel_scene::metrics::doors_blocked(&seen).expect("doors"),
+    );
+    let raw_rect = Request { guidance: GuidanceConfig::none(), ..guided_only.clone() };
+    let mut raw_blind = generate_reported(&f, &raw_rect, |_, _| {}).expect("raw").scenes;
+    raw_blind.iter_mut().for_each(|s| s.doors = vec![door.clone()]);
+    assert_eq!(raw_blind, generate_reported(&f, &with_door(&raw_rect), |_, _| {}).expect("raw, door").scenes);
+    assert!(before > 0.0 && after < before, "blocked {before} without the door in the clamp, {after} with it");
     let card_path = d.join("f/checkpoint/model.json");
     let card_path = if card_path.is_file() { card_path } else { d.join("f/model.json") };
     let text = std::fs::read_to_string(&card_path).expect("card");

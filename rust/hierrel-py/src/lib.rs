@@ -521,6 +521,7 @@ fn geometric_metrics<'py>(
     d.set_item("col_scene", col.col_scene)?;
     d.set_item("col_depth_median_m", metrics::quantile(&col.depths_m, 0.5))?;
     d.set_item("r_out", r_out)?;
+    d.set_item("doors_blocked", metrics::doors_blocked(&g))?;
     d.set_item("ckl_x100", metrics::ckl(&g, &r, room) * 100.0)?;
     d.set_item("d_obj", d_obj)?;
     let rows: Vec<(String, String, f64, f64)> =

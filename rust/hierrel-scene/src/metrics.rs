@@ -273,6 +273,26 @@ pub fn out_of_floor(scenes: &[Scene]) -> (f64, Vec<Vec<usize>>) {
     (out as f64 / objs.max(1) as f64, per)
 }
 
+/// Doors blocked: the share of rooms with a door in which an object below
+/// [`DOOR_HEIGHT_M`](crate::settle::DOOR_HEIGHT_M) overlaps a door's clearance zone
+/// ([`Door::clearance_zone`](crate::scene::Door::clearance_zone)) by more than
+/// [`COLLISION_TOL`] m² — the settle step's rule, which the data keeps in every room;
+/// `None` when no room has a door.
+pub fn doors_blocked(scenes: &[Scene]) -> Option<f64> {
+    let with_doors: Vec<&Scene> = scenes.iter().filter(|s| !s.doors.is_empty()).collect();
+    let blocked = with_doors
+        .iter()
+        .filter(|s| {
+            let zones: Vec<_> = s.doors.iter().map(|d| d.clearance_zone()).collect();
+            s.objects.iter().filter(|o| o.vertical_range().0 < crate::settle::DOOR_HEIGHT_M).any(|o| {
+                let fp = o.footprint();
+                zones.iter().any(|z| crate::geometry::box_intersection_area(&fp, z) > COLLISION_TOL)
+            })
+        })
+        .count();
+    (!with_doors.is_empty()).then(|| blocked as f64 / with_doors.len() as f64)
+}
+
 /// Object counts per class over `scenes`, in the room type's class order.
 pub fn class_counts(scenes: &[Scene], room: RoomType) -> Vec<f64> {
     let mut counts = vec![0.0; room.classes().len()];
@@ -711,6 +731,25 @@ mod tests {
         lamp.position[1] = 2.4;
         lamp.size[1] = 0.2;
         assert_eq!(collisions(&[room("l", vec![obj("double_bed", 0.0, 0.0, 1.0, 1.0), lamp])]).col_obj, 0.0);
+    }
+
+    #[test]
+    fn doors_blocked_by_pieces_in_their_clearance() {
+        // A door in the middle of the −z wall (x −2..2): its clearance x −0.55..0.55,
+        // z −2..−1. Room a: a wardrobe in it; b: the wardrobe beside it and a pendant
+        // lamp over it; c: no door (not counted).
+        let door = crate::scene::Door { center: [0.0, -2.0], width: 0.9, inward: [0.0, 1.0] };
+        let mut a = room("a", vec![obj("wardrobe", 0.2, -1.7, 0.5, 0.3)]);
+        a.doors.push(door.clone());
+        let mut lamp = obj("pendant_lamp", 0.0, -1.5, 0.3, 0.3);
+        lamp.position[1] = 2.4;
+        lamp.size[1] = 0.2;
+        let mut b = room("b", vec![obj("wardrobe", 1.2, -1.7, 0.5, 0.3), lamp]);
+        b.doors.push(door);
+        let c = room("c", vec![obj("wardrobe", 0.2, -1.7, 0.5, 0.3)]);
+        assert_eq!(doors_blocked(&[a.clone(), b.clone(), c.clone()]), Some(0.5));
+        assert_eq!(doors_blocked(&[b]), Some(0.0));
+        assert_eq!(doors_blocked(&[c]), None);
     }
 
     #[test]

@@ -232,24 +232,41 @@ impl FloorPlan {
     /// 17 distinct coordinates along an axis, or none found, gives its bounding
     /// box alone. At most [`MAX_INNER_RECTANGLES`], largest first.
     pub fn inner_rectangles(&self) -> Vec<(DVec2, DVec2)> {
-        let bbox = || vec![self.bounds()];
+        self.maximal_rectangles(&[]).unwrap_or_else(|| vec![self.bounds()])
+    }
+
+    /// The maximal axis-aligned rectangles of the floor with the boxes `keep_out`
+    /// (`(min, max)`, metres: door clearances) taken out of it, as
+    /// [`FloorPlan::inner_rectangles`]: any box that fits on the floor along the axes
+    /// without entering a keep-out box fits in one of them. Empty where the floor is
+    /// not rectilinear (or the search gives up), and where nothing of it is left.
+    pub fn rectangles_avoiding(&self, keep_out: &[(DVec2, DVec2)]) -> Vec<(DVec2, DVec2)> {
+        self.maximal_rectangles(keep_out).unwrap_or_default()
+    }
+
+    fn maximal_rectangles(&self, keep_out: &[(DVec2, DVec2)]) -> Option<Vec<(DVec2, DVec2)>> {
         let edges = self.boundary_edges();
         let tol = 1e-4;
         if edges.is_empty() || edges.iter().any(|(a, b)| (a.x - b.x).abs() > tol && (a.y - b.y).abs() > tol) {
-            return bbox();
+            return None;
         }
+        let (lo, hi) = self.bounds();
         let axis = |f: fn(&DVec2) -> f64| {
             let mut v: Vec<f64> = edges.iter().flat_map(|(a, b)| [f(a), f(b)]).collect();
+            v.extend(keep_out.iter().flat_map(|(a, b)| [f(a), f(b)]).map(|c| c.clamp(f(&lo), f(&hi))));
             v.sort_by(f64::total_cmp);
             v.dedup_by(|a, b| (*a - *b).abs() < tol);
             v
         };
         let (xs, zs) = (axis(|p| p.x), axis(|p| p.y));
         if xs.len() < 2 || zs.len() < 2 || xs.len() > MAX_GRID_COORDINATES || zs.len() > MAX_GRID_COORDINATES {
-            return bbox();
+            return None;
         }
         let (nx, nz) = (xs.len() - 1, zs.len() - 1);
-        let on = |i: usize, j: usize| self.contains(DVec2::new(0.5 * (xs[i] + xs[i + 1]), 0.5 * (zs[j] + zs[j + 1])));
+        let on = |i: usize, j: usize| {
+            let p = DVec2::new(0.5 * (xs[i] + xs[i + 1]), 0.5 * (zs[j] + zs[j + 1]));
+            self.contains(p) && !keep_out.iter().any(|(a, b)| p.x > a.x && p.x < b.x && p.y > a.y && p.y < b.y)
+        };
         let cell: Vec<bool> = (0..nx * nz).map(|k| on(k % nx, k / nx)).collect();
         let full = |i0: usize, i1: usize, j0: usize, j1: usize| (j0..j1).all(|j| (i0..i1).all(|i| cell[j * nx + i]));
         let mut rects = Vec::new();
@@ -273,12 +290,12 @@ impl FloorPlan {
             }
         }
         if rects.is_empty() {
-            return bbox();
+            return None;
         }
         let area = |r: &(DVec2, DVec2)| (r.1.x - r.0.x) * (r.1.y - r.0.y);
         rects.sort_by(|a, b| area(b).total_cmp(&area(a)));
         rects.truncate(MAX_INNER_RECTANGLES);
-        rects
+        Some(rects)
     }
 
     /// The outline: edges used by exactly one polygon (shared edges between the
@@ -572,5 +589,30 @@ mod tests {
         let slanted = FloorPlan::from_polygon(&[a, b, DVec2::new(2.0, 2.0), d]);
         let got = slanted.inner_rectangles();
         assert!(got.len() == 1 && close(got[0], slanted.bounds()), "{got:?}");
+    }
+
+    #[test]
+    fn rectangles_avoiding_a_door_clearance() {
+        // A 4 × 3 m room with a door's clearance (1 m wide, 1 m deep) in the middle of
+        // its south wall: the strip beyond it and the two sides of it, full depth.
+        let r = FloorPlan::rectangle(DVec2::new(-2.0, -1.5), DVec2::new(2.0, 1.5));
+        let zone = (DVec2::new(-0.5, -1.5), DVec2::new(0.5, -0.5));
+        let got = r.rectangles_avoiding(&[zone]);
+        let want = [
+            (DVec2::new(-2.0, -0.5), DVec2::new(2.0, 1.5)),
+            (DVec2::new(-2.0, -1.5), DVec2::new(-0.5, 1.5)),
+            (DVec2::new(0.5, -1.5), DVec2::new(2.0, 1.5)),
+        ];
+        assert_eq!(got.len(), 3, "{got:?}");
+        assert!(want.iter().all(|w| got.iter().any(|g| close(*g, *w))), "{got:?}");
+        // Nothing kept out: the inner rectangles; a zone reaching past the wall is cut at it.
+        assert_eq!(r.rectangles_avoiding(&[]), r.inner_rectangles());
+        let past = (DVec2::new(-0.5, -2.5), DVec2::new(0.5, -0.5));
+        assert_eq!(r.rectangles_avoiding(&[past]).len(), 3);
+        // No rectangle on a slanted floor, and none where the zone covers the floor.
+        let slanted =
+            FloorPlan::from_polygon(&[DVec2::ZERO, DVec2::new(3.0, 0.0), DVec2::new(2.0, 2.0), DVec2::new(0.0, 2.0)]);
+        assert!(slanted.rectangles_avoiding(&[zone]).is_empty());
+        assert!(r.rectangles_avoiding(&[(DVec2::splat(-3.0), DVec2::splat(3.0))]).is_empty());
     }
 }

@@ -17,7 +17,10 @@
 //! pushes, for corners), out of a door zone, and the snap of a near-axis yaw — and
 //! keeps the one that lowers the room's conflict energy most per metre moved
 //! (energy: overlap + door-zone areas + [`FLOOR_ENERGY_WEIGHT`] × out-of-floor area,
-//! m², of the objects moved).
+//! m², of the objects moved). On a floor, a move that takes a piece off the wall its
+//! back stood against when the step began ([`metrics::back_to_wall`](crate::metrics::back_to_wall))
+//! counts [`WALL_KEEP_WEIGHT`] m² against it in that choice: a nightstand slides
+//! along its wall out of the bed rather than out into the room.
 //! Fixed objects (kept objects of completion) never move. The loop is bounded by
 //! [`SettleOptions::max_iterations`] and stops early when an iteration changes
 //! nothing, so a room that cannot be resolved (more furniture than floor) is settled
@@ -39,6 +42,14 @@ pub const DOOR_HEIGHT_M: f64 = 2.0;
 /// equal weights the settle step slid a 2 m TV stand off its wall's end to clear the
 /// door beside it: 0.47 m through the wall; R_out 0.012 on bedroom floors by default.)
 pub const FLOOR_ENERGY_WEIGHT: f64 = 10.0;
+
+/// What taking a piece off the wall its back stood against costs in the choice of a
+/// move, in m² of conflict energy left: between two moves that clear a conflict, the
+/// one that keeps wall pieces on their walls wins even when it is longer, but no
+/// collision, door zone or piece off the floor is kept to spare a wall contact that
+/// is worth more than this. (Without it the default sampling took a tenth of the wall
+/// pieces the wall snap had stood on their walls off them: docs/results.md.)
+pub const WALL_KEEP_WEIGHT: f64 = 0.01;
 
 /// How the settle step works.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
@@ -282,6 +293,9 @@ pub fn settle(scene: &mut Scene, fixed: &[bool], opts: &SettleOptions) -> Settle
     };
     let n = scene.objects.len();
     let movable = |i: usize| !fixed.get(i).copied().unwrap_or(false);
+    // The pieces whose backs stand against a wall as the step begins (on a floor).
+    let on_wall = |o: &SceneObject| crate::metrics::back_to_wall(o, &floor, &ctx.edges);
+    let held: Vec<bool> = scene.objects.iter().map(|o| opts.keep_on_floor && on_wall(o)).collect();
     let snap_tol = opts.snap_degrees.to_radians();
     let mut snapped = Vec::new();
     let mut iterations = 0;
@@ -375,7 +389,7 @@ pub fn settle(scene: &mut Scene, fixed: &[bool], opts: &SettleOptions) -> Settle
                 }
                 if ctx.opts.keep_doors_free && moved.vertical_range().0 < DOOR_HEIGHT_M {
                     for z in &ctx.zones {
-                        second.extend(sat_pushes(z, &fp, opts.margin_m));
+                        second.extend(zone_pushes(z, &fp, opts.margin_m));
                     }
                 }
                 // Slides: the same object on, out of what the first move ran it into
@@ -406,6 +420,7 @@ pub fn settle(scene: &mut Scene, fixed: &[bool], opts: &SettleOptions) -> Settle
                     }
                 }
                 let after = before_of(objs, &c);
+                let off_wall = involved(&c).iter().filter(|k| held[**k] && !on_wall(&objs[**k])).count();
                 for (m, s) in c.iter().zip(saved) {
                     objs[m.0] = s;
                 }
@@ -414,8 +429,8 @@ pub fn settle(scene: &mut Scene, fixed: &[bool], opts: &SettleOptions) -> Settle
                     continue;
                 }
                 // Energy left dominates; among moves that clear the conflict equally
-                // well, the shortest wins.
-                let score = after + 1e-3 * dist;
+                // well, the one that keeps wall pieces on their walls, then the shortest.
+                let score = after + WALL_KEEP_WEIGHT * off_wall as f64 + 1e-3 * dist;
                 if best.as_ref().map(|b| score < b.0).unwrap_or(true) {
                     best = Some((score, c));
                 }
@@ -604,6 +619,30 @@ mod tests {
         assert_eq!(out_of_floor(std::slice::from_ref(&s)).0, 0.0, "{r:?}\n{:?}", s.objects);
         assert_eq!(r.outside_left, 0, "{r:?}");
         assert!(r.resolved(), "{r:?}\n{:?}", s.objects);
+    }
+
+    /// Two pieces on one wall, a wardrobe and a shallower shelf run 45 cm into each
+    /// other along it: the shortest clearing move (40 cm) takes the wardrobe straight
+    /// off its wall into the room; the settle step slides them apart along the wall.
+    #[test]
+    fn pieces_against_a_wall_slide_along_it_rather_than_leave_it() {
+        let objects = vec![obj("wardrobe", 0.0, -2.68, 0.5, 0.3, 0.0), obj("shelf", 0.45, -2.78, 0.4, 0.2, 0.0)];
+        let mut s = room(objects, square(3.0));
+        let edges = s.floor.boundary_edges();
+        assert!(s.objects.iter().all(|o| crate::metrics::back_to_wall(o, &s.floor, &edges)));
+        let r = settle(&mut s, &[], &SettleOptions::default());
+        assert!(r.resolved(), "{r:?}");
+        for o in &s.objects {
+            assert!(crate::metrics::back_to_wall(o, &s.floor, &edges), "{} left its wall: {:?}", o.class, s.objects);
+        }
+        // Off the floor, nothing holds them to a wall: the shortest move is taken.
+        let mut s = room(
+            vec![obj("wardrobe", 0.0, -2.68, 0.5, 0.3, 0.0), obj("shelf", 0.45, -2.78, 0.4, 0.2, 0.0)],
+            square(3.0),
+        );
+        let free = SettleOptions { keep_on_floor: false, ..SettleOptions::default() };
+        let r = settle(&mut s, &[], &free);
+        assert!(r.resolved() && (r.moved_m.iter().sum::<f64>() - 0.402).abs() < 1e-3, "{r:?}");
     }
 
     #[test]

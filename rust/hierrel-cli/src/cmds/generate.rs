@@ -131,6 +131,11 @@ pub struct GuidanceArgs {
     /// each wall piece whose back is within 0.5 m of a wall onto it, at the data's gap.
     #[arg(long)]
     pub wall_snap: Option<bool>,
+    /// The door clamp, true or false (floor models, with the floor clamp; default
+    /// false): every step's denoised layout keeps each piece below 2 m out of the
+    /// doors' clearances where it fits beside them (else the settle step clears them).
+    #[arg(long)]
+    pub door_clamp: Option<bool>,
 }
 
 impl GuidanceArgs {
@@ -148,6 +153,7 @@ impl GuidanceArgs {
             square_up: self.square_up,
             floor_clamp: self.floor_clamp,
             wall_snap: self.wall_snap,
+            door_clamp: self.door_clamp,
         }
     }
 }

@@ -82,6 +82,7 @@ def generate(
     settle: Optional[bool] = None,
     floor_clamp: Optional[bool] = None,
     wall_snap: Optional[bool] = None,
+    door_clamp: Optional[bool] = None,
     overwrite: bool = False,
 ) -> list[Scene]:
     """Generates rooms with a trained model (a folder or a shipped model's name;
@@ -109,7 +110,10 @@ def generate(
     an L's notch; ``False`` gives the network's positions as they are);
     ``wall_snap`` the wall snap of floor-conditioned models (default on, raw samples
     included: every step moves each wall piece whose back is within 0.5 m of a wall
-    onto it, at the data's gap; ``False`` leaves the network's distances).
+    onto it, at the data's gap; ``False`` leaves the network's distances);
+    ``door_clamp`` the door clamp of floor-conditioned models (default off; on, every
+    step keeps each piece below 2 m out of the doors' clearances where it fits beside
+    them, where by default the settle step clears them afterwards).
     An ``out`` that holds rooms of an earlier run raises :class:`HierrelError` unless
     ``overwrite`` (then they are replaced). ``count`` and ``steps``, when given, must
     be whole numbers >= 1, else ValueError; the engine checks everything else and
@@ -119,7 +123,7 @@ def generate(
         if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
             raise ValueError(f"{name}: expected a whole number >= 1, found {v!r}")
     request: dict = {}
-    g = guidance_request(guidance, guidance_weight, settle, floor_clamp, wall_snap)
+    g = guidance_request(guidance, guidance_weight, settle, floor_clamp, wall_snap, door_clamp)
     if g:
         request["guidance"] = g
     if model is not None:
@@ -159,7 +163,8 @@ GUIDANCE_MODES = ("none", "collision", "floor", "all")
 
 
 def guidance_request(guidance: Optional[str], weight: Optional[float], settle: Optional[bool],
-                     floor_clamp: Optional[bool] = None, wall_snap: Optional[bool] = None) -> dict:
+                     floor_clamp: Optional[bool] = None, wall_snap: Optional[bool] = None,
+                     door_clamp: Optional[bool] = None) -> dict:
     """The ``guidance`` part of a generation request (an absent key: the model card's
     setting); bad values raise :class:`HierrelError` before any process starts."""
     g: dict = {}
@@ -178,6 +183,8 @@ def guidance_request(guidance: Optional[str], weight: Optional[float], settle: O
         g["floor_clamp"] = bool(floor_clamp)
     if wall_snap is not None:
         g["wall_snap"] = bool(wall_snap)
+    if door_clamp is not None:
+        g["door_clamp"] = bool(door_clamp)
     return g
 
 
