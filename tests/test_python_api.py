@@ -160,7 +160,8 @@ def test_generate_and_metrics_through_the_worker(tmp_path):
     assert any(not np.allclose(a.positions, b.positions) for a, b in zip(clamped, unsnapped))
     # ... and the door clamp (off by default): on, fewer of these raw rooms have a piece
     # in the door's clearance (the network does not see the doors).
-    blocked = lambda rooms: hierrel.geometric_metrics(rooms, scenes)["doors_blocked"]
+    def blocked(rooms):
+        return hierrel.geometric_metrics(rooms, scenes)["doors_blocked"]
     eight = hierrel.generate(room="bedroom", count=8, seed=3, floor=src, guidance="none")
     cleared = hierrel.generate(room="bedroom", count=8, seed=3, floor=src, guidance="none", door_clamp=True)
     assert blocked(cleared) < blocked(eight), (blocked(cleared), blocked(eight))
