@@ -260,7 +260,7 @@ pub fn evaluate(
         col_by_pair: col.by_class_pair.iter().take(COLLIDING_PAIR_ROWS).cloned().collect(),
         contacts: metrics::contacts(generated, reference),
         r_out: opts.floor_conditioned.then_some(r_out),
-        doors_blocked: metrics::doors_blocked(generated).filter(|_| opts.floor_conditioned),
+        doors_blocked: opts.floor_conditioned.then(|| metrics::doors_blocked(generated)).flatten(),
         d_obj,
         objects_per_room_generated: per_room(generated),
         objects_per_room_reference: per_room(reference),

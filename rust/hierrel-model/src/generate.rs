@@ -408,7 +408,11 @@ pub fn generate_reported(
                         }
                     })
                     .collect();
-            GuideGeometry::new(&fl, &ds, device)
+            if clamp_doors {
+                GuideGeometry::clear_of_doors(&fl, &ds, device)
+            } else {
+                GuideGeometry::new(&fl, &ds, device)
+            }
         };
         let movable = match &kn {
             Some((_, m)) => m.select(-1, 0).lt(0.5),
@@ -439,7 +443,7 @@ pub fn generate_reported(
                     if clamp_floor {
                         let x0 = moved.as_ref().map(|m| st.x0 + m);
                         let x0 = x0.as_ref().unwrap_or(st.x0);
-                        add(moved, floor_clamp_delta(x0, &movable, &geo, bounds, &lay, clamp_doors));
+                        add(moved, floor_clamp_delta(x0, &movable, &geo, bounds, &lay));
                     }
                     if let Some(gaps) = &wall_gaps {
                         let x0 = moved.as_ref().map(|m| st.x0 + m);

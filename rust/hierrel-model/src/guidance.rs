@@ -62,14 +62,15 @@ pub struct GuideGeometry {
     floor: Option<(Tensor, Tensor, FloorEdges)>,
     /// Door clearance corners `[B, Z, 4, 2]` and validity `[B, Z]`.
     doors: Option<(Tensor, Tensor)>,
-    /// Each floor's rectangles, `[B, R, 4]` (x min, z min, x max, z max; metres): those
-    /// clear of its doors' clearances ([`FloorPlan::rectangles_avoiding`]), its inner
-    /// rectangles ([`FloorPlan::inner_rectangles`]) and, last, its bounding box; what
-    /// choosing each costs `[B, R]` (0 for a rectangle on the floor, [`FALLBACK_COST`]
-    /// for the bounding box, [`PADDING_COST`] for padding); and what it costs an object
-    /// below [`DOOR_HEIGHT_M`] on top `[B, R]`: [`DOOR_ZONE_COST`] for a rectangle that
-    /// does not keep clear of a door (where the room has doors), else 0.
-    floor_rects: Option<(Tensor, Tensor, Tensor)>,
+    /// Each floor's rectangles, `[B, R, 4]` (x min, z min, x max, z max; metres): with
+    /// [`GuideGeometry::clear_of_doors`], first those clear of its doors' clearances
+    /// ([`FloorPlan::rectangles_avoiding`]); then its inner rectangles
+    /// ([`FloorPlan::inner_rectangles`]) and, last, its bounding box. What choosing each
+    /// costs `[B, R]`: 0 for a rectangle on the floor, [`FALLBACK_COST`] for the bounding
+    /// box, [`PADDING_COST`] for padding. With [`GuideGeometry::clear_of_doors`] and a
+    /// door in the batch, what it costs an object below [`DOOR_HEIGHT_M`] on top `[B, R]`:
+    /// [`DOOR_ZONE_COST`] for a rectangle that does not keep clear of its room's doors.
+    floor_rects: Option<(Tensor, Tensor, Option<Tensor>)>,
     /// Each floor's outline ([`FloorEdges::outline_of`]: its walls), for the wall snap.
     walls: Option<FloorEdges>,
 }
@@ -82,6 +83,17 @@ impl GuideGeometry {
 
     /// The floors and doors of the rooms of a batch, one entry per room.
     pub fn new(floors: &[&FloorPlan], doors: &[&[Door]], device: Device) -> Self {
+        Self::build(floors, doors, false, device)
+    }
+
+    /// The same, for the door clamp ([`GuidanceConfig::clamps_doors`]): the floor clamp
+    /// ([`floor_clamp_delta`]) keeps objects below [`DOOR_HEIGHT_M`] out of the doors'
+    /// clearances where they fit beside them.
+    pub fn clear_of_doors(floors: &[&FloorPlan], doors: &[&[Door]], device: Device) -> Self {
+        Self::build(floors, doors, true, device)
+    }
+
+    fn build(floors: &[&FloorPlan], doors: &[&[Door]], clear_of_doors: bool, device: Device) -> Self {
         let b = floors.len();
         let floor = (b > 0).then(|| {
             let polys: Vec<Vec<Vec<[f32; 2]>>> = floors.iter().map(|f| f.ccw().polygons).collect();
@@ -108,10 +120,13 @@ impl GuideGeometry {
             )
         });
         let nz = doors.iter().map(|d| d.len()).max().unwrap_or(0);
-        // Each room's door clearances as axis-aligned boxes (a door on a slanted wall
-        // has none: the settle step keeps its zone free).
-        let zone_boxes: Vec<Vec<Rect>> =
-            doors.iter().map(|ds| ds.iter().filter_map(|d| axis_aligned(&d.clearance_zone())).collect()).collect();
+        // For the door clamp, each room's door clearances as axis-aligned boxes (a door
+        // on a slanted wall has none: the settle step keeps its zone free).
+        let zone_boxes: Vec<Vec<Rect>> = doors
+            .iter()
+            .map(|ds| ds.iter().filter(|_| clear_of_doors).filter_map(|d| axis_aligned(&d.clearance_zone())).collect())
+            .collect();
+        let any_zone = zone_boxes.iter().any(|z| !z.is_empty());
         let doors = (nz > 0).then(|| {
             let mut pts = vec![0f32; b * nz * 8];
             let mut valid = vec![false; b * nz];
@@ -148,10 +163,8 @@ impl GuideGeometry {
                 .map(|(i, f)| {
                     let zones = zone_boxes.get(i).map(|z| z.as_slice()).unwrap_or(&[]);
                     let has = !zones.is_empty();
-                    let mut r: Vec<_> = f.rectangles_avoiding(zones).into_iter().map(|q| (q, 0.0, false)).collect();
-                    if !has {
-                        r.clear();
-                    }
+                    let clear = if has { f.rectangles_avoiding(zones) } else { Vec::new() };
+                    let mut r: Vec<_> = clear.into_iter().map(|q| (q, 0.0, false)).collect();
                     r.extend(f.inner_rectangles().into_iter().map(|q| (q, 0.0, has)));
                     r.push((f.bounds(), FALLBACK_COST, has));
                     r
@@ -177,7 +190,7 @@ impl GuideGeometry {
             (
                 Tensor::from_slice(&v).view([b as i64, nr as i64, 4]).to_device(device),
                 Tensor::from_slice(&rank).view(shape).to_device(device),
-                Tensor::from_slice(&door).view(shape).to_device(device),
+                any_zone.then(|| Tensor::from_slice(&door).view(shape).to_device(device)),
             )
         });
         let walls = (b > 0).then(|| {
@@ -198,17 +211,11 @@ impl GuideGeometry {
 /// An axis-aligned rectangle `(min, max)`, metres.
 type Rect = (glam::DVec2, glam::DVec2);
 
-/// The axis-aligned box `(min, max)` of an oriented box square to the axes (its yaw
-/// within 0.01 rad of a multiple of 90°), else `None`.
+/// The axis-aligned box of an oriented box square to the axes (its yaw within 0.01 rad
+/// of a multiple of 90°), else `None`.
 fn axis_aligned(zone: &hierrel_scene::OrientedBox) -> Option<Rect> {
     let q = std::f64::consts::FRAC_PI_2;
-    if (zone.yaw / q - (zone.yaw / q).round()).abs() * q > 0.01 {
-        return None;
-    }
-    let c = zone.corners();
-    let lo = c.iter().copied().reduce(glam::DVec2::min)?;
-    let hi = c.iter().copied().reduce(glam::DVec2::max)?;
-    Some((lo, hi))
+    ((zone.yaw / q - (zone.yaw / q).round()).abs() * q <= 0.01).then(|| zone.aabb())
 }
 
 /// The separating-axis penetration depth `[N]` (m, 0 when apart) of box pairs given
@@ -443,8 +450,8 @@ const DOOR_ZONE_COST: f64 = 1e2;
 /// `x̄0`'s clip to ±1 keeps it inside the data's range. The floor is its inner
 /// rectangles ([`FloorPlan::inner_rectangles`]: the room itself, an L's two arms, the
 /// bounding box of a floor with a slanted wall): each object goes into the one it
-/// needs the shortest move to, among those it fits in. With `keep_doors_free`
-/// ([`GuidanceConfig::clamps_doors`]: the door clamp, off by default), an object below
+/// needs the shortest move to, among those it fits in. With a geometry built
+/// [`GuideGeometry::clear_of_doors`] (the door clamp, off by default), an object below
 /// [`DOOR_HEIGHT_M`] in a room with doors goes into the floor's rectangles clear of the
 /// doors' clearance zones ([`FloorPlan::rectangles_avoiding`]: the data keeps every
 /// door's swing free) where it fits in one, else into an inner rectangle. An object
@@ -459,15 +466,12 @@ pub fn floor_clamp_delta(
     geo: &GuideGeometry,
     bounds: &Bounds,
     lay: &SlotLayout,
-    keep_doors_free: bool,
 ) -> Tensor {
     let x0 = x0.detach().to_kind(Kind::Float);
     let delta = x0.zeros_like();
     let Some((rects, rank, door)) = &geo.floor_rects else { return delta };
     let may = real_slots(&x0, lay).logical_and(movable).to_kind(Kind::Float);
     let m = metric_boxes(&x0, bounds);
-    let low = (m.position.select(-1, 1) - m.half.select(-1, 1)).lt(DOOR_HEIGHT_M).to_kind(Kind::Float)
-        * if keep_doors_free { 1.0 } else { 0.0 };
     let (c, s) = (x0.select(-1, 6), x0.select(-1, 7));
     let norm = (&c * &c + &s * &s).sqrt().clamp_min(1e-6);
     let (c, s) = ((&c / &norm).abs(), (&s / &norm).abs());
@@ -478,7 +482,13 @@ pub fn floor_clamp_delta(
     // whether the object fits there.
     let mut targets = Vec::new();
     let inner = rank.unsqueeze(1).lt(1.0);
-    let mut cost = rank.unsqueeze(1) + door.unsqueeze(1) * low.unsqueeze(-1);
+    let mut cost = match door {
+        Some(door) => {
+            let low = (m.position.select(-1, 1) - m.half.select(-1, 1)).lt(DOOR_HEIGHT_M).to_kind(Kind::Float);
+            rank.unsqueeze(1) + door.unsqueeze(1) * low.unsqueeze(-1)
+        }
+        None => rank.unsqueeze(1),
+    };
     for (k, ch) in [(0i64, 0i64), (1, 2)] {
         let p = m.position.select(-1, ch).unsqueeze(-1);
         let e = ext[k as usize].unsqueeze(-1);
@@ -739,7 +749,7 @@ mod tests {
         ]);
         let movable = Tensor::ones([2, lay.slots as i64], (Kind::Bool, Device::Cpu));
         let _ = movable.get(1).get(0).fill_(0);
-        let d = floor_clamp_delta(&x, &movable, &geo, &bounds(), &lay, true);
+        let d = floor_clamp_delta(&x, &movable, &geo, &bounds(), &lay);
         let close = |a: f64, b: f64| (a - b).abs() < 1e-4;
         let (dx, dz) = metres(&d, 0, 0);
         assert!(close(dx, -0.1) && close(dz, 0.0), "wardrobe {dx} {dz}");
@@ -752,14 +762,14 @@ mod tests {
         // Empty slots never move; without a floor nothing does.
         let rest = d.narrow(1, 3, lay.slots as i64 - 3).abs().max().double_value(&[]);
         assert_eq!(rest, 0.0);
-        let none = floor_clamp_delta(&x, &movable, &GuideGeometry::none(), &bounds(), &lay, true);
+        let none = floor_clamp_delta(&x, &movable, &GuideGeometry::none(), &bounds(), &lay);
         assert_eq!(none.abs().max().double_value(&[]), 0.0);
         // A 3 m sofa on a 2.8 m-wide floor (x −1..1.8): centred on it along x.
         let (wide, _) = layout(&[vec![obj("sofa", 0.7, 0.0, 1.5, 0.5)]]);
         let small = FloorPlan::rectangle(DVec2::new(-1.0, -1.5), DVec2::new(1.8, 1.5));
         let g1 = GuideGeometry::new(&[&small], &[&[]], Device::Cpu);
         let one = Tensor::ones([1, lay.slots as i64], (Kind::Bool, Device::Cpu));
-        let (dx, _) = metres(&floor_clamp_delta(&wide, &one, &g1, &bounds(), &lay, true), 0, 0);
+        let (dx, _) = metres(&floor_clamp_delta(&wide, &one, &g1, &bounds(), &lay), 0, 0);
         assert!(close(dx, 0.4 - 0.7), "wider than its floor: centred, moved {dx}");
         // An L of half-size 3 (notch x > 0, z > 0): a cabinet with its corner 20 cm into
         // the notch from the lower arm moves 20 cm back down into it (the shorter way
@@ -771,7 +781,7 @@ mod tests {
             obj("nightstand", 1.5, -1.0, 0.25, 0.25),
             obj("wardrobe", 1.0, 1.5, 0.6, 0.3),
         ]]);
-        let d = floor_clamp_delta(&xl, &one, &gl, &bounds(), &lay, true);
+        let d = floor_clamp_delta(&xl, &one, &gl, &bounds(), &lay);
         let (dx, dz) = metres(&d, 0, 0);
         assert!(close(dx, 0.0) && close(dz, -0.2), "into the notch {dx} {dz}");
         assert_eq!(metres(&d, 0, 1), (0.0, 0.0));
@@ -780,10 +790,10 @@ mod tests {
         // A 3.2 m-square sofa fits neither 3 m-wide arm: clamped into the bounding box
         // (x from 1.5 ± 1.6 to 1.4 ± 1.6; z stays).
         let (big, _) = layout(&[vec![obj("sofa", 1.5, 0.5, 1.6, 1.6)]]);
-        let (dx, dz) = metres(&floor_clamp_delta(&big, &one, &gl, &bounds(), &lay, true), 0, 0);
+        let (dx, dz) = metres(&floor_clamp_delta(&big, &one, &gl, &bounds(), &lay), 0, 0);
         assert!(close(dx, -0.1) && close(dz, 0.0), "into the box {dx} {dz}");
         let (big, _) = layout(&[vec![obj("sofa", 2.0, 0.5, 1.6, 1.6)]]);
-        let (dx, dz) = metres(&floor_clamp_delta(&big, &one, &gl, &bounds(), &lay, true), 0, 0);
+        let (dx, dz) = metres(&floor_clamp_delta(&big, &one, &gl, &bounds(), &lay), 0, 0);
         assert!(close(dx, -0.6) && close(dz, 0.0), "into the box {dx} {dz}");
     }
 
@@ -797,7 +807,8 @@ mod tests {
         // it anywhere stays on the floor where it is. Room 1: the same without the door.
         let floor = FloorPlan::rectangle(DVec2::new(-1.5, -1.2), DVec2::new(1.5, 1.2));
         let door = Door { center: [0.0, -1.2], width: 0.8, inward: [0.0, 1.0] };
-        let geo = GuideGeometry::new(&[&floor, &floor], &[std::slice::from_ref(&door), &[]], Device::Cpu);
+        let doors: [&[Door]; 2] = [std::slice::from_ref(&door), &[]];
+        let geo = GuideGeometry::clear_of_doors(&[&floor, &floor], &doors, Device::Cpu);
         let mut lamp = obj("pendant_lamp", 0.0, -0.7, 0.3, 0.3);
         lamp.position[1] = 2.4;
         lamp.size[1] = 0.2;
@@ -809,7 +820,7 @@ mod tests {
         ];
         let (x, lay) = layout(&[room.clone(), room]);
         let movable = Tensor::ones([2, lay.slots as i64], (Kind::Bool, Device::Cpu));
-        let d = floor_clamp_delta(&x, &movable, &geo, &bounds(), &lay, true);
+        let d = floor_clamp_delta(&x, &movable, &geo, &bounds(), &lay);
         let close = |a: f64, b: f64| (a - b).abs() < 1e-4;
         let (dx, dz) = metres(&d, 0, 0);
         assert!(close(dx, 0.75) && close(dz, 0.0), "wardrobe beside the door: {dx} {dz}");
@@ -818,8 +829,14 @@ mod tests {
         assert!(close(dx, 0.0) && close(dz, 0.98), "TV stand beyond the clearance: {dx} {dz}");
         assert_eq!(metres(&d, 0, 3), (0.0, 0.0), "fits clear of the door nowhere: stays on the floor");
         assert_eq!(d.get(1).abs().max().double_value(&[]), 0.0, "no door: all on the floor already");
-        // Raw sampling's clamp (`keep_doors_free` off) keeps them on the floor alone.
-        let raw = floor_clamp_delta(&x, &movable, &geo, &bounds(), &lay, false);
+        // Without the door clamp the clamp keeps them on the floor alone.
+        let raw = floor_clamp_delta(
+            &x,
+            &movable,
+            &GuideGeometry::new(&[&floor, &floor], &doors, Device::Cpu),
+            &bounds(),
+            &lay,
+        );
         assert_eq!(raw.abs().max().double_value(&[]), 0.0);
     }
 

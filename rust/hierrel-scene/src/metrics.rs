@@ -284,13 +284,21 @@ pub fn doors_blocked(scenes: &[Scene]) -> Option<f64> {
         .iter()
         .filter(|s| {
             let zones: Vec<_> = s.doors.iter().map(|d| d.clearance_zone()).collect();
-            s.objects.iter().filter(|o| o.vertical_range().0 < crate::settle::DOOR_HEIGHT_M).any(|o| {
-                let fp = o.footprint();
-                zones.iter().any(|z| crate::geometry::box_intersection_area(&fp, z) > COLLISION_TOL)
-            })
+            s.objects.iter().any(|o| door_zone_overlap(o, &zones) > COLLISION_TOL)
         })
         .count();
     (!with_doors.is_empty()).then(|| blocked as f64 / with_doors.len() as f64)
+}
+
+/// The area (m²) of `o`'s footprint inside the door clearance zones `zones`; 0 for an
+/// object whose bottom is at or above [`DOOR_HEIGHT_M`](crate::settle::DOOR_HEIGHT_M)
+/// (a pendant lamp). The rule of [`doors_blocked`] and of the settle step.
+pub fn door_zone_overlap(o: &crate::scene::SceneObject, zones: &[crate::geometry::OrientedBox]) -> f64 {
+    if o.vertical_range().0 >= crate::settle::DOOR_HEIGHT_M {
+        return 0.0;
+    }
+    let fp = o.footprint();
+    zones.iter().map(|z| crate::geometry::box_intersection_area(&fp, z)).sum()
 }
 
 /// Object counts per class over `scenes`, in the room type's class order.

@@ -169,11 +169,10 @@ impl Ctx<'_> {
     }
 
     fn door(&self, o: &SceneObject) -> f64 {
-        if !self.opts.keep_doors_free || o.vertical_range().0 >= DOOR_HEIGHT_M {
+        if !self.opts.keep_doors_free {
             return 0.0;
         }
-        let fp = o.footprint();
-        self.zones.iter().map(|z| box_intersection_area(&fp, z)).sum()
+        crate::metrics::door_zone_overlap(o, &self.zones)
     }
 
     /// The conflict energy (m², the floor's weighted by [`FLOOR_ENERGY_WEIGHT`]) that
