@@ -2,7 +2,10 @@
 # The paper's rearrangement table on our data: every held-out test room's objects
 # (classes, sizes, features) re-placed by the shipped unconditional models with and
 # without triplet losses, scored against the training rooms. Each seed in SEEDS
-# (default "1") re-places every room once with that seed.
+# (default "1") re-places every room once: room k (from 1) of seed S samples with
+# --seed S*100000+k, so no two rooms share their noise (one --seed for every room gave
+# all 200 rooms of a seed the same starting noise, and seeds that differed far beyond
+# the rooms' own spread: Col_obj 0.12 / 0.12 / 0.27 on bedroom seeds 1-3).
 #   examples/paper_rearrange.sh [room ...]          (PAPER_COUNT: rooms per set, default 200)
 # Writes out/paper/rearrange/<model>-s<seed>/metrics.* (results_table.py --seeds).
 source "$(dirname "${BASH_SOURCE[0]}")/paper_common.sh"
@@ -26,9 +29,11 @@ PY
       gen=$out/rooms
       rm -rf "$gen"
       mkdir -p "$gen"
+      k=0
       for f in "$given"/*.json; do
         id=$(basename "$f" .json)
-        "$bin" generate --overwrite --guidance "$guidance" --model "$model" --objects "$f" --count 1 --seed "$seed" --no-render --out "$gen/.tmp" > /dev/null
+        k=$((k + 1))
+        "$bin" generate --overwrite --guidance "$guidance" --model "$model" --objects "$f" --count 1 --seed $((seed * 100000 + k)) --no-render --out "$gen/.tmp" > /dev/null
         find "$gen/.tmp" -name '*.json' ! -name settle.json -exec mv {} "$gen/$id.json" \;
         rm -rf "$gen/.tmp"
       done

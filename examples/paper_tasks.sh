@@ -32,9 +32,10 @@ PY
       k=0
       for f in "$src"/*.json; do
         id=$(basename "$f" .json)
-        # Rearrangement re-places given objects (seed 1 for every room, as
-        # paper_rearrange.sh); completion draws new objects, so each room its own seed.
-        seed=1; [ "$task" = complete ] && seed=$((k += 1))
+        # Each room its own seed, so no two rooms share their starting noise (until
+        # 2026-12-24 rearrangement used seed 1 for every room; the version-2 tables of
+        # docs/results.md were measured so).
+        seed=$((k += 1))
         "$bin" generate --overwrite --guidance "$g" --model "$room-uncond" "$flag" "$f" --count 1 --seed "$seed" --no-render --out "$out/.tmp" > /dev/null
         find "$out/.tmp" -name '*.json' ! -name settle.json -exec mv {} "$out/rooms/$id.json" \;
         rm -rf "$out/.tmp"
