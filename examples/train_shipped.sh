@@ -3,9 +3,11 @@
 # into assets/models/<name> (float16 weights, card, config, log, loss curve).
 # Resumable: a killed run continues from its last checkpoint when this is rerun.
 # Order matters: a model with a stage 1 of its own (examples/configs/<name>-stage1.toml:
-# the living-room pair since 2026-12-24) continues from that run, out/train/<name>-stage1,
-# trained here first (not shipped); the others train from scratch; and the
-# floor-conditioned models warm-start from the packed unconditional ones. (The shared
+# the living-room pair since 2026-12-24, the dining-room pair since its late night)
+# continues from that run, out/train/<name>-stage1, trained here first (not shipped); the
+# others train from scratch; and the floor-conditioned models warm-start from the packed
+# unconditional ones (the dining floor pair from the pair it was trained from, kept in
+# runs/diningroom-uncond{,-baseline}-x0-flat). (The shared
 # two-stage <room>-pretrain configurations serve examples/paper_ablation.sh only.)
 #   examples/train_shipped.sh                      # all twelve, in dependency order
 #   examples/train_shipped.sh bedroom-uncond ...   # some
