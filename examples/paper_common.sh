@@ -52,3 +52,8 @@ paper_score() {
   "$bin" eval --generated "$out/rooms" --reference "$data" "${ev[@]}" --out "$out" > /dev/null
   rm -rf "$out/rooms"
 }
+
+# paper_room_seed SEED K: the --seed of room K (from 1) of a per-room task run (one
+# `generate --count 1` per given room) with seed SEED, so no two rooms share their
+# starting noise: SEED*100000+K (SEED 0: K itself).
+paper_room_seed() { echo $(($1 * 100000 + $2)); }

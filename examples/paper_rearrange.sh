@@ -2,8 +2,8 @@
 # The paper's rearrangement table on our data: every held-out test room's objects
 # (classes, sizes, features) re-placed by the shipped unconditional models with and
 # without triplet losses, scored against the training rooms. Each seed in SEEDS
-# (default "1") re-places every room once: room k (from 1) of seed S samples with
-# --seed S*100000+k, so no two rooms share their noise (one --seed for every room gave
+# (default "1") re-places every room once, each room with its own --seed
+# (paper_room_seed: S*100000+k for room k of seed S; one --seed for every room gave
 # all 200 rooms of a seed the same starting noise, and seeds that differed far beyond
 # the rooms' own spread: Col_obj 0.12 / 0.12 / 0.27 on bedroom seeds 1-3).
 #   examples/paper_rearrange.sh [room ...]          (PAPER_COUNT: rooms per set, default 200)
@@ -33,7 +33,7 @@ PY
       for f in "$given"/*.json; do
         id=$(basename "$f" .json)
         k=$((k + 1))
-        "$bin" generate --overwrite --guidance "$guidance" --model "$model" --objects "$f" --count 1 --seed $((seed * 100000 + k)) --no-render --out "$gen/.tmp" > /dev/null
+        "$bin" generate --overwrite --guidance "$guidance" --model "$model" --objects "$f" --count 1 --seed "$(paper_room_seed "$seed" "$k")" --no-render --out "$gen/.tmp" > /dev/null
         find "$gen/.tmp" -name '*.json' ! -name settle.json -exec mv {} "$gen/$id.json" \;
         rm -rf "$gen/.tmp"
       done

@@ -32,10 +32,12 @@ PY
       k=0
       for f in "$src"/*.json; do
         id=$(basename "$f" .json)
-        # Each room its own seed, so no two rooms share their starting noise (until
-        # 2026-12-24 rearrangement used seed 1 for every room; the version-2 tables of
+        # Each room its own seed (paper_room_seed 0 k = k: completion's seeds as
+        # before), so no two rooms share their starting noise (until 2026-12-24
+        # rearrangement used seed 1 for every room; the version-2 tables of
         # docs/results.md were measured so).
-        seed=$((k += 1))
+        k=$((k + 1))
+        seed=$(paper_room_seed 0 "$k")
         "$bin" generate --overwrite --guidance "$g" --model "$room-uncond" "$flag" "$f" --count 1 --seed "$seed" --no-render --out "$out/.tmp" > /dev/null
         find "$out/.tmp" -name '*.json' ! -name settle.json -exec mv {} "$out/rooms/$id.json" \;
         rm -rf "$out/.tmp"
