@@ -53,7 +53,20 @@ paper_score() {
   rm -rf "$out/rooms"
 }
 
-# paper_room_seed SEED K: the --seed of room K (from 1) of a per-room task run (one
-# `generate --count 1` per given room) with seed SEED, so no two rooms share their
-# starting noise: SEED*100000+K (SEED 0: K itself).
-paper_room_seed() { echo $(($1 * 100000 + $2)); }
+# paper_per_room MODEL FLAG SRC OUT SEED GUIDANCE: a per-room task run: every scene file
+# of SRC given to MODEL with FLAG (--objects: rearrangement, --keep: completion), one
+# `generate --count 1` each, the room written to OUT/<id>.json. Room K (from 1) samples
+# with --seed SEED*100000+K, so no two rooms share their starting noise (SEED 0: K
+# itself; one --seed for every room gave all rooms of a set the same noise).
+paper_per_room() {
+  local model=$1 flag=$2 src=$3 out=$4 seed=$5 g=$6 f id k=0
+  rm -rf "$out"
+  mkdir -p "$out"
+  for f in "$src"/*.json; do
+    id=$(basename "$f" .json)
+    k=$((k + 1))
+    "$bin" generate --overwrite --guidance "$g" --model "$model" "$flag" "$f" --count 1 --seed $((seed * 100000 + k)) --no-render --out "$out/.tmp" > /dev/null
+    find "$out/.tmp" -name '*.json' ! -name settle.json -exec mv {} "$out/$id.json" \;
+    rm -rf "$out/.tmp"
+  done
+}

@@ -3,7 +3,7 @@
 # (classes, sizes, features) re-placed by the shipped unconditional models with and
 # without triplet losses, scored against the training rooms. Each seed in SEEDS
 # (default "1") re-places every room once, each room with its own --seed
-# (paper_room_seed: S*100000+k for room k of seed S; one --seed for every room gave
+# (paper_per_room: S*100000+k for room k of seed S; one --seed for every room gave
 # all 200 rooms of a seed the same starting noise, and seeds that differed far beyond
 # the rooms' own spread: Col_obj 0.12 / 0.12 / 0.27 on bedroom seeds 1-3).
 #   examples/paper_rearrange.sh [room ...]          (PAPER_COUNT: rooms per set, default 200)
@@ -27,16 +27,7 @@ PY
       out=out/paper/rearrange/$model-s$seed
       [ -f "$out/metrics.json" ] && continue
       gen=$out/rooms
-      rm -rf "$gen"
-      mkdir -p "$gen"
-      k=0
-      for f in "$given"/*.json; do
-        id=$(basename "$f" .json)
-        k=$((k + 1))
-        "$bin" generate --overwrite --guidance "$guidance" --model "$model" --objects "$f" --count 1 --seed "$(paper_room_seed "$seed" "$k")" --no-render --out "$gen/.tmp" > /dev/null
-        find "$gen/.tmp" -name '*.json' ! -name settle.json -exec mv {} "$gen/$id.json" \;
-        rm -rf "$gen/.tmp"
-      done
+      paper_per_room "$model" --objects "$given" "$gen" "$seed" "$guidance"
       "$bin" eval --generated "$gen" --reference "$data" --out "$out" > /dev/null
       rm -rf "$gen"
     done

@@ -28,20 +28,10 @@ PY
       g=none; [ "$mode" = guided ] && g=all
       out=$base/$task-$mode
       [ -f "$out/metrics.json" ] && continue
-      rm -rf "$out/rooms"; mkdir -p "$out/rooms"
-      k=0
-      for f in "$src"/*.json; do
-        id=$(basename "$f" .json)
-        # Each room its own seed (paper_room_seed 0 k = k: completion's seeds as
-        # before), so no two rooms share their starting noise (until 2026-12-24
-        # rearrangement used seed 1 for every room; the version-2 tables of
-        # docs/results.md were measured so).
-        k=$((k + 1))
-        seed=$(paper_room_seed 0 "$k")
-        "$bin" generate --overwrite --guidance "$g" --model "$room-uncond" "$flag" "$f" --count 1 --seed "$seed" --no-render --out "$out/.tmp" > /dev/null
-        find "$out/.tmp" -name '*.json' ! -name settle.json -exec mv {} "$out/rooms/$id.json" \;
-        rm -rf "$out/.tmp"
-      done
+      # Each room its own seed (paper_per_room with seed 0: room k samples with seed k,
+      # completion's seeds as before; until 2026-12-24 rearrangement used seed 1 for
+      # every room, and the version-2 tables of docs/results.md were measured so).
+      paper_per_room "$room-uncond" "$flag" "$src" "$out/rooms" 0 "$g"
       "$bin" eval --generated "$out/rooms" --reference "$data" --geometric-only --out "$out" > /dev/null
     done
   done
