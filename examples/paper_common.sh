@@ -34,6 +34,23 @@ PY
   echo "$floors"
 }
 
+# paper_test_rooms DATA DIR N [KEEP]: the first N test-split rooms of DATA, one scene file
+# each, into DIR (replaced); with KEEP, each with only its first KEEP objects (completion).
+paper_test_rooms() {
+  rm -rf "$2"
+  .venv/bin/python - "$1/scenes.json" "$2" "$3" "${4:-}" <<'PY'
+import json, os, sys
+s = json.load(open(sys.argv[1]))
+os.makedirs(sys.argv[2])
+keep = int(sys.argv[4]) if sys.argv[4] else None
+for r in [r for r in s["scenes"] if r.get("split") == "test"][: int(sys.argv[3])]:
+    doc = {**r, "format": "hierrel.scene", "version": 1}
+    if keep is not None:
+        doc["objects"] = r["objects"][:keep]
+    json.dump(doc, open(os.path.join(sys.argv[2], r["id"] + ".json"), "w"))
+PY
+}
+
 # config_room FILE: prints the room type (`data.room`) of a training configuration.
 config_room() { sed -n 's/^room = "\(.*\)"/\1/p' "$1" | head -1; }
 

@@ -14,14 +14,7 @@ seeds=(${SEEDS:-1})
 for room in "${rooms[@]}"; do
   data=$(paper_data "$room")
   given=out/paper/rearrange/$room-given
-  rm -rf "$given"
-  .venv/bin/python - "$data/scenes.json" "$given" "$n" <<'PY'
-import json, os, sys
-s = json.load(open(sys.argv[1]))
-os.makedirs(sys.argv[2])
-for r in [r for r in s["scenes"] if r.get("split") == "test"][: int(sys.argv[3])]:
-    json.dump({**r, "format": "hierrel.scene", "version": 1}, open(os.path.join(sys.argv[2], r["id"] + ".json"), "w"))
-PY
+  paper_test_rooms "$data" "$given" "$n"
   for model in "$room-uncond-baseline" "$room-uncond"; do
     for seed in "${seeds[@]}"; do
       out=out/paper/rearrange/$model-s$seed

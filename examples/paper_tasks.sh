@@ -10,17 +10,8 @@ n=${PAPER_COUNT:-200}
 for room in "${rooms[@]}"; do
   data=$(paper_data "$room")
   base=out/paper/tasks/$room
-  rm -rf "$base/given" "$base/keep"
-  .venv/bin/python - "$data/scenes.json" "$base" "$n" <<'PY'
-import json, os, sys
-s = json.load(open(sys.argv[1]))
-for d in ("given", "keep"):
-    os.makedirs(os.path.join(sys.argv[2], d))
-for r in [r for r in s["scenes"] if r.get("split") == "test"][: int(sys.argv[3])]:
-    doc = {**r, "format": "hierrel.scene", "version": 1}
-    json.dump(doc, open(os.path.join(sys.argv[2], "given", r["id"] + ".json"), "w"))
-    json.dump({**doc, "objects": r["objects"][:2]}, open(os.path.join(sys.argv[2], "keep", r["id"] + ".json"), "w"))
-PY
+  paper_test_rooms "$data" "$base/given" "$n"
+  paper_test_rooms "$data" "$base/keep" "$n" 2
   for task in rearrange complete; do
     flag=--objects; src=$base/given
     [ "$task" = complete ] && flag=--keep && src=$base/keep
