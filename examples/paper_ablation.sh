@@ -2,7 +2,8 @@
 # The paper's ablations on our data, end to end (train → generate 1000 → eval):
 #   examples/paper_ablation.sh losses ROOM   # none / O2R / O2O / C2C / all  (Table: loss ablation)
 #   examples/paper_ablation.sh o2o ROOM      # 2nn / dt / wdt / point-links (Table: O2O triangulation)
-#   examples/paper_ablation.sh form ROOM     # IoU / MSE / pairwise         (Table: IoU vs MSE vs pairwise)
+#   examples/paper_ablation.sh form ROOM     # IoU / MSE / pairwise         (Table: IoU vs MSE vs pairwise;
+#                                            # every arm with iou = "exact": MSE is then the limit of sharp renders)
 #   examples/paper_ablation.sh align ROOM    # translation / rotation / none alignment (Table: invariance)
 # Every variant trains with the base configuration BASE (default
 # examples/configs/ROOM-pretrain.toml: 4000 steps from scratch, no weight EMA; the
@@ -61,8 +62,7 @@ for v in "${variants[@]}"; do
     o2o/*) losses 0.025 0.05 0.04
       case $v in 2nn) m=two-nearest ;; dt) m=delaunay ;; wdt) m=weighted-delaunay ;; *) m=$v ;; esac
       printf '\n[triplets]\no2o = "%s"\n' "$m" ;;
-    form/mse) losses 0.025 0.05 0.04 'form = "mse"
-res = 64' ;;
+    form/mse) losses 0.025 0.05 0.04 'form = "mse"' ;;
     form/pairwise) losses 0.025 0.05 0.04 'form = "pairwise"' ;;
     align/rotation) losses 0.025 0.05 0.04 'align_rotation = true' ;;
     align/none) losses 0.025 0.05 0.04 'align_translation = false' ;;

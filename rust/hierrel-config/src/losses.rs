@@ -20,7 +20,10 @@ pub enum LossForm {
     /// `1 − IoU` (the paper's), by [`IouMethod`].
     #[default]
     Iou,
-    /// Pixel-level mean squared error of the two soft renders.
+    /// Pixel-level mean squared error of the two renders over the render window, by
+    /// [`IouMethod`]: `raster`, of the two soft renders; `exact`, the limit of sharp
+    /// renders at any resolution, the area of the two triangles' symmetric difference
+    /// over the window's (no grid, the cost of the exact IoU).
     Mse,
     /// Mean absolute change of the triangle's three pairwise vertex distances, metres.
     Pairwise,
@@ -45,8 +48,8 @@ pub struct RelationLossConfig {
     /// How each rebuilt triangle is compared with its ground truth (absent: `iou`).
     #[serde(default)]
     pub form: LossForm,
-    /// How `form = "iou"` computes the IoU (absent: `raster`); the other forms
-    /// ignore it.
+    /// How `form = "iou"` and `form = "mse"` compare the two renders (absent:
+    /// `raster`); `pairwise` ignores it.
     #[serde(default)]
     pub iou: IouMethod,
     /// Side of the soft-render grid, pixels (`res × res`; absent: 128, the paper's;

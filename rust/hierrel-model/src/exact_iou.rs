@@ -104,6 +104,16 @@ pub fn triangle_iou(a: &Tensor, b: &Tensor) -> Tensor {
     inter / union
 }
 
+/// The pixel MSE `[N]` of sharp renders of triangle pairs on a window
+/// `[−extent, extent]²`, at any resolution: the area of their symmetric difference over
+/// the window's, `(|a| + |b| − 2 |a ∩ b|) / (2 extent)²` (the limit of
+/// [`crate::raster::soft_mse`] as the grid refines and the blur vanishes, for
+/// triangles inside the window).
+pub fn exact_mse(a: &Tensor, b: &Tensor, extent: f64) -> Tensor {
+    let inter = intersection_area(a, b);
+    (signed_area(a).abs() + signed_area(b).abs() - inter * 2.0).clamp_min(0.0) / (4.0 * extent * extent)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -174,5 +184,37 @@ mod tests {
             let fd = (f(h) - f(-h)) / (2.0 * h);
             assert!((fd - g[k]).abs() < 1e-5, "coordinate {k}: {} vs {fd}", g[k]);
         }
+    }
+
+    #[test]
+    fn exact_mse_is_the_limit_of_the_soft_renders() {
+        // Overlapping, disjoint, identical and nested pairs inside a 1 m window.
+        let a = Tensor::from_slice(&[
+            -0.5f64, -0.4, 0.5, -0.5, 0.0, 0.6, //
+            -0.9, -0.9, -0.4, -0.9, -0.9, -0.4, //
+            0.1, 0.1, 0.8, 0.2, 0.3, 0.9, //
+            -0.6, -0.6, 0.6, -0.6, 0.0, 0.7,
+        ])
+        .view([4, 3, 2]);
+        let b = Tensor::from_slice(&[
+            -0.3f64, -0.5, 0.6, -0.2, -0.1, 0.5, //
+            0.4, 0.4, 0.9, 0.4, 0.4, 0.9, //
+            0.1, 0.1, 0.8, 0.2, 0.3, 0.9, //
+            -0.2, -0.3, 0.2, -0.3, 0.0, 0.1,
+        ])
+        .view([4, 3, 2]);
+        let exact: Vec<f64> = Vec::<f64>::try_from(exact_mse(&a, &b, 1.0)).expect("mse");
+        let soft: Vec<f64> = Vec::<f64>::try_from(crate::raster::soft_mse(&a, &b, 256, 1.0, 1e-7)).expect("mse");
+        for (k, (e, s)) in exact.iter().zip(&soft).enumerate() {
+            assert!((e - s).abs() < 4e-3, "pair {k}: exact {e} vs 256² render {s}");
+        }
+        assert!(exact[2].abs() < 1e-12, "identical triangles: {}", exact[2]);
+        // Disjoint: both areas, over the 4 m² window.
+        assert!((exact[1] - 0.25 / 4.0).abs() < 1e-12, "{}", exact[1]);
+        // The gradient moves the prediction onto the ground truth where they overlap.
+        let p = a.narrow(0, 0, 1).copy().set_requires_grad(true);
+        exact_mse(&p, &b.narrow(0, 0, 1), 1.0).sum(Kind::Double).backward();
+        let stepped = tch::no_grad(|| &p - p.grad() * 0.5);
+        assert!(exact_mse(&stepped, &b.narrow(0, 0, 1), 1.0).double_value(&[0]) < exact[0]);
     }
 }

@@ -11,6 +11,7 @@
 //! all triangles and gradients flow to positions, sizes and angles. Only real
 //! triplets are listed: empty slots never enter the loss.
 
+use crate::exact_iou::exact_mse;
 use crate::raster::{centered, soft_iou_loss, soft_mse};
 use crate::tensors::{footprint_corners, metric_boxes};
 pub use hierrel_config::losses::{IouMethod, LossForm, RelationLossConfig};
@@ -292,7 +293,8 @@ pub fn relation_losses(
         let per_triangle = match (cfg.form, cfg.iou) {
             (LossForm::Iou, IouMethod::Raster) => soft_iou_loss(&p, &g, cfg.res, ext, cfg.sigma_ndc),
             (LossForm::Iou, IouMethod::Exact) => 1.0 - crate::exact_iou::triangle_iou(&p, &g),
-            (LossForm::Mse, _) => soft_mse(&p, &g, cfg.res, ext, cfg.sigma_ndc),
+            (LossForm::Mse, IouMethod::Raster) => soft_mse(&p, &g, cfg.res, ext, cfg.sigma_ndc),
+            (LossForm::Mse, IouMethod::Exact) => exact_mse(&p, &g, ext),
             (LossForm::Pairwise, _) => pairwise_distances_change(&p, &g),
         };
         let weighted = match room_weights {
