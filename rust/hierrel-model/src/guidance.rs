@@ -122,10 +122,11 @@ impl GuideGeometry {
         let nz = doors.iter().map(|d| d.len()).max().unwrap_or(0);
         // For the door clamp, each room's door clearances as axis-aligned boxes (a door
         // on a slanted wall has none: the settle step keeps its zone free).
-        let zone_boxes: Vec<Vec<Rect>> = doors
-            .iter()
-            .map(|ds| ds.iter().filter(|_| clear_of_doors).filter_map(|d| axis_aligned(&d.clearance_zone())).collect())
-            .collect();
+        let zone_boxes: Vec<Vec<Rect>> = if clear_of_doors {
+            doors.iter().map(|ds| ds.iter().filter_map(|d| axis_aligned(&d.clearance_zone())).collect()).collect()
+        } else {
+            vec![Vec::new(); doors.len()]
+        };
         let any_zone = zone_boxes.iter().any(|z| !z.is_empty());
         let doors = (nz > 0).then(|| {
             let mut pts = vec![0f32; b * nz * 8];
