@@ -1,6 +1,6 @@
 //! Training-step time of the `small` denoiser at batch 128 on CPU, with and without
 //! each triplet loss (`HIERREL_IOU=exact|raster`, raster at `HIERREL_RES`, default
-//! 128), sampling latency for one room and throughput for 1000 rooms with DDPM-1000
+//! 128; `HIERREL_FORM=iou|mse|pairwise`, default iou), sampling latency for one room and throughput for 1000 rooms with DDPM-1000
 //! and DDIM-50, and the parameter counts of both presets.
 //! `cargo bench -p hierrel-model --bench train_step`.
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test and bench code: a failed step is the failure
@@ -11,7 +11,7 @@ use hierrel_data::synth::{synthesize_with, SynthConfig};
 use hierrel_model::denoiser::{parameter_count, Denoiser, DenoiserConfig};
 use hierrel_model::diffusion::{Ddim, NoiseSchedule, Prediction};
 use hierrel_model::pipeline::{sample, SampleSpec};
-use hierrel_model::relation_loss::{relation_losses, IouMethod, RelationLossConfig, TripletBatch};
+use hierrel_model::relation_loss::{relation_losses, IouMethod, LossForm, RelationLossConfig, TripletBatch};
 use hierrel_model::tensors::TensorDataset;
 use hierrel_relations::{extract, RoomTriplets, TripletConfig};
 use hierrel_scene::{RoomType, Scene};
@@ -24,6 +24,11 @@ fn main() {
     // HIERREL_IOU=exact uses the analytic triangle IoU instead of the raster.
     let iou =
         if std::env::var("HIERREL_IOU").as_deref() == Ok("raster") { IouMethod::Raster } else { IouMethod::Exact };
+    let form = match std::env::var("HIERREL_FORM").as_deref() {
+        Ok("mse") => LossForm::Mse,
+        Ok("pairwise") => LossForm::Pairwise,
+        _ => LossForm::Iou,
+    };
     let room = RoomType::Bedroom;
     let table = shipped_extent_table().expect("table");
     let set = synthesize_with(
@@ -42,7 +47,7 @@ fn main() {
     let mut opt = nn::Adam::default().build(&vs, 2e-4).expect("adam");
     let sched = NoiseSchedule::ddpm();
     println!(
-        "threads: {}, small preset: {} parameters, IoU {iou:?} (raster {res}²)",
+        "threads: {}, small preset: {} parameters, form {form:?}, IoU {iou:?} (raster {res}²)",
         tch::get_num_threads(),
         parameter_count(&vs)
     );
@@ -55,7 +60,7 @@ fn main() {
         ("+ C2C", [0.0, 0.0, 0.04]),
         ("+ all three", [0.025, 0.05, 0.04]),
     ] {
-        let cfg = RelationLossConfig { o2r: w[0], o2o: w[1], c2c: w[2], res, iou, ..Default::default() };
+        let cfg = RelationLossConfig { o2r: w[0], o2o: w[1], c2c: w[2], res, iou, form, ..Default::default() };
         let mut times = Vec::new();
         for step in 0..12 {
             let idx: Vec<usize> = (0..128).map(|k| (step * 131 + k * 7) % ds.len()).collect();
