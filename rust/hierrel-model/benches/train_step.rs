@@ -1,7 +1,8 @@
 //! Training-step time of the `small` denoiser at batch 128 on CPU, with and without
-//! each triplet loss (`HIERREL_IOU=exact|raster`, raster at `HIERREL_RES`, default
-//! 128; `HIERREL_FORM=iou|mse|pairwise`, default iou), sampling latency for one room and throughput for 1000 rooms with DDPM-1000
-//! and DDIM-50, and the parameter counts of both presets.
+//! each triplet loss (`HIERREL_IOU=exact|raster`, default exact, raster at
+//! `HIERREL_RES`, default 128; `HIERREL_FORM=iou|mse|pairwise`, default iou), sampling
+//! latency for one room and throughput for 1000 rooms with DDPM-1000 and DDIM-50, and
+//! the parameter counts of both presets.
 //! `cargo bench -p hierrel-model --bench train_step`.
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test and bench code: a failed step is the failure
 
@@ -19,16 +20,19 @@ use std::time::Instant;
 use tch::nn::OptimizerConfig;
 use tch::{nn, Device, Kind, Tensor};
 
+/// A `[losses]` setting from the environment variable `var`, in the config's own
+/// spelling (`iou = "exact"`, `form = "mse"`); a misspelt value stops the bench rather
+/// than timing the default under another name.
+fn setting<T: serde::de::DeserializeOwned>(var: &str, default: &str) -> T {
+    let v = std::env::var(var).unwrap_or_else(|_| default.to_string());
+    serde_json::from_value(serde_json::Value::String(v.clone()))
+        .unwrap_or_else(|e| panic!("{var}={v}: not a value of its [losses] key ({e})"))
+}
+
 fn main() {
     let res: i64 = std::env::var("HIERREL_RES").ok().and_then(|v| v.parse().ok()).unwrap_or(128);
-    // HIERREL_IOU=exact uses the analytic triangle IoU instead of the raster.
-    let iou =
-        if std::env::var("HIERREL_IOU").as_deref() == Ok("raster") { IouMethod::Raster } else { IouMethod::Exact };
-    let form = match std::env::var("HIERREL_FORM").as_deref() {
-        Ok("mse") => LossForm::Mse,
-        Ok("pairwise") => LossForm::Pairwise,
-        _ => LossForm::Iou,
-    };
+    let iou: IouMethod = setting("HIERREL_IOU", "exact");
+    let form: LossForm = setting("HIERREL_FORM", "iou");
     let room = RoomType::Bedroom;
     let table = shipped_extent_table().expect("table");
     let set = synthesize_with(

@@ -97,10 +97,16 @@ pub fn clipped_area(subject: &Tensor, count: &Tensor, clip: &Tensor, cap: i64) -
     polygon_area(&poly, &count).clamp_min(0.0)
 }
 
+/// The two measures both exact forms are made of, `[N]` each: the summed areas
+/// `|a| + |b|` and the intersection area `|a ∩ b|` of triangle pairs.
+fn areas_and_intersection(a: &Tensor, b: &Tensor) -> (Tensor, Tensor) {
+    (signed_area(a).abs() + signed_area(b).abs(), intersection_area(a, b))
+}
+
 /// Exact IoU `[N]` of triangle pairs.
 pub fn triangle_iou(a: &Tensor, b: &Tensor) -> Tensor {
-    let inter = intersection_area(a, b);
-    let union = (signed_area(a).abs() + signed_area(b).abs() - &inter).clamp_min(1e-12);
+    let (sum, inter) = areas_and_intersection(a, b);
+    let union = (sum - &inter).clamp_min(1e-12);
     inter / union
 }
 
@@ -110,8 +116,8 @@ pub fn triangle_iou(a: &Tensor, b: &Tensor) -> Tensor {
 /// [`crate::raster::soft_mse`] as the grid refines and the blur vanishes, for
 /// triangles inside the window).
 pub fn exact_mse(a: &Tensor, b: &Tensor, extent: f64) -> Tensor {
-    let inter = intersection_area(a, b);
-    (signed_area(a).abs() + signed_area(b).abs() - inter * 2.0).clamp_min(0.0) / (4.0 * extent * extent)
+    let (sum, inter) = areas_and_intersection(a, b);
+    (sum - inter * 2.0).clamp_min(0.0) / (4.0 * extent * extent)
 }
 
 #[cfg(test)]
