@@ -2,13 +2,14 @@
 # Trains the shipped models (or the ones named) from examples/configs/ and packs each
 # into assets/models/<name> (float16 weights, card, config, log, loss curve).
 # Resumable: a killed run continues from its last checkpoint when this is rerun.
-# Order matters: a model with a stage 1 of its own (examples/configs/<name>-stage1.toml:
-# the living-room pair since 2026-12-24, the dining-room pair since its late night)
-# continues from that run, out/train/<name>-stage1, trained here first (not shipped); the
-# others train from scratch; and the floor-conditioned models warm-start from the packed
-# unconditional ones (the dining floor pair from the pair it was trained from, kept in
-# runs/diningroom-uncond{,-baseline}-x0-flat). (The shared
-# two-stage <room>-pretrain configurations serve examples/paper_ablation.sh only.)
+# Order matters: a model with stages of its own (examples/configs/<name>-stage1.toml,
+# -stage2.toml, ...: the living-room pair has two since the late night of 2026-12-24, the
+# dining-room pair one) continues from them, each stage from the one before
+# (out/train/<name>-stage<k>), trained here first (not shipped); the others train from
+# scratch; and the floor-conditioned models warm-start from the packed unconditional ones
+# (the living floor pair from the 30 k-step pair it was trained from, kept in
+# runs/livingroom-uncond{,-baseline}-x0-30k). (The shared two-stage <room>-pretrain
+# configurations serve examples/paper_ablation.sh only.)
 #   examples/train_shipped.sh                      # all twelve, in dependency order
 #   examples/train_shipped.sh bedroom-uncond ...   # some
 set -euo pipefail
@@ -23,9 +24,10 @@ if [ ${#names[@]} -eq 0 ]; then
   done
 fi
 for name in "${names[@]}"; do
-  if [ -f "examples/configs/$name-stage1.toml" ]; then
-    "$bin" train --config "examples/configs/$name-stage1.toml" --out "out/train/$name-stage1" --resume
-  fi
+  for k in 1 2 3 4 5 6 7 8 9; do
+    [ -f "examples/configs/$name-stage$k.toml" ] || break
+    "$bin" train --config "examples/configs/$name-stage$k.toml" --out "out/train/$name-stage$k" --resume
+  done
   "$bin" train --config "examples/configs/$name.toml" --out "out/train/$name" --resume
   "$bin" model pack "out/train/$name" --out "assets/models/$name" --name "$name"
 done
