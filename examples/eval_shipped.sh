@@ -5,7 +5,8 @@
 # synthetic set, seed 0); floor-conditioned models on the held-out test floors,
 # cycled. GUIDANCE=all scores the default sampling instead; FLOOR_CLAMP=false samples
 # floor models without the floor-support clamp (folders named <model>-noclamp-...),
-# WALL_SNAP=false without the wall snap (<model>-nosnap-...).
+# WALL_SNAP=false without the wall snap (<model>-nosnap-...), FLOOR_SPLIT=train on the
+# floors the model trained on instead of the test floors (<model>-trainfloors-...).
 #   examples/eval_shipped.sh bedroom-floor bedroom-floor-baseline
 # A model may also be given as a folder (an older version checked out elsewhere).
 # Writes out/ship/<model folder name>-<guidance>-s<seed>/{metrics.json,metrics.md,...} (kept when
@@ -16,6 +17,7 @@ n=${PAPER_COUNT:-1000}
 seeds=(${SEEDS:-1 2 3})
 clamp=${FLOOR_CLAMP:-true}
 snap=${WALL_SNAP:-true}
+split=${FLOOR_SPLIT:-test}
 names=()
 for model in "${models[@]}"; do
   [ -d "$model" ] || model=assets/models/$model
@@ -26,7 +28,8 @@ for model in "${models[@]}"; do
   data=$(paper_data "$room")
   fl=(); ev=()
   if grep -q '"floor_conditioned": *true' "$card"; then
-    fl=(--floor "$(paper_test_floors "$room")" --floor-clamp "$clamp" --wall-snap "$snap"); ev=(--floor-conditioned)
+    fl=(--floor "$(paper_split_floors "$room" "$split")" --floor-clamp "$clamp" --wall-snap "$snap"); ev=(--floor-conditioned)
+    [ "$split" = test ] || name=$name-${split}floors
     [ "$clamp" = true ] || name=$name-noclamp
     [ "$snap" = true ] || name=$name-nosnap
   fi

@@ -17,22 +17,27 @@ paper_data() {
   echo "$data"
 }
 
-# paper_test_floors ROOM: prints the folder of the test split of ROOM's data set as its
-# own scene set (the floors the models never saw), writing it on first use.
-paper_test_floors() {
-  local data floors=out/paper/data/$1-test
+# paper_split_floors ROOM SPLIT: prints the folder of the SPLIT split (test, train) of
+# ROOM's data set as its own scene set, writing it on first use.
+paper_split_floors() {
+  local data floors=out/paper/data/$1-$2
   data=$(paper_data "$1")
   if [ ! -f "$floors/scenes.json" ]; then
-    .venv/bin/python - "$data/scenes.json" "$floors/scenes.json" <<'PY'
+    .venv/bin/python - "$data/scenes.json" "$floors/scenes.json" "$2" <<'PY2'
 import json, os, sys
 s = json.load(open(sys.argv[1]))
-s["scenes"] = [r for r in s["scenes"] if r.get("split") == "test"]
+s["scenes"] = [r for r in s["scenes"] if r.get("split") == sys.argv[3]]
+if not s["scenes"]:
+    sys.exit(f"{sys.argv[1]}: no scene has field 'split' = '{sys.argv[3]}' (expected test or train)")
 os.makedirs(os.path.dirname(sys.argv[2]), exist_ok=True)
 json.dump(s, open(sys.argv[2], "w"))
-PY
+PY2
   fi
   echo "$floors"
 }
+
+# paper_test_floors ROOM: the held-out floors (the test split), which the models never saw.
+paper_test_floors() { paper_split_floors "$1" test; }
 
 # paper_test_rooms DATA DIR N [KEEP]: the first N test-split rooms of DATA, one scene file
 # each, into DIR (replaced); with KEEP, each with only its first KEEP objects (completion).

@@ -24,9 +24,10 @@ if [ ${#names[@]} -eq 0 ]; then
   done
 fi
 for name in "${names[@]}"; do
-  for k in 1 2 3 4 5 6 7 8 9; do
-    [ -f "examples/configs/$name-stage$k.toml" ] || break
+  k=1
+  while [ -f "examples/configs/$name-stage$k.toml" ]; do
     "$bin" train --config "examples/configs/$name-stage$k.toml" --out "out/train/$name-stage$k" --resume
+    k=$((k + 1))
   done
   "$bin" train --config "examples/configs/$name.toml" --out "out/train/$name" --resume
   "$bin" model pack "out/train/$name" --out "assets/models/$name" --name "$name"
