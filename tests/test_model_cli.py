@@ -258,6 +258,9 @@ def test_shipped_models_load_and_generate(hierrel, tmp_path):
     info = hierrel("model", "info", "bedroom-uncond").stdout
     # The x0 bedroom pair (SNR-in-[1, 5] weights): the transformer denoiser, trained 30 k steps.
     assert "2033918 parameters, preset transformer" in info and "trained: 30000 steps" in info and "x0-prediction" in info, info
+    # A warm-started model counts the steps of the models it began from (model.json's warm_starts).
+    info = hierrel("model", "info", "bedroom-floor").stdout
+    assert "trained: 8000 steps, 38000 in all (warm-started from bedroom-uncond (30000 steps))" in info, info
     out = tmp_path / "g"
     hierrel("generate", "--room", "livingroom", "--count", "3", "--seed", "1", "--out", out)
     assert len(scenes_in(out)) == 3

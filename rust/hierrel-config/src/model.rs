@@ -347,9 +347,38 @@ pub struct ModelCard {
     /// snap; training writes it, `hierrel model walls` measures it for an older card).
     #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
     pub walls: std::collections::BTreeMap<String, f32>,
+    /// The models these weights were warm-started through (`train.init_from`), oldest
+    /// first, each with the steps it had trained itself; [`ModelCard::step`] counts this
+    /// model's own run only (empty: trained from scratch, or a card written before the
+    /// field).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub warm_starts: Vec<WarmStart>,
+}
+
+/// One warm start in a model's history: the model whose weights a run began from and the
+/// steps that model's own run had trained.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct WarmStart {
+    /// The source model's card name at the time.
+    pub name: String,
+    /// The source model's own training steps ([`ModelCard::step`]).
+    pub steps: u64,
 }
 
 impl ModelCard {
+    /// Training steps in all: the warm starts' steps and this run's.
+    pub fn total_steps(&self) -> u64 {
+        self.warm_starts.iter().map(|w| w.steps).sum::<u64>() + self.step
+    }
+
+    /// The history a run warm-started from this model carries: this model's warm starts,
+    /// then this model itself.
+    pub fn warm_start_history(&self) -> Vec<WarmStart> {
+        let mut h = self.warm_starts.clone();
+        h.push(WarmStart { name: self.name.clone(), steps: self.step });
+        h
+    }
+
     /// Parses and checks the card text of `path`: the format and version this build
     /// reads, the class list and slot layout of its room type, the bounds, and the
     /// network sizes. Errors name the file and the field.

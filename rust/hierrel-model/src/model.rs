@@ -183,6 +183,7 @@ impl LayoutModel {
             training: String::new(),
             guidance: None,
             walls: Default::default(),
+            warm_starts: Vec::new(),
         };
         Ok(Self { vs, net, floor, schedule: NoiseSchedule::of_model(cfg), layout, card })
     }

@@ -669,6 +669,37 @@ fn guidance_and_settle_make_rooms_valid_and_none_is_raw() {
 }
 
 #[test]
+fn warm_starts_are_recorded_through_resume_and_packing() {
+    let d = tmp("lineage");
+    let base = write(&d, "base.toml", &tiny("base", 3, false, ""));
+    Trainer::open(&base, &d.join("base"), false, Device::Cpu).expect("open").run(|_| {}).expect("run");
+    let base_card = LayoutModel::load(&d.join("base"), Device::Cpu).expect("load").card;
+    assert!(base_card.warm_starts.is_empty());
+    assert_eq!(base_card.total_steps(), 3);
+    // Two warm starts deep: the history lists both sources, oldest first, with their own steps.
+    let second =
+        tiny("second", 2, false, "").replace("threads = 1", &format!("threads = 1\ninit_from = {:?}", d.join("base")));
+    let second = write(&d, "second.toml", &second);
+    Trainer::open(&second, &d.join("second"), false, Device::Cpu).expect("open").run(|_| {}).expect("run");
+    let third = |steps: u64| {
+        tiny("third", steps, false, "")
+            .replace("threads = 1", &format!("threads = 1\ninit_from = {:?}", d.join("second")))
+    };
+    let cfg = write(&d, "third.toml", &third(2));
+    Trainer::open(&cfg, &d.join("third"), false, Device::Cpu).expect("open").run(|_| {}).expect("run");
+    // A resume keeps the history the first run recorded and counts on.
+    let cfg = write(&d, "third.toml", &third(4));
+    Trainer::open(&cfg, &d.join("third"), true, Device::Cpu).expect("resume").run(|_| {}).expect("run");
+    let m = LayoutModel::load(&d.join("third"), Device::Cpu).expect("load");
+    let history: Vec<(String, u64)> = m.card.warm_starts.iter().map(|w| (w.name.clone(), w.steps)).collect();
+    assert_eq!(history, vec![("base".to_string(), 3), ("second".to_string(), 2)]);
+    assert_eq!((m.card.step, m.card.total_steps()), (4, 9));
+    // Packing keeps it.
+    m.save(&d.join("packed"), true).expect("pack");
+    assert_eq!(LayoutModel::load(&d.join("packed"), Device::Cpu).expect("load").card.warm_starts, m.card.warm_starts);
+}
+
+#[test]
 fn warm_starts_warm_the_learning_rate_up() {
     use hierrel_model::train::{read_log, LOG_FILE, WARM_START_WARMUP};
     let d = tmp("warmup");

@@ -71,7 +71,18 @@ pub fn run(c: ModelCmd) -> Result<()> {
                 c.model.prediction,
                 if m.floor_conditioned() { "floor-conditioned" } else { "unconditional" }
             );
-            println!("  trained: {} steps", c.step);
+            if c.warm_starts.is_empty() {
+                println!("  trained: {} steps", c.step);
+            } else {
+                let from: Vec<String> =
+                    c.warm_starts.iter().map(|w| format!("{} ({} steps)", w.name, w.steps)).collect();
+                println!(
+                    "  trained: {} steps, {} in all (warm-started from {})",
+                    c.step,
+                    c.total_steps(),
+                    from.join(", then ")
+                );
+            }
             println!("  features: {:?}", c.feature_source);
             if !c.walls.is_empty() {
                 println!("  wall classes (snap): {}", wall_list(&c.walls));

@@ -242,6 +242,7 @@ impl Trainer {
                 if copied == 0 {
                     return Err(ModelError::file(&p, "train.init_from: no tensor matches this architecture"));
                 }
+                m.card.warm_starts = src.card.warm_start_history();
             }
             (m, 0)
         };
