@@ -3,7 +3,7 @@
 # into assets/models/<name> (float16 weights, card, config, log, loss curve).
 # Resumable: a killed run continues from its last checkpoint when this is rerun.
 # Order matters: a model with stages of its own (examples/configs/<name>-stage1.toml,
-# -stage2.toml, ...: the living-room pair has two since the late night of 2026-12-24, the
+# -stage2.toml, ...: the living-room pair has three since the night of 2026-12-25, the
 # dining-room pair one) continues from them, each stage from the one before
 # (out/train/<name>-stage<k>), trained here first (not shipped); the others train from
 # scratch; and the floor-conditioned models warm-start from the packed unconditional ones
