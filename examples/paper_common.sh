@@ -23,7 +23,7 @@ paper_split_floors() {
   local data floors=out/paper/data/$1-$2
   data=$(paper_data "$1")
   if [ ! -f "$floors/scenes.json" ]; then
-    .venv/bin/python - "$data/scenes.json" "$floors/scenes.json" "$2" <<'PY2'
+    .venv/bin/python - "$data/scenes.json" "$floors/scenes.json" "$2" <<'PY'
 import json, os, sys
 s = json.load(open(sys.argv[1]))
 s["scenes"] = [r for r in s["scenes"] if r.get("split") == sys.argv[3]]
@@ -31,7 +31,7 @@ if not s["scenes"]:
     sys.exit(f"{sys.argv[1]}: no scene has field 'split' = '{sys.argv[3]}' (expected test or train)")
 os.makedirs(os.path.dirname(sys.argv[2]), exist_ok=True)
 json.dump(s, open(sys.argv[2], "w"))
-PY2
+PY
   fi
   echo "$floors"
 }

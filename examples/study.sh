@@ -12,7 +12,8 @@
 #   examples/study.sh save NAME...    copy the resumable state into runs/NAME (commit it:
 #                                     the compact checkpoint, ~15-20 MB, replaces the last)
 #   examples/study.sh curves NAME...  plots and table into docs/study/
-# Seeds from $SEEDS (default "1"), rooms from $STUDY_COUNT (default 1000).
+# Seeds from $SEEDS (default "1"), rooms from $STUDY_COUNT (default 1000); eval scores only
+# the snapshots whose steps $SNAPSHOTS lists (e.g. "10000"; default: every snapshot).
 source "$(dirname "${BASH_SOURCE[0]}")/paper_common.sh"
 what=$1; shift
 names=("$@")
@@ -45,6 +46,10 @@ for name in "${names[@]}"; do
       fi
       for snap in "$run"/snapshots/step-*; do
         [ -f "$snap/model.json" ] || continue
+        if [ -n "${SNAPSHOTS:-}" ]; then
+          step=$((10#${snap##*/step-}))
+          [[ " $SNAPSHOTS " == *" $step "* ]] || continue
+        fi
         for seed in "${seeds[@]}"; do
           dir=$run/eval/$(basename "$snap")/s$seed
           [ -f "$dir/metrics.json" ] && continue
