@@ -266,6 +266,24 @@ def test_shipped_models_load_and_generate(hierrel, tmp_path):
     assert len(scenes_in(out)) == 3
 
 
+def test_model_loss_measures_held_out_against_training_rooms(hierrel, tmp_path):
+    # The shipped living pair on its data's test rooms and as many training rooms, at fixed
+    # noise: the unconditional model generalises (docs/results.md, "The held-out loss").
+    r = hierrel("model", "loss", "livingroom-uncond", "livingroom-floor", "--json")
+    rows = [json.loads(line) for line in r.stdout.splitlines()]
+    assert [row["model"] for row in rows] == ["livingroom-uncond", "livingroom-floor"], r.stdout
+    for row in rows:
+        assert row["step"] > 0 and 0 < row["training"] < 1 and 0 < row["held_out"] < 1, row
+        assert math.isclose(row["gap"], row["held_out"] / row["training"] - 1, rel_tol=1e-9), row
+    assert abs(rows[0]["gap"]) < 0.05, rows[0]
+    table = hierrel("model", "loss", "livingroom-uncond").stdout
+    assert "held-out" in table and "livingroom-uncond" in table, table
+    # Fixed noise: the second measurement prints the first one's number.
+    assert f"{rows[0]['held_out']:.6f}" in table, (table, rows[0])
+    r = hierrel("model", "loss", str(tmp_path / "nowhere"), check=False)
+    assert r.returncode != 0 and "nowhere" in r.stderr, r.stderr
+
+
 def test_ablation_configs_are_valid():
     # Every variant of every ablation script writes a configuration the trainer accepts.
     script = str(ROOT / "examples" / "paper_ablation.sh")

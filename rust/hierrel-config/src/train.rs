@@ -23,6 +23,8 @@ pub const MAX_DIFFUSION_STEPS: usize = 100_000;
 pub const LOG_FILE: &str = "log.jsonl";
 /// File name of a run folder's loss-curve plot (PNG).
 pub const CURVE_FILE: &str = "loss.png";
+/// A run's held-out and training-room losses at fixed noise (`train.validate_every`).
+pub const VALIDATION_FILE: &str = "validation.jsonl";
 /// File name of a checkpoint's Adam state (safetensors), for resuming.
 pub const OPTIMIZER_FILE: &str = "optimizer.safetensors";
 /// The raw (non-averaged) training weights of a checkpoint whose model weights are the EMA.
@@ -137,6 +139,18 @@ pub struct TrainParams {
     /// moments in bfloat16 (the training weights stay float32, so a resumed run
     /// continues from the exact weights). Off: everything float32.
     pub compact_checkpoints: bool,
+    /// Every this many steps (and before the first), the diffusion loss of the
+    /// sampling model at fixed noise on the data source's held-out (test) rooms and on
+    /// as many training rooms, into `validation.jsonl` and the loss curve: the gap
+    /// between the two says when a run starts learning its training rooms rather than
+    /// the distribution. 0, the default: off. May change on `--resume`.
+    pub validate_every: u64,
+    /// Learning-rate factor of every tensor outside the floor encoder (`floor.*`) of a
+    /// floor-conditioned model: 0 freezes the denoiser it warm-starts from and trains
+    /// the encoder alone (ControlNet's recipe against a small paired set: the frozen
+    /// network cannot learn its training floors' rooms), between 0 and 1 trains it
+    /// slower. 1, the default: every tensor at `lr`.
+    pub base_lr_scale: f64,
 }
 
 /// How the diffusion loss averages a slot's numbers.
@@ -191,6 +205,8 @@ impl Default for TrainParams {
             position_jitter_m: 0.0,
             snapshots: Vec::new(),
             compact_checkpoints: false,
+            validate_every: 0,
+            base_lr_scale: 1.0,
         }
     }
 }
@@ -378,6 +394,15 @@ impl TrainConfig {
             return Err(format!(
                 "field 'losses.wall': the wall-contact term needs model.floor_conditioned = true (found weight {})",
                 l.wall
+            ));
+        }
+        if !(0.0..=1.0).contains(&t.base_lr_scale) {
+            return Err(format!("field 'train.base_lr_scale': expected 0 ≤ s ≤ 1, found {}", t.base_lr_scale));
+        }
+        if t.base_lr_scale != 1.0 && !self.model.floor_conditioned {
+            return Err(format!(
+                "field 'train.base_lr_scale': scales the tensors outside a floor encoder, so it needs model.floor_conditioned = true (found {})",
+                t.base_lr_scale
             ));
         }
         if l.floor > 0.0 && !self.model.floor_conditioned {

@@ -69,13 +69,29 @@ impl DataSource {
     /// type, each with its objects in the canonical slot order
     /// ([`crate::dataset::canonical_order`]) whatever order the source lists them in.
     pub fn training_rooms(&self, room: RoomType) -> Result<Vec<Scene>, DataError> {
-        let mut train: Vec<Scene> =
-            self.load()?.scenes.into_iter().filter(|s| s.split != Some(Split::Test) && s.room_type == room).collect();
-        train.iter_mut().for_each(crate::dataset::canonicalize);
+        let train = self.rooms_of(room, false)?;
         if train.is_empty() {
             return Err(DataError::Invalid(format!("{}: no {room} training rooms (non-test) found", self.describe())));
         }
         Ok(train)
+    }
+
+    /// The source's held-out rooms of type `room` (split `test`), in the canonical slot
+    /// order as [`DataSource::training_rooms`] gives them; empty when none is held out.
+    pub fn test_rooms(&self, room: RoomType) -> Result<Vec<Scene>, DataError> {
+        self.rooms_of(room, true)
+    }
+
+    /// The rooms of type `room` that are (`test`) or are not held out, canonicalised.
+    fn rooms_of(&self, room: RoomType, test: bool) -> Result<Vec<Scene>, DataError> {
+        let mut rooms: Vec<Scene> = self
+            .load()?
+            .scenes
+            .into_iter()
+            .filter(|s| (s.split == Some(Split::Test)) == test && s.room_type == room)
+            .collect();
+        rooms.iter_mut().for_each(crate::dataset::canonicalize);
+        Ok(rooms)
     }
 
     /// A short description for messages: the path, or the generator's settings.
@@ -114,6 +130,10 @@ mod tests {
         let generated = src.training_rooms(RoomType::Bedroom).expect("generator");
         assert_eq!(from_disk, generated);
         assert_eq!(generated.len(), 9, "the test quarter is held out");
+        let held_out = src.test_rooms(RoomType::Bedroom).expect("test rooms");
+        assert_eq!(held_out.len(), 3);
+        assert!(held_out.iter().all(|s| s.split == Some(Split::Test) && !generated.iter().any(|g| g.id == s.id)));
+        assert!(src.test_rooms(RoomType::LivingRoom).expect("none").is_empty());
         for s in &generated {
             assert_eq!(crate::dataset::canonical_order(&s.objects), (0..s.objects.len()).collect::<Vec<_>>());
         }

@@ -909,3 +909,79 @@ fn rooms_larger_than_the_default_layout_widen_the_model() {
     let e = LayoutModel::load(&d.join("w"), Device::Cpu).err().expect("refused");
     assert!(e.to_string().contains("slots"), "{e}");
 }
+
+/// `train.validate_every`: the held-out and training probes before the first step and
+/// every N steps, in `validation.jsonl`; a resume cuts it back to the checkpoint and
+/// continues without repeating a line; the probes repeat exactly (fixed noise) and the
+/// line at step 0 is the loss of the untrained sampling model.
+#[test]
+fn validation_logs_held_out_and_training_losses_through_a_resume() {
+    use hierrel_model::train::{read_validation, Validation, VALIDATION_FILE};
+    let d = tmp("validation");
+    let cfg = |steps: u64| tiny("v", steps, true, "").replace("threads = 1", "threads = 1\nvalidate_every = 2");
+    let path = write(&d, "v.toml", &cfg(4));
+    let run = d.join("run");
+    let mut t = Trainer::open(&path, &run, false, Device::Cpu).expect("open");
+    let untrained = {
+        let text = std::fs::read_to_string(&path).expect("read");
+        let c = TrainConfig::from_toml(&path, &text).expect("config");
+        let v = Validation::of_config(&t.model, &c, &d).expect("probes");
+        assert!(!v.held_out.is_empty() && v.training.len() >= v.held_out.len(), "24 rooms, a fifth held out");
+        let a = v.measure(&t.model, &c.train, 0);
+        assert_eq!(a, v.measure(&t.model, &c.train, 0), "fixed noise: the same numbers twice");
+        a
+    };
+    t.run(|_| {}).expect("run");
+    let log = read_validation(&run.join(VALIDATION_FILE)).expect("read");
+    assert_eq!(log.iter().map(|r| r.step).collect::<Vec<_>>(), vec![0, 2, 4]);
+    assert_eq!(log[0], untrained, "before the first step: the model as initialised");
+    assert!(log.iter().all(|r| r.held_out.is_finite() && r.held_out > 0.0 && r.training > 0.0), "{log:?}");
+    assert!(log[2].training != log[0].training, "training moves the probe: {log:?}");
+    // A line past the checkpoint (a run killed after validating) is dropped on resume.
+    let extra = format!("{}\n", serde_json::json!({"step": 5, "held_out": 1.0, "training": 1.0}));
+    let mut text = std::fs::read_to_string(run.join(VALIDATION_FILE)).expect("read");
+    text.push_str(&extra);
+    std::fs::write(run.join(VALIDATION_FILE), text).expect("write");
+    let path = write(&d, "v.toml", &cfg(6));
+    Trainer::open(&path, &run, true, Device::Cpu).expect("resume").run(|_| {}).expect("run");
+    let log = read_validation(&run.join(VALIDATION_FILE)).expect("read");
+    assert_eq!(log.iter().map(|r| r.step).collect::<Vec<_>>(), vec![0, 2, 4, 6]);
+    // Without held-out rooms there is nothing to validate on: the error says so.
+    let none = write(&d, "none.toml", &cfg(2).replace("synth_seed = 3", "synth_seed = 3\ntest_fraction = 0.0"));
+    let e = Trainer::open(&none, &d.join("none"), false, Device::Cpu).err().expect("no test rooms");
+    assert!(e.to_string().contains("no held-out (test) bedroom rooms"), "{e}");
+}
+
+/// `train.base_lr_scale = 0` trains the floor encoder alone: every other tensor keeps
+/// the weights it started from; the setting is refused outside floor models and out of
+/// [0, 1].
+#[test]
+fn base_lr_scale_zero_trains_only_the_floor_encoder() {
+    let d = tmp("baselr");
+    let cfg = tiny("b", 3, true, "").replace("ema_decay = 0.9", "ema_decay = 0.0\nbase_lr_scale = 0.0");
+    let path = write(&d, "b.toml", &cfg);
+    let mut t = Trainer::open(&path, &d.join("run"), false, Device::Cpu).expect("open");
+    let named = |m: &LayoutModel| -> Vec<(String, Vec<f32>)> {
+        let mut v: Vec<(String, tch::Tensor)> = m.vs.variables().into_iter().collect();
+        v.sort_by(|a, b| a.0.cmp(&b.0));
+        v.into_iter().map(|(n, t)| (n, Vec::<f32>::try_from(t.flatten(0, -1)).expect("values"))).collect()
+    };
+    let before = named(&t.model);
+    t.run(|_| {}).expect("run");
+    let after = named(&t.model);
+    let prefix = hierrel_model::model::FLOOR_ENCODER_PATH;
+    let changed: Vec<&str> = before.iter().zip(&after).filter(|(b, a)| b.1 != a.1).map(|(b, _)| b.0.as_str()).collect();
+    assert!(!changed.is_empty(), "the floor encoder trains");
+    assert!(changed.iter().all(|n| n.starts_with(prefix)), "only floor.* tensors move: {changed:?}");
+    for (bad, want) in [
+        (
+            tiny("u", 2, false, "").replace("threads = 1", "threads = 1\nbase_lr_scale = 0.5"),
+            "needs model.floor_conditioned",
+        ),
+        (cfg.replace("base_lr_scale = 0.0", "base_lr_scale = 1.5"), "expected 0 ≤ s ≤ 1"),
+    ] {
+        let p = write(&d, "bad.toml", &bad);
+        let e = TrainConfig::from_toml(&p, &bad).expect_err("refused");
+        assert!(e.to_string().contains("train.base_lr_scale") && e.to_string().contains(want), "{e}");
+    }
+}

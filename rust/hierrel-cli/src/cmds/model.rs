@@ -5,7 +5,10 @@ use super::curves;
 use anyhow::{bail, Context, Result};
 use clap::Subcommand;
 use hierrel_model::model::{resolve_model, LayoutModel, ModelCard, CARD_FILE};
-use hierrel_model::train::{log_up_to, write_curve, CONFIG_FILE, CURVE_FILE, LOG_FILE};
+use hierrel_model::train::{
+    log_up_to, validation_up_to, write_curve, TrainConfig, Validation, CONFIG_FILE, CURVE_FILE, LOG_FILE,
+    VALIDATION_FILE,
+};
 use hierrel_scene::io as sio;
 use std::path::PathBuf;
 
@@ -37,6 +40,22 @@ pub enum ModelCmd {
         /// The data set the model was trained on (a folder holding `scenes.json`).
         #[arg(long)]
         data: PathBuf,
+    },
+    /// The diffusion loss of models on their held-out (test) rooms and on as many of
+    /// their training rooms, at fixed times and noise (the probes `train.validate_every`
+    /// logs during training): one line per model, the gap between the two says how
+    /// much a model has learnt its training rooms rather than the distribution.
+    Loss {
+        /// Model folders, run folders or snapshot folders (`snapshots/step-NNNNNNN`).
+        #[arg(required = true)]
+        models: Vec<String>,
+        /// The data set the models were trained on, when their training configuration
+        /// names a relative `data.dataset` [default: the configuration's data source].
+        #[arg(long)]
+        data: Option<PathBuf>,
+        /// Print one JSON object per model instead of a table.
+        #[arg(long)]
+        json: bool,
     },
     /// Quality against compute for training runs: each run's scored snapshots
     /// (`<run>/eval/step-NNNNNNN/s<seed>/metrics.json`, from examples/study.sh) against
@@ -116,6 +135,36 @@ pub fn run(c: ModelCmd) -> Result<()> {
                 wall_list(&card.walls)
             );
         }
+        ModelCmd::Loss { models, data, json } => {
+            if !json {
+                println!("{:<56} {:>8} {:>10} {:>10} {:>7}", "model", "step", "held-out", "training", "gap");
+            }
+            for name in models {
+                let dir = resolve_model(&name)?;
+                let m = LayoutModel::load(&dir, tch::Device::Cpu)?;
+                let card = dir.join(CARD_FILE);
+                let mut cfg = TrainConfig::from_toml(&card, &m.card.training)
+                    .with_context(|| format!("{}: field 'training'", card.display()))?;
+                if let Some(d) = &data {
+                    cfg.data.dataset = Some(std::path::absolute(d).with_context(|| format!("--data {}", d.display()))?);
+                }
+                let v = Validation::of_config(&m, &cfg, &dir)?;
+                let r = v.measure(&m, &cfg.train, m.card.step);
+                if json {
+                    let o = serde_json::json!({"model": name, "step": r.step, "held_out": r.held_out, "training": r.training, "gap": r.gap()});
+                    println!("{o}");
+                } else {
+                    println!(
+                        "{:<56} {:>8} {:>10.6} {:>10.6} {:>+6.1}%",
+                        name,
+                        r.step,
+                        r.held_out,
+                        r.training,
+                        100.0 * r.gap()
+                    );
+                }
+            }
+        }
         ModelCmd::Pack { run, out, full, name } => {
             let mut m = LayoutModel::load(&run, tch::Device::Cpu)?;
             if let Some(n) = name {
@@ -138,6 +187,10 @@ pub fn run(c: ModelCmd) -> Result<()> {
             // last checkpoint are not in the weights (a resume drops them too); the loss
             // curve is drawn from that log, so both end at the packed step.
             let log = run.join(LOG_FILE);
+            let val = run.join(VALIDATION_FILE);
+            if val.is_file() {
+                sio::atomic_write(&out.join(VALIDATION_FILE), validation_up_to(&val, m.card.step)?.as_bytes())?;
+            }
             if log.is_file() {
                 sio::atomic_write(&out.join(LOG_FILE), log_up_to(&log, m.card.step)?.as_bytes())?;
                 write_curve(&out, &m.card.name)?;

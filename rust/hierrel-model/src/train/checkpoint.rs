@@ -10,16 +10,9 @@ impl Trainer {
     fn save_sampling_model(&mut self, dir: &Path, half: bool) -> Result<(), ModelError> {
         self.model.card.step = self.step;
         self.model.card.training = self.config_text.clone();
-        if self.ema.is_empty() {
-            return self.model.save(dir, half);
-        }
         // The model saves its own variables (and creates the folder), so the EMA is
         // swapped in for the save.
-        let raw: Vec<Tensor> = self.adam.params.iter().map(|p| p.detach().copy()).collect();
-        copy_all(&mut self.adam.params, &self.ema);
-        let saved = self.model.save(dir, half);
-        copy_all(&mut self.adam.params, &raw);
-        saved
+        self.with_sampling_weights(|m| m.save(dir, half))
     }
 
     /// Keeps a float16 copy of the sampling model in `snapshots/step-NNNNNNN/`.

@@ -1,6 +1,6 @@
 //! `log.jsonl` (one line per step) and the loss curve drawn from it.
 
-use super::{io, CURVE_FILE, LOG_FILE};
+use super::{io, read_validation, CURVE_FILE, LOG_FILE, VALIDATION_FILE};
 use crate::model::ModelError;
 use hierrel_scene::io::atomic_write;
 use hierrel_scene::plot::{LinePlot, Series, PALETTE};
@@ -85,7 +85,8 @@ fn ema(points: impl Iterator<Item = (f64, f64)>) -> Vec<(f64, f64)> {
 
 /// Draws `loss.png` from the run's `log.jsonl`: the diffusion loss and every
 /// active triplet/collision loss (unweighted), smoothed, on a log scale, titled
-/// `name` (the run's or the packed model's).
+/// `name` (the run's or the packed model's); with a `validation.jsonl`, the
+/// held-out and training-room diffusion losses at fixed noise beside them.
 pub fn write_curve(dir: &Path, name: &str) -> Result<(), ModelError> {
     let log = read_log(&dir.join(LOG_FILE))?;
     let mut series = Vec::new();
@@ -105,6 +106,19 @@ pub fn write_curve(dir: &Path, name: &str) -> Result<(), ModelError> {
                 label: name.to_string(),
                 color: PALETTE[i],
                 points: ema(log.iter().map(|r| (r.step as f64, get(r)))),
+            });
+        }
+    }
+    let val = read_validation(&dir.join(VALIDATION_FILE))?;
+    if !val.is_empty() {
+        type GetV = fn(&super::ValidationLog) -> f64;
+        let probes: [(&str, GetV); 2] =
+            [("held-out rooms (fixed noise)", |r| r.held_out), ("training rooms (fixed noise)", |r| r.training)];
+        for (i, (label, get)) in probes.iter().enumerate() {
+            series.push(Series {
+                label: label.to_string(),
+                color: PALETTE[parts.len() + i],
+                points: val.iter().map(|r| (r.step as f64, get(r))).collect(),
             });
         }
     }

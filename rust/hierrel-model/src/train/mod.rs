@@ -24,7 +24,7 @@ use crate::diffusion::{NoiseSchedule, NoiseSource, Prediction};
 use crate::floor::{floor_mask, out_of_floor_loss, wall_contact_loss, FloorEdges};
 use crate::model::{warm_start_target_error, LayoutModel, ModelError, CARD_FILE};
 use crate::relation_loss::{box_collision_loss, relation_losses, TripletBatch};
-use crate::tensors::{jitter_floor_positions, TensorDataset};
+use crate::tensors::{jitter_floor_positions, RoomBatch, TensorDataset};
 use hierrel_config::model::{ModelConfig, SlotPart};
 use hierrel_data::dataset::{rotate_quarter, Bounds, SlotLayout};
 use hierrel_data::DataSource;
@@ -40,14 +40,19 @@ use tch::{Device, Kind, Tensor};
 mod checkpoint;
 mod log;
 mod optim;
+mod validation;
 
 use log::truncate_log;
 pub use log::{log_up_to, parse_log, read_log, write_curve, StepLog};
 use optim::{copy_all, Adam};
+use validation::FloorData;
+pub use validation::{
+    read_validation, validation_up_to, LossProbe, Validation, ValidationLog, PROBE_ENTRIES, PROBE_SEED, PROBE_TIMES,
+};
 
 pub use hierrel_config::train::{
     DataConfig, DiffusionLoss, TrainConfig, TrainParams, CONFIG_FILE, CURVE_FILE, LOG_FILE, MAX_BATCH,
-    MAX_DIFFUSION_STEPS, OPTIMIZER_FILE, SNAPSHOT_DIR, TRAINING_WEIGHTS_FILE, WARM_START_WARMUP,
+    MAX_DIFFUSION_STEPS, OPTIMIZER_FILE, SNAPSHOT_DIR, TRAINING_WEIGHTS_FILE, VALIDATION_FILE, WARM_START_WARMUP,
 };
 
 /// What a run reads besides the configuration, checked without training: the data
@@ -121,8 +126,9 @@ pub struct Trainer {
     triplets: Vec<RoomTriplets>,
     /// Per data entry, the floor mask and the floor's outline (read by the floor
     /// encoder and charged by the out-of-floor term), for floor-conditioned models only.
-    floors: Vec<Vec<u8>>,
-    floor_outlines: Vec<Vec<[f32; 4]>>,
+    floors: FloorData,
+    /// The held-out and training probes when `train.validate_every` is set.
+    validation: Option<Validation>,
     config_text: String,
 }
 
@@ -132,8 +138,17 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> ModelError + '_ {
 
 /// What a run folder holds besides hidden files (locks, temporary files): a new run
 /// may start in a folder with nothing else, so it never writes among someone's files.
-const RUN_ENTRIES: [&str; 8] =
-    [CONFIG_FILE, LOG_FILE, CURVE_FILE, TRIPLETS_FILE, "checkpoint", "checkpoint.old", SNAPSHOT_DIR, "eval"];
+const RUN_ENTRIES: [&str; 9] = [
+    CONFIG_FILE,
+    LOG_FILE,
+    VALIDATION_FILE,
+    CURVE_FILE,
+    TRIPLETS_FILE,
+    "checkpoint",
+    "checkpoint.old",
+    SNAPSHOT_DIR,
+    "eval",
+];
 
 /// A new run's folder is missing, empty, or a run folder without a checkpoint.
 fn check_run_folder(dir: &Path) -> Result<(), ModelError> {
@@ -215,6 +230,7 @@ impl Trainer {
                     snapshots: Vec::new(),
                     checkpoint_every: 1,
                     threads: 0,
+                    validate_every: 0,
                     ..c.train.clone()
                 },
                 ..c.clone()
@@ -223,7 +239,7 @@ impl Trainer {
                 return Err(ModelError::file(
                     config_path,
                     format!(
-                        "differs from the configuration the checkpoint in {} was trained with (only train.steps, train.snapshots, train.checkpoint_every and train.threads may change on --resume)",
+                        "differs from the configuration the checkpoint in {} was trained with (only train.steps, train.snapshots, train.checkpoint_every, train.threads and train.validate_every may change on --resume)",
                         ckpt.display()
                     ),
                 ));
@@ -284,17 +300,13 @@ impl Trainer {
             model.schedule = NoiseSchedule::of_model(&model.card.model);
         }
         // Per entry (room × rotation): the mask and the outline.
-        let (mut floors, mut floor_outlines) = (Vec::new(), Vec::new());
-        if model.floor_conditioned() {
-            for s in &scenes {
-                for k in 0..data.turns as i32 {
-                    let f = if k == 0 { s.floor.clone() } else { rotate_quarter(s, k).floor };
-                    floors.push(floor_mask(&f, cfg.data.room));
-                    floor_outlines.push(FloorEdges::outline_of(&f));
-                }
-            }
-        }
+        let floors = FloorData::of(&model, &scenes, data.turns);
+        let validation =
+            (cfg.train.validate_every > 0).then(|| Validation::of_config(&model, &cfg, config_dir)).transpose()?;
         let mut adam = Adam::new(&model, cfg.train.lr);
+        if cfg.train.base_lr_scale != 1.0 {
+            adam.scale_outside(crate::model::FLOOR_ENCODER_PATH, cfg.train.base_lr_scale);
+        }
         // The loaded model weights are the EMA when the run keeps one; the training
         // weights are beside them.
         let ema: Vec<Tensor> = if cfg.train.ema_decay > 0.0 {
@@ -314,10 +326,18 @@ impl Trainer {
         std::fs::create_dir_all(dir).map_err(io(dir))?;
         atomic_write(&dir.join(CONFIG_FILE), text.as_bytes())?;
         let log = dir.join(LOG_FILE);
+        let val = dir.join(VALIDATION_FILE);
         if has_ckpt {
             truncate_log(&log, step)?;
-        } else if log.exists() {
-            std::fs::remove_file(&log).map_err(io(&log))?;
+            if val.exists() {
+                atomic_write(&val, validation_up_to(&val, step)?.as_bytes())?;
+            }
+        } else {
+            for f in [&log, &val] {
+                if f.exists() {
+                    std::fs::remove_file(f).map_err(io(f))?;
+                }
+            }
         }
         Ok(Self {
             cfg,
@@ -329,7 +349,7 @@ impl Trainer {
             data,
             triplets,
             floors,
-            floor_outlines,
+            validation,
             config_text: text,
         })
     }
@@ -350,12 +370,7 @@ impl Trainer {
         let steps = self.model.schedule.steps() as i64;
         let t: Vec<i64> = (0..p.batch).map(|_| rng.gen_range(0..steps)).collect();
         let t = Tensor::from_slice(&t).to_device(device);
-        let b = self.data.batch(&idx, device);
-        let fr = self.model.layout.feature_range();
-        if !self.model.card.model.diffuse_features {
-            // The feature part is no data: zeros, noised like the rest, outside the loss.
-            let _ = b.x.narrow(-1, fr.start as i64, fr.len() as i64).zero_();
-        }
+        let b = model_batch(&self.model, &self.data, &idx, device);
         let noise = NoiseSource::new(rng.gen()).randn(&b.x.size(), device);
         let mut xt = self.model.schedule.add_noise(&b.x, &noise, &t);
         if p.position_jitter_m > 0.0 {
@@ -364,11 +379,7 @@ impl Trainer {
             let shift = NoiseSource::new(rng.gen()).randn(&[p.batch as i64, b.x.size()[1], 2], device);
             xt = jitter_floor_positions(&xt, &b.mask, &shift, p.position_jitter_m, &self.model.card.bounds);
         }
-        let floor = (!self.floors.is_empty()).then(|| {
-            let masks: Vec<&[u8]> = idx.iter().map(|&i| self.floors[i].as_slice()).collect();
-            let outlines: Vec<&[[f32; 4]]> = idx.iter().map(|&i| self.floor_outlines[i].as_slice()).collect();
-            self.model.floor_input(&masks, &outlines)
-        });
+        let floor = self.floors.input(&self.model, &idx);
         let pred = self.model.prediction();
         // Floor models read the floor under their own first estimate of x0 half of the
         // time (self-conditioning, as sampling reads it under the previous step's x̄0),
@@ -383,18 +394,7 @@ impl Trainer {
             });
         let out = self.model.forward_at(&xt, &t, floor.as_ref(), first_estimate.as_ref());
         let target = self.model.schedule.target(&b.x, &noise, &t, pred);
-        let sq = match p.snr_weight_clip {
-            Some(clip) => (&out - &target).square() * self.model.schedule.snr_clip_weights(&t, pred, clip),
-            None => (&out - &target).square(),
-        };
-        let part = |r: std::ops::Range<usize>| sq.narrow(-1, r.start as i64, r.len() as i64).mean(Kind::Float);
-        let diffuse_features = self.model.card.model.diffuse_features;
-        let diffusion = match (p.diffusion_loss, diffuse_features) {
-            (DiffusionLoss::Flat, true) => sq.mean(Kind::Float),
-            (DiffusionLoss::Flat, false) => part(0..fr.start),
-            (DiffusionLoss::PerPart, true) => part(0..8) + part(self.model.layout.class_range()) + part(fr),
-            (DiffusionLoss::PerPart, false) => part(0..8) + part(self.model.layout.class_range()),
-        };
+        let diffusion = diffusion_term(&self.model, &out, &target, &t, p);
         // A fresh tensor: tch's `+=` is in place, and a shallow clone would alter `diffusion`.
         let mut loss = &diffusion * 1.0;
         let lc = &self.cfg.losses;
@@ -468,6 +468,33 @@ impl Trainer {
         }
     }
 
+    /// Measures the sampling model on the validation probes (when the run has them)
+    /// and appends the line to `validation.jsonl`; returns it.
+    pub fn validate(&mut self) -> Result<Option<ValidationLog>, ModelError> {
+        let Some(v) = self.validation.take() else { return Ok(None) };
+        let (p, step) = (self.cfg.train.clone(), self.step);
+        let rec = self.with_sampling_weights(|m| v.measure(m, &p, step));
+        self.validation = Some(v);
+        let path = self.dir.join(VALIDATION_FILE);
+        let line = serde_json::to_string(&rec).map_err(|e| ModelError::Invalid(e.to_string()))?;
+        let mut f = std::fs::OpenOptions::new().create(true).append(true).open(&path).map_err(io(&path))?;
+        writeln!(f, "{line}").map_err(io(&path))?;
+        Ok(Some(rec))
+    }
+
+    /// Runs `f` on the model with the sampling weights in place (the EMA when the run
+    /// keeps one), the training weights back afterwards.
+    fn with_sampling_weights<R>(&mut self, f: impl FnOnce(&mut LayoutModel) -> R) -> R {
+        if self.ema.is_empty() {
+            return f(&mut self.model);
+        }
+        let raw: Vec<Tensor> = self.adam.params.iter().map(|p| p.detach().copy()).collect();
+        copy_all(&mut self.adam.params, &self.ema);
+        let r = f(&mut self.model);
+        copy_all(&mut self.adam.params, &raw);
+        r
+    }
+
     /// One step of the weights' moving average (after `self.step` steps).
     fn update_ema(&mut self) {
         if self.ema.is_empty() {
@@ -489,6 +516,9 @@ impl Trainer {
     pub fn run(&mut self, mut progress: impl FnMut(&StepLog)) -> Result<(), ModelError> {
         let log_path = self.dir.join(LOG_FILE);
         let mut log = std::fs::OpenOptions::new().create(true).append(true).open(&log_path).map_err(io(&log_path))?;
+        if self.step == 0 {
+            self.validate()?;
+        }
         while self.step < self.cfg.train.steps {
             let rec = self.train_step();
             if !rec.loss.is_finite() {
@@ -500,6 +530,10 @@ impl Trainer {
             let line = serde_json::to_string(&rec).map_err(|e| ModelError::Invalid(e.to_string()))?;
             writeln!(log, "{line}").map_err(io(&log_path))?;
             progress(&rec);
+            let every = self.cfg.train.validate_every;
+            if every > 0 && (self.step.is_multiple_of(every) || self.step == self.cfg.train.steps) {
+                self.validate()?;
+            }
             if self.step.is_multiple_of(self.cfg.train.checkpoint_every) || self.step == self.cfg.train.steps {
                 log.flush().map_err(io(&log_path))?;
                 self.checkpoint()?;
@@ -511,6 +545,35 @@ impl Trainer {
             }
         }
         Ok(())
+    }
+}
+
+/// The entries `idx` of `data` as a batch for `model`: a shape feature the model
+/// does not diffuse is no data (zeros, noised like the rest, outside the loss).
+fn model_batch(model: &LayoutModel, data: &TensorDataset, idx: &[usize], device: Device) -> RoomBatch {
+    let b = data.batch(idx, device);
+    if !model.card.model.diffuse_features {
+        let fr = model.layout.feature_range();
+        let _ = b.x.narrow(-1, fr.start as i64, fr.len() as i64).zero_();
+    }
+    b
+}
+
+/// The diffusion term of a batch: the squared error of the network's output `out`
+/// against its `target`, weighted by the clipped SNR when `train.snr_weight_clip`
+/// says, averaged flat or per part (box, class, and feature when diffused).
+fn diffusion_term(model: &LayoutModel, out: &Tensor, target: &Tensor, t: &Tensor, p: &TrainParams) -> Tensor {
+    let sq = match p.snr_weight_clip {
+        Some(clip) => (out - target).square() * model.schedule.snr_clip_weights(t, model.prediction(), clip),
+        None => (out - target).square(),
+    };
+    let part = |r: std::ops::Range<usize>| sq.narrow(-1, r.start as i64, r.len() as i64).mean(Kind::Float);
+    let fr = model.layout.feature_range();
+    match (p.diffusion_loss, model.card.model.diffuse_features) {
+        (DiffusionLoss::Flat, true) => sq.mean(Kind::Float),
+        (DiffusionLoss::Flat, false) => part(0..fr.start),
+        (DiffusionLoss::PerPart, true) => part(0..8) + part(model.layout.class_range()) + part(fr),
+        (DiffusionLoss::PerPart, false) => part(0..8) + part(model.layout.class_range()),
     }
 }
 

@@ -13,6 +13,8 @@ pub(super) struct Adam {
     pub(super) v: Vec<Tensor>,
     pub(super) t: i64,
     pub(super) lr: f64,
+    /// Per tensor, the factor of `lr` it trains at (0: frozen, no gradient kept).
+    pub(super) lr_scales: Vec<f64>,
 }
 
 impl Adam {
@@ -21,8 +23,22 @@ impl Adam {
         named.sort_by(|a, b| a.0.cmp(&b.0));
         let m = named.iter().map(|(_, p)| p.zeros_like()).collect();
         let v = named.iter().map(|(_, p)| p.zeros_like()).collect();
-        let (names, params) = named.into_iter().unzip();
-        Self { names, params, m, v, t: 0, lr }
+        let (names, params): (Vec<String>, Vec<Tensor>) = named.into_iter().unzip();
+        let lr_scales = vec![1.0; names.len()];
+        Self { names, params, m, v, t: 0, lr, lr_scales }
+    }
+
+    /// Trains the tensors whose names do not start with `prefix` at `lr · scale`; with
+    /// `scale` 0 they are frozen (no gradient is computed for them).
+    pub(super) fn scale_outside(&mut self, prefix: &str, scale: f64) {
+        for ((n, p), s) in self.names.iter().zip(self.params.iter_mut()).zip(self.lr_scales.iter_mut()) {
+            if !n.starts_with(prefix) {
+                *s = scale;
+                if scale == 0.0 {
+                    let _ = p.set_requires_grad(false);
+                }
+            }
+        }
     }
 
     pub(super) fn zero_grad(&mut self) {
@@ -45,14 +61,15 @@ impl Adam {
             let scale = if clip > 0.0 && norm > clip { clip / (norm + 1e-6) } else { 1.0 };
             self.t += 1;
             let (c1, c2) = (1.0 - b1.powi(self.t as i32), 1.0 - b2.powi(self.t as i32));
-            for ((p, g), (m, v)) in self.params.iter_mut().zip(&grads).zip(self.m.iter_mut().zip(self.v.iter_mut())) {
-                if !g.defined() {
+            let moments = self.m.iter_mut().zip(self.v.iter_mut());
+            for (((p, g), (m, v)), s) in self.params.iter_mut().zip(&grads).zip(moments).zip(&self.lr_scales) {
+                if !g.defined() || *s == 0.0 {
                     continue;
                 }
                 let g = g * scale;
                 let _ = m.g_mul_scalar_(b1).g_add_(&(&g * (1.0 - b1)));
                 let _ = v.g_mul_scalar_(b2).g_add_(&(g.square() * (1.0 - b2)));
-                let upd = (&*m / c1) / ((&*v / c2).sqrt() + eps) * self.lr;
+                let upd = (&*m / c1) / ((&*v / c2).sqrt() + eps) * (self.lr * s);
                 let _ = p.g_sub_(&upd);
             }
         });
