@@ -74,6 +74,7 @@ for name in "${names[@]}"; do
       cp -r "$run/checkpoint" "$run/config.toml" "$dest.new/"
       gzip -c "$run/log.jsonl" > "$dest.new/log.jsonl.gz"
       [ -f "$run/loss.png" ] && cp "$run/loss.png" "$dest.new/"
+      [ -f "$run/validation.jsonl" ] && cp "$run/validation.jsonl" "$dest.new/"
       # A run not yet scored has no eval/ folder (find would fail the pipeline).
       { [ -d "$run/eval" ] && (cd "$run" && find eval -name metrics.json) || true; } | while read -r m; do
         mkdir -p "$dest.new/$(dirname "$m")" && cp "$run/$m" "$dest.new/$m"

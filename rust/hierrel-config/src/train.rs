@@ -25,6 +25,8 @@ pub const LOG_FILE: &str = "log.jsonl";
 pub const CURVE_FILE: &str = "loss.png";
 /// A run's held-out and training-room losses at fixed noise (`train.validate_every`).
 pub const VALIDATION_FILE: &str = "validation.jsonl";
+/// The held-out and training probes of `validation.jsonl` against the step, on a linear scale.
+pub const HELDOUT_CURVE_FILE: &str = "heldout.png";
 /// File name of a checkpoint's Adam state (safetensors), for resuming.
 pub const OPTIMIZER_FILE: &str = "optimizer.safetensors";
 /// The raw (non-averaged) training weights of a checkpoint whose model weights are the EMA.

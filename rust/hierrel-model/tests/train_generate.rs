@@ -935,6 +935,7 @@ fn validation_logs_held_out_and_training_losses_through_a_resume() {
     let log = read_validation(&run.join(VALIDATION_FILE)).expect("read");
     assert_eq!(log.iter().map(|r| r.step).collect::<Vec<_>>(), vec![0, 2, 4]);
     assert_eq!(log[0], untrained, "before the first step: the model as initialised");
+    assert!(run.join(hierrel_model::train::HELDOUT_CURVE_FILE).is_file(), "the probes drawn");
     assert!(log.iter().all(|r| r.held_out.is_finite() && r.held_out > 0.0 && r.training > 0.0), "{log:?}");
     assert!(log[2].training != log[0].training, "training moves the probe: {log:?}");
     // A line past the checkpoint (a run killed after validating) is dropped on resume.

@@ -1,6 +1,6 @@
 //! `log.jsonl` (one line per step) and the loss curve drawn from it.
 
-use super::{io, read_validation, CURVE_FILE, LOG_FILE, VALIDATION_FILE};
+use super::{io, read_validation, CURVE_FILE, HELDOUT_CURVE_FILE, LOG_FILE, VALIDATION_FILE};
 use crate::model::ModelError;
 use hierrel_scene::io::atomic_write;
 use hierrel_scene::plot::{LinePlot, Series, PALETTE};
@@ -86,7 +86,8 @@ fn ema(points: impl Iterator<Item = (f64, f64)>) -> Vec<(f64, f64)> {
 /// Draws `loss.png` from the run's `log.jsonl`: the diffusion loss and every
 /// active triplet/collision loss (unweighted), smoothed, on a log scale, titled
 /// `name` (the run's or the packed model's); with a `validation.jsonl`, the
-/// held-out and training-room diffusion losses at fixed noise beside them.
+/// held-out and training-room diffusion losses at fixed noise on a plot of their own
+/// (`heldout.png`).
 pub fn write_curve(dir: &Path, name: &str) -> Result<(), ModelError> {
     let log = read_log(&dir.join(LOG_FILE))?;
     let mut series = Vec::new();
@@ -109,19 +110,6 @@ pub fn write_curve(dir: &Path, name: &str) -> Result<(), ModelError> {
             });
         }
     }
-    let val = read_validation(&dir.join(VALIDATION_FILE))?;
-    if !val.is_empty() {
-        type GetV = fn(&super::ValidationLog) -> f64;
-        let probes: [(&str, GetV); 2] =
-            [("held-out rooms (fixed noise)", |r| r.held_out), ("training rooms (fixed noise)", |r| r.training)];
-        for (i, (label, get)) in probes.iter().enumerate() {
-            series.push(Series {
-                label: label.to_string(),
-                color: PALETTE[parts.len() + i],
-                points: val.iter().map(|r| (r.step as f64, get(r))).collect(),
-            });
-        }
-    }
     let plot = LinePlot {
         title: format!("{name}: training losses (EMA 0.98, unweighted)"),
         x_label: "training step (batches)".into(),
@@ -129,10 +117,38 @@ pub fn write_curve(dir: &Path, name: &str) -> Result<(), ModelError> {
         series,
         log_y: true,
     };
+    write_png(&dir.join(CURVE_FILE), &plot)?;
+    // The probes differ by a few per cent: on a linear scale of their own, not the
+    // log scale of the terms above, where they would lie on one line.
+    let val = read_validation(&dir.join(VALIDATION_FILE))?;
+    if !val.is_empty() {
+        type GetV = fn(&super::ValidationLog) -> f64;
+        let probes: [(&str, GetV); 2] = [("held-out rooms", |r| r.held_out), ("training rooms", |r| r.training)];
+        let plot = LinePlot {
+            title: format!("{name}: diffusion loss at fixed noise, EMA weights"),
+            x_label: "training step (batches)".into(),
+            y_label: "loss".into(),
+            series: probes
+                .iter()
+                .enumerate()
+                .map(|(i, (label, get))| Series {
+                    label: label.to_string(),
+                    color: PALETTE[i],
+                    points: val.iter().map(|r| (r.step as f64, get(r))).collect(),
+                })
+                .collect(),
+            log_y: false,
+        };
+        write_png(&dir.join(HELDOUT_CURVE_FILE), &plot)?;
+    }
+    Ok(())
+}
+
+fn write_png(path: &Path, plot: &LinePlot) -> Result<(), ModelError> {
     let img = plot.render(720, 420);
     let mut bytes = Vec::new();
     img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
         .map_err(|e| ModelError::Invalid(e.to_string()))?;
-    atomic_write(&dir.join(CURVE_FILE), &bytes)?;
+    atomic_write(path, &bytes)?;
     Ok(())
 }

@@ -51,8 +51,9 @@ pub use validation::{
 };
 
 pub use hierrel_config::train::{
-    DataConfig, DiffusionLoss, TrainConfig, TrainParams, CONFIG_FILE, CURVE_FILE, LOG_FILE, MAX_BATCH,
-    MAX_DIFFUSION_STEPS, OPTIMIZER_FILE, SNAPSHOT_DIR, TRAINING_WEIGHTS_FILE, VALIDATION_FILE, WARM_START_WARMUP,
+    DataConfig, DiffusionLoss, TrainConfig, TrainParams, CONFIG_FILE, CURVE_FILE, HELDOUT_CURVE_FILE, LOG_FILE,
+    MAX_BATCH, MAX_DIFFUSION_STEPS, OPTIMIZER_FILE, SNAPSHOT_DIR, TRAINING_WEIGHTS_FILE, VALIDATION_FILE,
+    WARM_START_WARMUP,
 };
 
 /// What a run reads besides the configuration, checked without training: the data
@@ -138,11 +139,12 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> ModelError + '_ {
 
 /// What a run folder holds besides hidden files (locks, temporary files): a new run
 /// may start in a folder with nothing else, so it never writes among someone's files.
-const RUN_ENTRIES: [&str; 9] = [
+const RUN_ENTRIES: [&str; 10] = [
     CONFIG_FILE,
     LOG_FILE,
     VALIDATION_FILE,
     CURVE_FILE,
+    HELDOUT_CURVE_FILE,
     TRIPLETS_FILE,
     "checkpoint",
     "checkpoint.old",
