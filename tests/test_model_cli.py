@@ -269,12 +269,19 @@ def test_shipped_models_load_and_generate(hierrel, tmp_path):
 def test_model_loss_measures_held_out_against_training_rooms(hierrel, tmp_path):
     # The shipped living pair on its data's test rooms and as many training rooms, at fixed
     # noise: the unconditional model generalises (docs/results.md, "The held-out loss").
-    r = hierrel("model", "loss", "livingroom-uncond", "livingroom-floor", "--json")
+    r = hierrel("model", "loss", "livingroom-uncond", "livingroom-floor", "--json", "--by-time")
     rows = [json.loads(line) for line in r.stdout.splitlines()]
     assert [row["model"] for row in rows] == ["livingroom-uncond", "livingroom-floor"], r.stdout
     for row in rows:
         assert row["step"] > 0 and 0 < row["training"] < 1 and 0 < row["held_out"] < 1, row
         assert math.isclose(row["gap"], row["held_out"] / row["training"] - 1, rel_tol=1e-9), row
+        # The quarters of the schedule hold a quarter of the samples each (their own
+        # noise): their mean is the whole probe's loss, and the loss grows with the noise.
+        quarters = row["by_time"]
+        assert [q["t"] for q in quarters] == ["t 0-250", "t 250-500", "t 500-750", "t 750-1000"], quarters
+        for key in ("held_out", "training"):
+            assert math.isclose(sum(q[key] for q in quarters) / 4, row[key], rel_tol=0.03), (key, row)
+            assert quarters[0][key] < quarters[3][key], (key, quarters)
     assert abs(rows[0]["gap"]) < 0.05, rows[0]
     table = hierrel("model", "loss", "livingroom-uncond").stdout
     assert "held-out" in table and "livingroom-uncond" in table, table

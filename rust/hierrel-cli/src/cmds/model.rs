@@ -6,8 +6,8 @@ use anyhow::{bail, Context, Result};
 use clap::Subcommand;
 use hierrel_model::model::{resolve_model, LayoutModel, ModelCard, CARD_FILE};
 use hierrel_model::train::{
-    log_up_to, validation_up_to, write_curve, TrainConfig, Validation, CONFIG_FILE, CURVE_FILE, LOG_FILE,
-    VALIDATION_FILE,
+    log_up_to, validation_up_to, write_curve, TrainConfig, Validation, ValidationLog, CONFIG_FILE, CURVE_FILE,
+    LOG_FILE, TIME_QUARTERS, VALIDATION_FILE,
 };
 use hierrel_scene::io as sio;
 use std::path::PathBuf;
@@ -56,6 +56,10 @@ pub enum ModelCmd {
         /// Print one JSON object per model instead of a table.
         #[arg(long)]
         json: bool,
+        /// Also split both losses by quarter of the diffusion schedule (the clean end
+        /// first): where in the denoising the gap lies.
+        #[arg(long)]
+        by_time: bool,
     },
     /// Quality against compute for training runs: each run's scored snapshots
     /// (`<run>/eval/step-NNNNNNN/s<seed>/metrics.json`, from examples/study.sh) against
@@ -135,7 +139,7 @@ pub fn run(c: ModelCmd) -> Result<()> {
                 wall_list(&card.walls)
             );
         }
-        ModelCmd::Loss { models, data, json } => {
+        ModelCmd::Loss { models, data, json, by_time } => {
             if !json {
                 println!("{:<56} {:>8} {:>10} {:>10} {:>7}", "model", "step", "held-out", "training", "gap");
             }
@@ -150,18 +154,43 @@ pub fn run(c: ModelCmd) -> Result<()> {
                 }
                 let v = Validation::of_config(&m, &cfg, &dir)?;
                 let r = v.measure(&m, &cfg.train, m.card.step);
+                let steps = m.schedule.steps();
+                let quarters: Vec<(String, ValidationLog)> = if by_time {
+                    v.measure_by_quarter(&m, &cfg.train)
+                        .into_iter()
+                        .enumerate()
+                        .map(|(q, (held_out, training))| {
+                            let band = format!("t {}-{}", q * steps / TIME_QUARTERS, (q + 1) * steps / TIME_QUARTERS);
+                            (band, ValidationLog { step: r.step, held_out, training })
+                        })
+                        .collect()
+                } else {
+                    Vec::new()
+                };
                 if json {
-                    let o = serde_json::json!({"model": name, "step": r.step, "held_out": r.held_out, "training": r.training, "gap": r.gap()});
+                    let mut o = serde_json::json!({"model": name, "step": r.step, "held_out": r.held_out, "training": r.training, "gap": r.gap()});
+                    if by_time {
+                        o["by_time"] = quarters
+                            .iter()
+                            .map(|(band, q)| serde_json::json!({"t": band, "held_out": q.held_out, "training": q.training, "gap": q.gap()}))
+                            .collect();
+                    }
                     println!("{o}");
                 } else {
-                    println!(
-                        "{:<56} {:>8} {:>10.6} {:>10.6} {:>+6.1}%",
-                        name,
-                        r.step,
-                        r.held_out,
-                        r.training,
-                        100.0 * r.gap()
-                    );
+                    let line = |label: &str, r: &ValidationLog| {
+                        println!(
+                            "{:<56} {:>8} {:>10.6} {:>10.6} {:>+6.1}%",
+                            label,
+                            r.step,
+                            r.held_out,
+                            r.training,
+                            100.0 * r.gap()
+                        )
+                    };
+                    line(&name, &r);
+                    for (band, q) in &quarters {
+                        line(&format!("  {band}"), q);
+                    }
                 }
             }
         }

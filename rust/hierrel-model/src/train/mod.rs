@@ -48,6 +48,7 @@ use optim::{copy_all, Adam};
 use validation::FloorData;
 pub use validation::{
     read_validation, validation_up_to, LossProbe, Validation, ValidationLog, PROBE_ENTRIES, PROBE_SEED, PROBE_TIMES,
+    TIME_QUARTERS,
 };
 
 pub use hierrel_config::train::{

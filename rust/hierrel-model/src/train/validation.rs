@@ -14,6 +14,8 @@ pub const PROBE_ENTRIES: usize = 256;
 /// Diffusion times per entry: the probe's `entries × PROBE_TIMES` samples cover the
 /// schedule evenly (stratified), in a seeded order.
 pub const PROBE_TIMES: usize = 4;
+/// The parts of the schedule [`LossProbe::loss_in_quarter`] splits a probe into.
+pub const TIME_QUARTERS: usize = 4;
 /// Samples per forward pass.
 const PROBE_BATCH: usize = 64;
 
@@ -105,11 +107,28 @@ impl LossProbe {
     /// the floor under its own first estimate of x0, as sampling does after its first
     /// step; position jitter is training-time noise and is left out.
     pub fn loss(&self, model: &LayoutModel, p: &TrainParams) -> f64 {
+        self.loss_of(model, p, &self.samples)
+    }
+
+    /// The same over the samples whose diffusion time lies in quarter `q` of the
+    /// schedule (0: the quarter nearest the data, 3: nearest pure noise): where in the
+    /// denoising a model generalises or has learnt its training rooms.
+    pub fn loss_in_quarter(&self, model: &LayoutModel, p: &TrainParams, q: usize) -> f64 {
+        let steps = model.schedule.steps() as i64;
+        let kept: Vec<(usize, i64)> =
+            self.samples.iter().copied().filter(|s| (s.1 * TIME_QUARTERS as i64 / steps) as usize == q).collect();
+        self.loss_of(model, p, &kept)
+    }
+
+    fn loss_of(&self, model: &LayoutModel, p: &TrainParams, samples: &[(usize, i64)]) -> f64 {
+        if samples.is_empty() {
+            return f64::NAN;
+        }
         let device = model.device();
         let pred = model.prediction();
         tch::no_grad(|| {
             let mut sum = 0.0;
-            for (k, chunk) in self.samples.chunks(PROBE_BATCH).enumerate() {
+            for (k, chunk) in samples.chunks(PROBE_BATCH).enumerate() {
                 let idx: Vec<usize> = chunk.iter().map(|s| s.0).collect();
                 let t: Vec<i64> = chunk.iter().map(|s| s.1).collect();
                 let t = Tensor::from_slice(&t).to_device(device);
@@ -127,7 +146,7 @@ impl LossProbe {
                 let target = model.schedule.target(&b.x, &noise, &t, pred);
                 sum += diffusion_term(model, &out, &target, &t, p).double_value(&[]) * chunk.len() as f64;
             }
-            sum / self.samples.len() as f64
+            sum / samples.len() as f64
         })
     }
 }
@@ -186,6 +205,13 @@ impl Validation {
         }
         let train = training_scenes(cfg, config_dir)?;
         Self::new(model, &train, &test, cfg.data.rotations)
+    }
+
+    /// `(held_out, training)` per quarter of the schedule, the clean end first.
+    pub fn measure_by_quarter(&self, model: &LayoutModel, p: &TrainParams) -> Vec<(f64, f64)> {
+        (0..TIME_QUARTERS)
+            .map(|q| (self.held_out.loss_in_quarter(model, p, q), self.training.loss_in_quarter(model, p, q)))
+            .collect()
     }
 
     /// Measures `model` after `step` steps.
