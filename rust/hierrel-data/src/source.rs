@@ -69,7 +69,7 @@ impl DataSource {
     /// type, each with its objects in the canonical slot order
     /// ([`crate::dataset::canonical_order`]) whatever order the source lists them in.
     pub fn training_rooms(&self, room: RoomType) -> Result<Vec<Scene>, DataError> {
-        let train = self.rooms_of(room, false)?;
+        let (train, _) = self.split_rooms(room)?;
         if train.is_empty() {
             return Err(DataError::Invalid(format!("{}: no {room} training rooms (non-test) found", self.describe())));
         }
@@ -79,19 +79,16 @@ impl DataSource {
     /// The source's held-out rooms of type `room` (split `test`), in the canonical slot
     /// order as [`DataSource::training_rooms`] gives them; empty when none is held out.
     pub fn test_rooms(&self, room: RoomType) -> Result<Vec<Scene>, DataError> {
-        self.rooms_of(room, true)
+        Ok(self.split_rooms(room)?.1)
     }
 
-    /// The rooms of type `room` that are (`test`) or are not held out, canonicalised.
-    fn rooms_of(&self, room: RoomType, test: bool) -> Result<Vec<Scene>, DataError> {
-        let mut rooms: Vec<Scene> = self
-            .load()?
-            .scenes
-            .into_iter()
-            .filter(|s| (s.split == Some(Split::Test)) == test && s.room_type == room)
-            .collect();
-        rooms.iter_mut().for_each(crate::dataset::canonicalize);
-        Ok(rooms)
+    /// The rooms of type `room`, canonicalised, from one load of the source: those not
+    /// held out (training) and the held-out (test) ones, either possibly empty.
+    pub fn split_rooms(&self, room: RoomType) -> Result<(Vec<Scene>, Vec<Scene>), DataError> {
+        let (mut test, mut train): (Vec<Scene>, Vec<Scene>) =
+            self.load()?.scenes.into_iter().filter(|s| s.room_type == room).partition(|s| s.split == Some(Split::Test));
+        train.iter_mut().chain(test.iter_mut()).for_each(crate::dataset::canonicalize);
+        Ok((train, test))
     }
 
     /// A short description for messages: the path, or the generator's settings.

@@ -13,8 +13,8 @@ use hierrel_scene::RoomType;
 use std::path::{Path, PathBuf};
 use tch::{nn, Device, Kind, Tensor};
 
-/// The prefix of the floor encoder's tensor names (`floor.c1.weight`, ...).
-pub const FLOOR_ENCODER_PATH: &str = "floor.";
+/// The floor encoder's variable path: its tensors are `floor.c1.weight`, ...
+pub const FLOOR_ENCODER: &str = "floor";
 
 pub use hierrel_config::model::{
     Encoding, ModelCard, ModelConfig, CARD_FILE, MIN_SIGMA_DATA, MODEL_FORMAT, MODEL_VERSION, WEIGHTS_FILE,
@@ -168,14 +168,7 @@ impl LayoutModel {
         let frame = FloorFrame::new(&bounds, room);
         let floor = cfg.floor_conditioned.then(|| {
             let backs = cfg.floor_back_edges.then(|| bounds.clone());
-            FloorEncoder::new(
-                vs.root() / FLOOR_ENCODER_PATH.trim_end_matches('.'),
-                global,
-                slot,
-                frame,
-                enc.floor_walls_exact,
-                backs,
-            )
+            FloorEncoder::new(vs.root() / FLOOR_ENCODER, global, slot, frame, enc.floor_walls_exact, backs)
         });
         let card = ModelCard {
             format: MODEL_FORMAT.into(),

@@ -970,10 +970,10 @@ fn base_lr_scale_zero_trains_only_the_floor_encoder() {
     let before = named(&t.model);
     t.run(|_| {}).expect("run");
     let after = named(&t.model);
-    let prefix = hierrel_model::model::FLOOR_ENCODER_PATH;
+    let prefix = format!("{}.", hierrel_model::model::FLOOR_ENCODER);
     let changed: Vec<&str> = before.iter().zip(&after).filter(|(b, a)| b.1 != a.1).map(|(b, _)| b.0.as_str()).collect();
     assert!(!changed.is_empty(), "the floor encoder trains");
-    assert!(changed.iter().all(|n| n.starts_with(prefix)), "only floor.* tensors move: {changed:?}");
+    assert!(changed.iter().all(|n| n.starts_with(&prefix)), "only floor.* tensors move: {changed:?}");
     for (bad, want) in [
         (
             tiny("u", 2, false, "").replace("threads = 1", "threads = 1\nbase_lr_scale = 0.5"),

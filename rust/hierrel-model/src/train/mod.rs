@@ -105,10 +105,15 @@ pub fn data_source(cfg: &TrainConfig, config_dir: &Path) -> DataSource {
 
 /// The rooms to train on: the non-test rooms of the data source, in canonical slot order.
 pub fn training_scenes(cfg: &TrainConfig, config_dir: &Path) -> Result<Vec<Scene>, ModelError> {
-    data_source(cfg, config_dir).training_rooms(cfg.data.room).map_err(|e| match e {
+    data_source(cfg, config_dir).training_rooms(cfg.data.room).map_err(data_error)
+}
+
+/// A data source's error as the trainer reports it (I/O kept as I/O).
+fn data_error(e: hierrel_data::DataError) -> ModelError {
+    match e {
         hierrel_data::DataError::Scene(io) => ModelError::Io(io),
         other => ModelError::Invalid(format!("data: {other}")),
-    })
+    }
 }
 
 /// A training run in progress.
@@ -308,7 +313,7 @@ impl Trainer {
             (cfg.train.validate_every > 0).then(|| Validation::of_config(&model, &cfg, config_dir)).transpose()?;
         let mut adam = Adam::new(&model, cfg.train.lr);
         if cfg.train.base_lr_scale != 1.0 {
-            adam.scale_outside(crate::model::FLOOR_ENCODER_PATH, cfg.train.base_lr_scale);
+            adam.scale_outside(&format!("{}.", crate::model::FLOOR_ENCODER), cfg.train.base_lr_scale);
         }
         // The loaded model weights are the EMA when the run keeps one; the training
         // weights are beside them.

@@ -67,19 +67,33 @@ impl LossProbe {
     /// turns when `rotations`. The same `seed` and entry count give two probes the same
     /// times and noise, so a held-out and a training probe differ only in their rooms.
     pub fn new(model: &LayoutModel, scenes: &[Scene], rotations: bool, seed: u64) -> Result<Self, ModelError> {
-        let refs: Vec<&Scene> = scenes.iter().collect();
-        let data = TensorDataset::from_scenes(&refs, model.layout, model.card.bounds.clone(), rotations)
-            .map_err(|e| ModelError::Invalid(format!("data: {e}")))?;
-        if data.is_empty() {
+        let turns = if rotations { 4 } else { 1 };
+        let n = scenes.len() * turns;
+        if n == 0 {
             return Err(ModelError::Invalid("data: a loss probe needs at least one room".into()));
         }
-        let floors = FloorData::of(model, scenes, data.turns);
-        let n = data.len();
         let picks: Vec<usize> = if n <= PROBE_ENTRIES {
             (0..n).collect()
         } else {
             (0..PROBE_ENTRIES).map(|i| i * n / PROBE_ENTRIES).collect()
         };
+        // Only the picked entries (room × quarter turn, in the order a rotated
+        // TensorDataset lists them) are encoded and rasterised.
+        let entries: Vec<Scene> = picks
+            .iter()
+            .map(|&e| {
+                let (s, k) = (&scenes[e / turns], (e % turns) as i32);
+                if k == 0 {
+                    s.clone()
+                } else {
+                    rotate_quarter(s, k)
+                }
+            })
+            .collect();
+        let refs: Vec<&Scene> = entries.iter().collect();
+        let data = TensorDataset::from_scenes(&refs, model.layout, model.card.bounds.clone(), false)
+            .map_err(|e| ModelError::Invalid(format!("data: {e}")))?;
+        let floors = FloorData::of(model, &entries, 1);
         let total = picks.len() * PROBE_TIMES;
         let mut order: Vec<usize> = (0..total).collect();
         order.shuffle(&mut rand_chacha::ChaCha8Rng::seed_from_u64(seed));
@@ -87,7 +101,7 @@ impl LossProbe {
         let samples = order
             .iter()
             .enumerate()
-            .map(|(j, &o)| (picks[j / PROBE_TIMES], (((o as f64 + 0.5) / total as f64) * steps) as i64))
+            .map(|(j, &o)| (j / PROBE_TIMES, (((o as f64 + 0.5) / total as f64) * steps) as i64))
             .collect();
         Ok(Self { data, floors, samples, seed })
     }
@@ -194,8 +208,7 @@ impl Validation {
     /// when it holds no test rooms.
     pub fn of_config(model: &LayoutModel, cfg: &TrainConfig, config_dir: &Path) -> Result<Self, ModelError> {
         let src = data_source(cfg, config_dir);
-        let data_err = |e: hierrel_data::DataError| ModelError::Invalid(format!("data: {e}"));
-        let test = src.test_rooms(cfg.data.room).map_err(data_err)?;
+        let (train, test) = src.split_rooms(cfg.data.room).map_err(data_error)?;
         if test.is_empty() {
             return Err(ModelError::Invalid(format!(
                 "{} holds no held-out (test) {} rooms to measure a held-out loss on (data.test_fraction is 0, or the data set has no test split)",
@@ -203,7 +216,6 @@ impl Validation {
                 cfg.data.room
             )));
         }
-        let train = training_scenes(cfg, config_dir)?;
         Self::new(model, &train, &test, cfg.data.rotations)
     }
 
