@@ -56,13 +56,18 @@ pub fn parse_log(text: &str) -> Vec<StepLog> {
 /// The text of `log.jsonl` at `path` with only the lines of steps up to `step`: the
 /// log of the checkpoint at `step` (a killed run logs steps its checkpoint lacks).
 pub fn log_up_to(path: &Path, step: u64) -> Result<String, ModelError> {
-    let kept: Vec<String> =
-        read_log(path)?.into_iter().filter(|r| r.step <= step).filter_map(|r| serde_json::to_string(&r).ok()).collect();
-    let mut text = kept.join("\n");
-    if !text.is_empty() {
-        text.push('\n');
-    }
-    Ok(text)
+    Ok(lines_up_to(read_log(path)?, |r| r.step, step))
+}
+
+/// `records` as JSON lines, those of steps up to `step` only (a run's log and its
+/// `validation.jsonl` are cut back to a checkpoint alike).
+pub(super) fn lines_up_to<T: serde::Serialize>(records: Vec<T>, step_of: impl Fn(&T) -> u64, step: u64) -> String {
+    records
+        .into_iter()
+        .filter(|r| step_of(r) <= step)
+        .filter_map(|r| serde_json::to_string(&r).ok())
+        .map(|l| l + "\n")
+        .collect()
 }
 
 /// Keeps only the log lines of steps up to `step` (atomically).

@@ -243,10 +243,5 @@ pub fn read_validation(path: &Path) -> Result<Vec<ValidationLog>, ModelError> {
 
 /// The text of `validation.jsonl` with only the lines of steps up to `step`.
 pub fn validation_up_to(path: &Path, step: u64) -> Result<String, ModelError> {
-    let kept: Vec<String> = read_validation(path)?
-        .into_iter()
-        .filter(|r| r.step <= step)
-        .filter_map(|r| serde_json::to_string(&r).ok())
-        .collect();
-    Ok(kept.iter().map(|l| format!("{l}\n")).collect())
+    Ok(super::log::lines_up_to(read_validation(path)?, |r| r.step, step))
 }
