@@ -60,6 +60,11 @@ pub struct DataConfig {
     /// DiffuScene's augmentation: every room also in its three quarter turns.
     #[serde(default = "yes")]
     pub rotations: bool,
+    /// The mirror augmentation: every training room also mirrored in x = 0
+    /// (`hierrel_data::dataset::mirror_x`), its triplets extracted from the mirrored
+    /// room; with `rotations`, eight entries per room. Off by default (the paper's).
+    #[serde(default)]
+    pub mirrors: bool,
 }
 
 fn library() -> String {

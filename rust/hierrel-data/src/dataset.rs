@@ -1,5 +1,5 @@
 //! The data-set pipeline: normalisation bounds, fixed-size padded object vectors,
-//! 90° rotation augmentation, splits.
+//! 90° rotation and mirror augmentation, splits.
 //!
 //! Vector layout per slot (DiffuScene order): `[translation 3 | size 3 | cos θ, sin θ
 //! | class one-hot C+1 | feature 32]`, so 62 numbers for bedrooms (C = 21) and 65
@@ -326,6 +326,53 @@ pub fn rotate_quarter(scene: &Scene, quarter_turns: i32) -> Scene {
     out
 }
 
+/// Suffix of the id of a room made by [`mirror_x`].
+pub const MIRRORED_ID_SUFFIX: &str = "~mirrored";
+
+/// The room mirrored in the plane x = 0 (objects, floor and doors), the mirror
+/// augmentation (`data.mirrors`): x → −x, and a yaw θ → −θ, since an object's forward
+/// axis is (sin θ, cos θ) in the ATISS convention of [`rotate_quarter`]; footprints and
+/// sizes are unchanged (a mirrored box is a box), the floor's rings are reversed so that
+/// they keep their winding, and the objects are put back in [`canonical_order`] (its ties
+/// break on x). The shape features are kept: a feature describes the mirror image of
+/// its mesh, which is only retrieved by class and size when the feature is not
+/// diffused. The id gets [`MIRRORED_ID_SUFFIX`].
+pub fn mirror_x(scene: &Scene) -> Scene {
+    let mut out = scene.clone();
+    out.id = format!("{}{MIRRORED_ID_SUFFIX}", scene.id);
+    for o in &mut out.objects {
+        o.position[0] = -o.position[0];
+        o.yaw = hierrel_scene::geometry::wrap_angle(-(o.yaw as f64)) as f32;
+    }
+    for poly in &mut out.floor.polygons {
+        for v in poly.iter_mut() {
+            v[0] = -v[0];
+        }
+        poly.reverse();
+    }
+    for d in &mut out.doors {
+        d.center[0] = -d.center[0];
+        d.inward[0] = -d.inward[0];
+    }
+    canonicalize(&mut out);
+    out
+}
+
+/// `scenes`, each followed by its mirror image ([`mirror_x`]) when `mirrors`: the
+/// training rooms of the mirror augmentation, room `i` at `2i` and its mirror at `2i + 1`.
+pub fn with_mirrors(scenes: Vec<Scene>, mirrors: bool) -> Vec<Scene> {
+    if !mirrors {
+        return scenes;
+    }
+    scenes
+        .into_iter()
+        .flat_map(|s| {
+            let m = mirror_x(&s);
+            [s, m]
+        })
+        .collect()
+}
+
 /// Marks the last `test_fraction` of a seeded shuffle of `scenes` as test and the
 /// rest as train (the paper: 80/20).
 pub fn assign_splits(scenes: &mut [Scene], test_fraction: f64, seed: u64) {
@@ -443,6 +490,79 @@ mod tests {
             if s.objects.iter().any(|o| o.class.ends_with("_bed")) {
                 assert!(a.objects[0].class.ends_with("_bed"), "{}: {:?}", s.id, a.objects[0].class);
             }
+        }
+    }
+
+    #[test]
+    fn mirror_reflects_every_footprint_and_is_an_involution() {
+        use glam::DVec2;
+        let table = shipped_extent_table().expect("table");
+        for room in [RoomType::LivingRoom, RoomType::Bedroom] {
+            let set = synthesize(&SynthConfig { room, count: 6, seed: 2, test_fraction: 0.2 }, &table).expect("synth");
+            for s in &set.scenes {
+                let m = mirror_x(s);
+                assert_eq!(m.id, format!("{}~mirrored", s.id));
+                assert_eq!(m.objects.len(), s.objects.len());
+                assert!((m.floor.area() - s.floor.area()).abs() < 1e-6);
+                let signed = |f: &hierrel_scene::FloorPlan| {
+                    f.polygons_f64().iter().map(|p| hierrel_scene::geometry::signed_area(p)).sum::<f64>()
+                };
+                assert!((signed(&m.floor) - signed(&s.floor)).abs() < 1e-6, "the rings keep their winding");
+                // Every mirrored footprint's corners are an original footprint's corners
+                // with x negated (the objects are reordered, so matched by corner sets).
+                let key = |o: &SceneObject, flip: f64| {
+                    let mut c: Vec<(i64, i64)> = o
+                        .footprint()
+                        .corners()
+                        .iter()
+                        .map(|p| ((flip * p.x * 1e4).round() as i64, (p.y * 1e4).round() as i64))
+                        .collect();
+                    c.sort();
+                    (o.class.clone(), c)
+                };
+                let mut a: Vec<_> = s.objects.iter().map(|o| key(o, -1.0)).collect();
+                let mut b: Vec<_> = m.objects.iter().map(|o| key(o, 1.0)).collect();
+                a.sort();
+                b.sort();
+                assert_eq!(a, b, "{}", s.id);
+                // The forward axis (sin θ, cos θ) is mirrored with the room.
+                for o in &m.objects {
+                    let src = s
+                        .objects
+                        .iter()
+                        .find(|p| {
+                            p.class == o.class
+                                && (p.position[0] + o.position[0]).abs() < 1e-6
+                                && p.position[2] == o.position[2]
+                        })
+                        .expect("source object");
+                    let f = |y: f32| DVec2::new((y as f64).sin(), (y as f64).cos());
+                    let (fs, fm) = (f(src.yaw), f(o.yaw));
+                    assert!((fs.x + fm.x).abs() < 1e-5 && (fs.y - fm.y).abs() < 1e-5);
+                }
+                for (d, e) in m.doors.iter().zip(&s.doors) {
+                    assert_eq!((d.center[0], d.inward[0]), (-e.center[0], -e.inward[0]));
+                }
+                for o in &m.objects {
+                    assert!(m.floor.inside_fraction(&o.footprint()) > 0.999 || o.vertical_range().0 > 1.8);
+                }
+                assert_eq!(m.collisions(1e-4).len(), s.collisions(1e-4).len());
+                let identity: Vec<usize> = (0..m.objects.len()).collect();
+                assert_eq!(canonical_order(&m.objects), identity, "canonical order");
+                let mut s = s.clone();
+                canonicalize(&mut s);
+                let back = mirror_x(&m);
+                for (a, b) in back.objects.iter().zip(&s.objects) {
+                    assert_eq!(a.class, b.class);
+                    assert!((a.position[0] - b.position[0]).abs() < 1e-6 && a.position[2] == b.position[2]);
+                    assert!(hierrel_scene::geometry::wrap_angle((a.yaw - b.yaw) as f64).abs() < 1e-5);
+                }
+                assert_eq!(back.floor.polygons, s.floor.polygons);
+            }
+            let both = with_mirrors(set.scenes.clone(), true);
+            assert_eq!(both.len(), 2 * set.scenes.len());
+            assert_eq!(both[3].id, format!("{}~mirrored", set.scenes[1].id));
+            assert_eq!(with_mirrors(set.scenes.clone(), false).len(), set.scenes.len());
         }
     }
 

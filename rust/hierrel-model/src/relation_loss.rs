@@ -342,16 +342,19 @@ mod tests {
         pairwise_distances_change(pred, gt).mean(pred.kind())
     }
 
-    /// Synthetic living rooms encoded (with their quarter turns when `rotations`) and
-    /// their extracted triplets.
+    /// Synthetic living rooms (each followed by its mirror image when `mirrors`, as the
+    /// trainer lists them) encoded (with their quarter turns when `rotations`) and their
+    /// extracted triplets.
     fn living_rooms(
         count: usize,
         seed: u64,
         rotations: bool,
+        mirrors: bool,
     ) -> (Vec<Scene>, Bounds, TensorDataset, Vec<RoomTriplets>) {
         let table = shipped_extent_table().expect("table");
-        let set = synthesize(&SynthConfig { room: RoomType::LivingRoom, count, seed, test_fraction: 0.0 }, &table)
+        let mut set = synthesize(&SynthConfig { room: RoomType::LivingRoom, count, seed, test_fraction: 0.0 }, &table)
             .expect("synth");
+        set.scenes = hierrel_data::dataset::with_mirrors(set.scenes, mirrors);
         let scenes: Vec<&Scene> = set.scenes.iter().collect();
         let bounds = Bounds::from_scenes(scenes.iter().copied(), rotations).expect("bounds");
         let lay = SlotLayout::new(RoomType::LivingRoom);
@@ -365,7 +368,22 @@ mod tests {
     /// turned: region corners included (their labels move round with the turns).
     #[test]
     fn rebuilt_triangles_follow_the_quarter_turns() {
-        let (scenes, bounds, ds, rts) = living_rooms(4, 3, true);
+        rebuilt_triangles_are_the_extracted_ones_turned(false);
+    }
+
+    /// The same under the mirror augmentation: a mirrored room's triplets, extracted
+    /// from it, rebuild its triangles in all four turns.
+    #[test]
+    fn rebuilt_triangles_of_mirrored_rooms_follow_the_quarter_turns() {
+        rebuilt_triangles_are_the_extracted_ones_turned(true);
+    }
+
+    fn rebuilt_triangles_are_the_extracted_ones_turned(mirrors: bool) {
+        let (scenes, bounds, ds, rts) = living_rooms(4, 3, true, mirrors);
+        assert_eq!(ds.len(), scenes.len() * 4);
+        if mirrors {
+            assert!(scenes[1].id.ends_with(hierrel_data::dataset::MIRRORED_ID_SUFFIX));
+        }
         let lay = ds.layout;
         let entries: Vec<usize> = (0..ds.len()).collect();
         let refs: Vec<&RoomTriplets> = entries.iter().map(|e| &rts[e / 4]).collect();
@@ -437,7 +455,7 @@ mod tests {
 
     #[test]
     fn rebuilt_triangles_match_the_extraction() {
-        let (scenes, bounds, ds, rts) = living_rooms(6, 2, false);
+        let (scenes, bounds, ds, rts) = living_rooms(6, 2, false, false);
         let lay = ds.layout;
         let refs: Vec<&RoomTriplets> = rts.iter().collect();
         let batch = TripletBatch::new(&refs, &[0; 6], lay.slots, Device::Cpu);

@@ -986,3 +986,25 @@ fn base_lr_scale_zero_trains_only_the_floor_encoder() {
         assert!(e.to_string().contains("train.base_lr_scale") && e.to_string().contains(want), "{e}");
     }
 }
+
+/// `data.mirrors` adds every training room's mirror image: eight entries per room with
+/// the quarter turns, in the same bounds, each with its own triplets and floor; a floor
+/// model with the triplet losses trains on them.
+#[test]
+fn mirror_augmentation_doubles_the_entries_and_trains() {
+    let d = tmp("mirrors");
+    let plain = write(&d, "p.toml", &tiny("p", 2, true, ""));
+    let cfg = tiny("m", 2, true, "").replace("synth_seed = 3", "synth_seed = 3\nmirrors = true");
+    let mirrored = write(&d, "m.toml", &cfg);
+    let p = Trainer::open(&plain, &d.join("p"), false, Device::Cpu).expect("open p");
+    let mut m = Trainer::open(&mirrored, &d.join("m"), false, Device::Cpu).expect("open m");
+    assert!(p.entries() > 0 && p.entries() % 4 == 0);
+    assert_eq!(m.entries(), 2 * p.entries());
+    assert_eq!(m.model.card.bounds, p.model.card.bounds, "a mirrored room fits the rooms' symmetric bounds");
+    m.run(|r| assert!(r.loss.is_finite() && r.o2r > 0.0 && r.o2o > 0.0 && r.c2c > 0.0, "{r:?}")).expect("run");
+    // The setting shapes the trajectory: a resume without it is refused.
+    let flipped =
+        write(&d, "m.toml", &cfg.replace("mirrors = true", "mirrors = false").replace("steps = 2", "steps = 3"));
+    let e = Trainer::open(&flipped, &d.join("m"), true, Device::Cpu).err().expect("refused");
+    assert!(e.to_string().contains("differs from the configuration"), "{e}");
+}

@@ -58,12 +58,14 @@ pub fn run(a: TrainArgs) -> Result<()> {
     let mut tr = Trainer::open(&a.config, &dir, a.resume, dev)?;
     let total = tr.cfg.train.steps;
     let turns = if tr.cfg.data.rotations { 4 } else { 1 };
+    let mirrors = if tr.cfg.data.mirrors { 2 } else { 1 };
     println!(
-        "{}: {} {} rooms ×{} rotations = {} entries, {} parameters, {:?}, {} threads, run folder {}",
+        "{}: {} {} rooms ×{} rotations{} = {} entries, {} parameters, {:?}, {} threads, run folder {}",
         tr.cfg.name,
-        tr.entries() / turns,
+        tr.entries() / turns / mirrors,
         tr.cfg.data.room,
         turns,
+        if mirrors == 2 { " ×2 mirrors" } else { "" },
         tr.entries(),
         tr.model.card.parameters,
         dev,
