@@ -75,6 +75,7 @@ for name in "${names[@]}"; do
       gzip -c "$run/log.jsonl" > "$dest.new/log.jsonl.gz"
       [ -f "$run/loss.png" ] && cp "$run/loss.png" "$dest.new/"
       [ -f "$run/validation.jsonl" ] && cp "$run/validation.jsonl" "$dest.new/"
+      [ -f "$run/heldout.png" ] && cp "$run/heldout.png" "$dest.new/"
       # A run not yet scored has no eval/ folder (find would fail the pipeline).
       { [ -d "$run/eval" ] && (cd "$run" && find eval -name metrics.json) || true; } | while read -r m; do
         mkdir -p "$dest.new/$(dirname "$m")" && cp "$run/$m" "$dest.new/$m"

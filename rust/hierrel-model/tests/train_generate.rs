@@ -998,7 +998,7 @@ fn mirror_augmentation_doubles_the_entries_and_trains() {
     let mirrored = write(&d, "m.toml", &cfg);
     let p = Trainer::open(&plain, &d.join("p"), false, Device::Cpu).expect("open p");
     let mut m = Trainer::open(&mirrored, &d.join("m"), false, Device::Cpu).expect("open m");
-    assert!(p.entries() > 0 && p.entries() % 4 == 0);
+    assert!(p.entries() > 0 && p.entries().is_multiple_of(4));
     assert_eq!(m.entries(), 2 * p.entries());
     assert_eq!(m.model.card.bounds, p.model.card.bounds, "a mirrored room fits the rooms' symmetric bounds");
     m.run(|r| assert!(r.loss.is_finite() && r.o2r > 0.0 && r.o2o > 0.0 && r.c2c > 0.0, "{r:?}")).expect("run");
