@@ -306,22 +306,29 @@ pub fn rotate_quarter(scene: &Scene, quarter_turns: i32) -> Scene {
     let phi = k as f64 * std::f64::consts::FRAC_PI_2;
     let (s, c) = phi.sin_cos();
     let (s, c) = (s.round() as f32, c.round() as f32);
-    let rot = |x: f32, z: f32| [c * x + s * z, -s * x + c * z];
+    map_plane(scene, |[x, z]| [c * x + s * z, -s * x + c * z], |yaw| yaw + phi)
+}
+
+/// `scene` under the linear map `to` of the floor plane (positions, floor vertices,
+/// door centres and inward directions) with each yaw mapped by `yaw` (then wrapped); a
+/// map that flips the plane reverses the floor's rings, so that they keep their winding.
+fn map_plane(scene: &Scene, to: impl Fn([f32; 2]) -> [f32; 2], yaw: impl Fn(f64) -> f64) -> Scene {
+    let ([ax, az], [bx, bz]) = (to([1.0, 0.0]), to([0.0, 1.0]));
+    let flips = ax * bz - az * bx < 0.0;
     let mut out = scene.clone();
     for o in &mut out.objects {
-        let [x, z] = rot(o.position[0], o.position[2]);
-        o.position[0] = x;
-        o.position[2] = z;
-        o.yaw = hierrel_scene::geometry::wrap_angle(o.yaw as f64 + phi) as f32;
+        [o.position[0], o.position[2]] = to([o.position[0], o.position[2]]);
+        o.yaw = hierrel_scene::geometry::wrap_angle(yaw(o.yaw as f64)) as f32;
     }
     for poly in &mut out.floor.polygons {
-        for v in poly.iter_mut() {
-            *v = rot(v[0], v[1]);
+        poly.iter_mut().for_each(|v| *v = to(*v));
+        if flips {
+            poly.reverse();
         }
     }
     for d in &mut out.doors {
-        d.center = rot(d.center[0], d.center[1]);
-        d.inward = rot(d.inward[0], d.inward[1]);
+        d.center = to(d.center);
+        d.inward = to(d.inward);
     }
     out
 }
@@ -338,22 +345,8 @@ pub const MIRRORED_ID_SUFFIX: &str = "~mirrored";
 /// its mesh, which is only retrieved by class and size when the feature is not
 /// diffused. The id gets [`MIRRORED_ID_SUFFIX`].
 pub fn mirror_x(scene: &Scene) -> Scene {
-    let mut out = scene.clone();
+    let mut out = map_plane(scene, |[x, z]| [-x, z], |yaw| -yaw);
     out.id = format!("{}{MIRRORED_ID_SUFFIX}", scene.id);
-    for o in &mut out.objects {
-        o.position[0] = -o.position[0];
-        o.yaw = hierrel_scene::geometry::wrap_angle(-(o.yaw as f64)) as f32;
-    }
-    for poly in &mut out.floor.polygons {
-        for v in poly.iter_mut() {
-            v[0] = -v[0];
-        }
-        poly.reverse();
-    }
-    for d in &mut out.doors {
-        d.center[0] = -d.center[0];
-        d.inward[0] = -d.inward[0];
-    }
     canonicalize(&mut out);
     out
 }

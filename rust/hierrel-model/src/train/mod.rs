@@ -207,14 +207,9 @@ impl Trainer {
             check_run_folder(dir)?;
         }
         let config_dir = config_path.parent().unwrap_or(Path::new("."));
-        let rooms = training_scenes(&cfg, config_dir)?;
-        // The normalisation bounds are the data's, mirror augmentation or not: a mirrored
-        // room lies in them (x and z are symmetric about 0), and its yaws, the one range
-        // a mirror can widen, are encoded by their cosine and sine.
-        let data_bounds = Bounds::from_scenes(rooms.iter(), cfg.data.rotations);
         // With the mirror augmentation each room is followed by its mirror image, which
         // is a training room of its own from here on (its triplets, floor and entries).
-        let scenes = hierrel_data::dataset::with_mirrors(rooms, cfg.data.mirrors);
+        let scenes = hierrel_data::dataset::with_mirrors(training_scenes(&cfg, config_dir)?, cfg.data.mirrors);
         let refs: Vec<&Scene> = scenes.iter().collect();
         // Extracted once per run (and per change of rooms or settings), kept beside the checkpoint.
         let (triplets, _) =
@@ -262,8 +257,13 @@ impl Trainer {
             let step = m.card.step;
             (m, step)
         } else {
-            let bounds =
-                data_bounds.ok_or_else(|| ModelError::Invalid("data: the training rooms hold no objects".into()))?;
+            // The normalisation bounds are the data's, mirror augmentation or not (the
+            // unmirrored rooms are every other one): a mirrored room lies in them (x and z
+            // are symmetric about 0), and its yaws, the one range a mirror can widen, are
+            // encoded by their cosine and sine.
+            let data = scenes.iter().step_by(if cfg.data.mirrors { 2 } else { 1 });
+            let bounds = Bounds::from_scenes(data, cfg.data.rotations)
+                .ok_or_else(|| ModelError::Invalid("data: the training rooms hold no objects".into()))?;
             let model_cfg = widened_to(&cfg.model, cfg.data.room, &scenes);
             let mut m = LayoutModel::new_seeded(&cfg.name, cfg.data.room, bounds, &model_cfg, device, cfg.train.seed)?;
             if let Some(p) = &cfg.train.init_from {
