@@ -158,6 +158,16 @@ pub struct TrainParams {
     /// network cannot learn its training floors' rooms), between 0 and 1 trains it
     /// slower. 1, the default: every tensor at `lr`.
     pub base_lr_scale: f64,
+    /// A step whose loss exceeds this many times the median loss of the
+    /// [`SPIKE_WINDOW`] steps before it is not applied: no change to the weights, Adam's
+    /// moments or the EMA; the step is logged with `"skipped": true` and its loss
+    /// joins the window, so a lasting rise of the loss (a new stage, a change of rate)
+    /// is let through once it is the median. The guard waits for a full window. It is
+    /// for the single outlier batches (one room's noise draw with a squared error of
+    /// 20, 7–36 times the median) that have set runs back; a run that is diverging
+    /// shows a ramp over a few steps, which it does not catch. 0, the default: off;
+    /// else above 1 (5 is above every ordinary step of the committed runs' logs).
+    pub skip_loss_spikes: f64,
 }
 
 /// How the diffusion loss averages a slot's numbers.
@@ -171,6 +181,9 @@ pub enum DiffusionLoss {
     /// One mean over every number of the slot (the box gets 8 of 62 shares).
     Flat,
 }
+
+/// Steps whose median loss the spike guard (`train.skip_loss_spikes`) compares a step's loss with.
+pub const SPIKE_WINDOW: usize = 200;
 
 /// Warm-up steps of a warm start (`train.init_from`) unless `train.warmup_steps` says.
 pub const WARM_START_WARMUP: u64 = 500;
@@ -214,6 +227,7 @@ impl Default for TrainParams {
             compact_checkpoints: false,
             validate_every: 0,
             base_lr_scale: 1.0,
+            skip_loss_spikes: 0.0,
         }
     }
 }
@@ -401,6 +415,12 @@ impl TrainConfig {
             return Err(format!(
                 "field 'losses.wall': the wall-contact term needs model.floor_conditioned = true (found weight {})",
                 l.wall
+            ));
+        }
+        if !(t.skip_loss_spikes == 0.0 || (t.skip_loss_spikes.is_finite() && t.skip_loss_spikes > 1.0)) {
+            return Err(format!(
+                "field 'train.skip_loss_spikes': expected 0 (off) or a factor on the median loss above 1, found {}",
+                t.skip_loss_spikes
             ));
         }
         if !(0.0..=1.0).contains(&t.base_lr_scale) {

@@ -1008,3 +1008,58 @@ fn mirror_augmentation_doubles_the_entries_and_trains() {
     let e = Trainer::open(&flipped, &d.join("m"), true, Device::Cpu).err().expect("refused");
     assert!(e.to_string().contains("differs from the configuration"), "{e}");
 }
+
+/// The spike guard (`train.skip_loss_spikes`): once a window of steps is logged, a step
+/// whose loss is above the factor times the window's median leaves the weights as they
+/// were, the others train; a resumed run rebuilds the window from its log and skips the
+/// steps an uninterrupted one skips; factors of 1 or less are refused.
+#[test]
+fn spike_guard_skips_the_steps_above_the_median_and_resumes_alike() {
+    use hierrel_model::train::SPIKE_WINDOW;
+    let d = tmp("spikes");
+    let steps = SPIKE_WINDOW as u64 + 30;
+    // A factor just above 1 makes about half the steps after the window "spikes".
+    let cfg = |n: u64| {
+        tiny("s", n, false, "")
+            .replace("o2r = 0.025\no2o = 0.05\nc2c = 0.04", "o2r = 0.0\no2o = 0.0\nc2c = 0.0")
+            .replace("checkpoint_every = 2", "checkpoint_every = 1000\nskip_loss_spikes = 1.02")
+    };
+    let path = write(&d, "s.toml", &cfg(steps));
+    let mut t = Trainer::open(&path, &d.join("run"), false, Device::Cpu).expect("open");
+    let weights = |m: &LayoutModel| -> Vec<Vec<f32>> {
+        let mut v: Vec<(String, tch::Tensor)> = m.vs.variables().into_iter().collect();
+        v.sort_by(|a, b| a.0.cmp(&b.0));
+        v.into_iter().map(|(_, t)| Vec::<f32>::try_from(t.flatten(0, -1)).expect("values")).collect()
+    };
+    let mut log = Vec::new();
+    for _ in 0..steps {
+        let before = weights(&t.model);
+        let r = t.train_step();
+        assert_eq!(weights(&t.model) == before, r.skipped, "step {}: skipped = unchanged weights", r.step);
+        log.push(r);
+    }
+    let skipped: Vec<u64> = log.iter().filter(|r| r.skipped).map(|r| r.step).collect();
+    assert!(skipped.iter().all(|&s| s > SPIKE_WINDOW as u64), "no guard before a full window: {skipped:?}");
+    assert!((5..25).contains(&skipped.len()), "about half of the last 30 steps: {skipped:?}");
+    for (i, r) in log.iter().enumerate().skip(SPIKE_WINDOW) {
+        let mut w: Vec<f64> = log[i - SPIKE_WINDOW..i].iter().map(|r| r.loss).collect();
+        w.sort_by(f64::total_cmp);
+        let median = 0.5 * (w[SPIKE_WINDOW / 2 - 1] + w[SPIKE_WINDOW / 2]);
+        assert_eq!(r.skipped, r.loss > 1.02 * median, "step {}: loss {} against median {median}", r.step, r.loss);
+    }
+    // The same run interrupted 20 steps before its end and resumed.
+    let short = write(&d, "short.toml", &cfg(steps - 20));
+    Trainer::open(&short, &d.join("resumed"), false, Device::Cpu).expect("open").run(|_| {}).expect("run");
+    let full = write(&d, "full.toml", &cfg(steps));
+    Trainer::open(&full, &d.join("resumed"), true, Device::Cpu).expect("resume").run(|_| {}).expect("run");
+    let resumed = read_log(&d.join("resumed").join("log.jsonl")).expect("log");
+    let flags = |l: &[StepLog]| l.iter().map(|r| (r.step, r.skipped)).collect::<Vec<_>>();
+    assert_eq!(flags(&resumed), flags(&log), "the resumed run skips the same steps");
+    assert!(resumed.iter().zip(&log).all(|(a, b)| a.loss == b.loss), "and sees the same losses");
+    for bad in ["1.0", "-2", "nan", "inf"] {
+        let text = cfg(4).replace("skip_loss_spikes = 1.02", &format!("skip_loss_spikes = {bad}"));
+        let p = write(&d, "bad.toml", &text);
+        let e = TrainConfig::from_toml(&p, &text).expect_err("refused");
+        assert!(e.to_string().contains("train.skip_loss_spikes") && e.to_string().contains("above 1"), "{bad}: {e}");
+    }
+}

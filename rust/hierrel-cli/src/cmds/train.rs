@@ -83,18 +83,31 @@ pub fn run(a: TrainArgs) -> Result<()> {
     );
     pb.set_position(tr.step);
     let mut rate = 0.0f64;
+    let mut skipped = 0u64;
     tr.run(|r| {
         rate = if rate == 0.0 { r.seconds } else { 0.95 * rate + 0.05 * r.seconds };
         pb.set_position(r.step);
-        pb.set_message(format!("loss {:.4} (diff {:.4}) {:.2} steps/s", r.loss, r.diffusion, 1.0 / rate.max(1e-9)));
+        if r.skipped {
+            skipped += 1;
+            pb.println(format!("step {}: loss {:.4} is a spike (train.skip_loss_spikes): not applied", r.step, r.loss));
+        }
+        let skips = if skipped > 0 { format!(", {skipped} skipped") } else { String::new() };
+        pb.set_message(format!(
+            "loss {:.4} (diff {:.4}) {:.2} steps/s{skips}",
+            r.loss,
+            r.diffusion,
+            1.0 / rate.max(1e-9)
+        ));
     })?;
     pb.finish_and_clear();
     let last = hierrel_model::train::read_log(&dir.join(LOG_FILE))?;
     let tail: Vec<_> = last.iter().rev().take(100).collect();
     let mean = tail.iter().map(|r| r.diffusion).sum::<f64>() / tail.len().max(1) as f64;
+    let spikes = last.iter().filter(|r| r.skipped).count();
     println!(
-        "done: {} steps, mean diffusion loss of the last {} steps {:.4}; checkpoint {}, curve {}",
+        "done: {} steps{}, mean diffusion loss of the last {} steps {:.4}; checkpoint {}, curve {}",
         tr.step,
+        if spikes > 0 { format!(" ({spikes} skipped as loss spikes)") } else { String::new() },
         tail.len(),
         mean,
         dir.join("checkpoint").display(),

@@ -36,6 +36,11 @@ pub struct StepLog {
     /// Learning rate of the step (0 in logs written before it was recorded).
     #[serde(default)]
     pub lr: f64,
+    /// The spike guard (`train.skip_loss_spikes`) did not apply this step: the
+    /// weights, Adam's moments and the EMA are those of the step before. Written
+    /// only when true.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub skipped: bool,
 }
 
 /// Reads `log.jsonl`; lines that do not parse (a line cut by a kill) are skipped.

@@ -53,7 +53,7 @@ pub use validation::{
 
 pub use hierrel_config::train::{
     DataConfig, DiffusionLoss, TrainConfig, TrainParams, CONFIG_FILE, CURVE_FILE, HELDOUT_CURVE_FILE, LOG_FILE,
-    MAX_BATCH, MAX_DIFFUSION_STEPS, OPTIMIZER_FILE, SNAPSHOT_DIR, TRAINING_WEIGHTS_FILE, VALIDATION_FILE,
+    MAX_BATCH, MAX_DIFFUSION_STEPS, OPTIMIZER_FILE, SNAPSHOT_DIR, SPIKE_WINDOW, TRAINING_WEIGHTS_FILE, VALIDATION_FILE,
     WARM_START_WARMUP,
 };
 
@@ -136,6 +136,10 @@ pub struct Trainer {
     floors: FloorData,
     /// The held-out and training probes when `train.validate_every` is set.
     validation: Option<Validation>,
+    /// The losses of the last [`SPIKE_WINDOW`] steps, for the spike guard
+    /// (`train.skip_loss_spikes`); rebuilt from the log on `--resume`, so a resumed
+    /// run skips the steps an uninterrupted one would.
+    recent_losses: std::collections::VecDeque<f64>,
     config_text: String,
 }
 
@@ -342,11 +346,14 @@ impl Trainer {
         atomic_write(&dir.join(CONFIG_FILE), text.as_bytes())?;
         let log = dir.join(LOG_FILE);
         let val = dir.join(VALIDATION_FILE);
+        let mut recent_losses = std::collections::VecDeque::with_capacity(SPIKE_WINDOW + 1);
         if has_ckpt {
             truncate_log(&log, step)?;
             if val.exists() {
                 atomic_write(&val, validation_up_to(&val, step)?.as_bytes())?;
             }
+            let logged = read_log(&log)?;
+            recent_losses.extend(logged[logged.len().saturating_sub(SPIKE_WINDOW)..].iter().map(|r| r.loss));
         } else {
             for f in [&log, &val] {
                 if f.exists() {
@@ -365,6 +372,7 @@ impl Trainer {
             triplets,
             floors,
             validation,
+            recent_losses,
             config_text: text,
         })
     }
@@ -463,14 +471,20 @@ impl Trainer {
             }
         }
         self.adam.lr = p.lr_at(self.step);
-        self.adam.zero_grad();
-        loss.backward();
-        self.adam.step(p.grad_clip);
+        let total = loss.double_value(&[]);
+        let skipped = is_spike(&mut self.recent_losses, p.skip_loss_spikes, total);
+        if !skipped {
+            self.adam.zero_grad();
+            loss.backward();
+            self.adam.step(p.grad_clip);
+        }
         self.step += 1;
-        self.update_ema();
+        if !skipped {
+            self.update_ema();
+        }
         StepLog {
             step: self.step,
-            loss: loss.double_value(&[]),
+            loss: total,
             diffusion: diffusion.double_value(&[]),
             o2r: parts[0],
             o2o: parts[1],
@@ -480,6 +494,7 @@ impl Trainer {
             wall: parts[5],
             seconds: t0.elapsed().as_secs_f64(),
             lr: self.adam.lr,
+            skipped,
         }
     }
 
@@ -560,6 +575,31 @@ impl Trainer {
             }
         }
         Ok(())
+    }
+}
+
+/// The spike guard: whether a step of this loss is to be skipped — its loss above
+/// `factor` (`train.skip_loss_spikes`; 0: off) times the median of a full window of the
+/// steps before, or not a number. The loss joins the window either way.
+fn is_spike(recent: &mut std::collections::VecDeque<f64>, factor: f64, loss: f64) -> bool {
+    let spike = factor > 0.0
+        && recent.len() == SPIKE_WINDOW
+        && (loss.is_nan() || loss > factor * median(recent.iter().copied()));
+    recent.push_back(loss);
+    if recent.len() > SPIKE_WINDOW {
+        recent.pop_front();
+    }
+    spike
+}
+
+/// The median of `values` (the mean of the middle two for an even count; 0 for none).
+fn median(values: impl Iterator<Item = f64>) -> f64 {
+    let mut v: Vec<f64> = values.collect();
+    v.sort_by(f64::total_cmp);
+    match v.len() {
+        0 => 0.0,
+        n if n % 2 == 1 => v[n / 2],
+        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
     }
 }
 
