@@ -152,6 +152,50 @@ def test_bad_input_is_a_clear_error(hierrel, bedrooms, tmp_path):
     assert p.returncode == 1 and "model_info.json" in p.stderr
 
 
+def _geometry(r, mirrored=False):
+    """A room's geometry, mirrored in x = 0 by hand if asked: its objects as a sorted
+    list of (class, x, y, z, size, yaw in [0, 2 pi)) and its floor's vertices, sorted."""
+    s = -1 if mirrored else 1
+    two_pi = round(2 * np.pi, 3)
+    objects = sorted(
+        (o["class"], round(s * o["position"][0], 4), round(o["position"][1], 4), round(o["position"][2], 4),
+         tuple(round(v, 4) for v in o["size"]), round((s * o["yaw"]) % (2 * np.pi), 3) % two_pi)
+        for o in r["objects"]
+    )
+    floor = sorted((round(s * x, 4), round(z, 4)) for ring in r["floor"]["polygons"] for x, z in ring)
+    return objects, floor
+
+
+def test_mirror_writes_the_mirror_images_of_a_split(hierrel, bedrooms, tmp_path):
+    rooms = load_set(bedrooms)["scenes"]
+    test = [r for r in rooms if r["split"] == "test"]
+    hierrel("data", "mirror", bedrooms, "--split", "test", "--out", tmp_path / "m")
+    m = load_set(tmp_path / "m")
+    assert m["room_type"] == "bedroom" and "mirrored" in m["provenance"]
+    assert [r["id"] for r in m["scenes"]] == [r["id"] + "~mirrored" for r in test]
+    for a, b in zip(test, m["scenes"]):
+        assert b["split"] == "test"
+        assert _geometry(b) == _geometry(a, mirrored=True), a["id"]
+        assert [d["center"] for d in b["doors"]] == [[-d["center"][0], d["center"][1]] for d in a["doors"]]
+    # With the originals: every room, each followed by its mirror image (data.mirrors' set);
+    # mirrored twice, a room is itself again.
+    hierrel("data", "mirror", bedrooms, "--with-originals", "--out", tmp_path / "w")
+    w = load_set(tmp_path / "w")["scenes"]
+    assert [r["id"] for r in w[::2]] == [r["id"] for r in rooms] and len(w) == 2 * len(rooms)
+    assert all(_geometry(b) == _geometry(a, mirrored=True) for a, b in zip(w[::2], w[1::2]))
+    hierrel("data", "mirror", tmp_path / "m", "--out", tmp_path / "mm")
+    assert [_geometry(r) for r in load_set(tmp_path / "mm")["scenes"]] == [_geometry(r) for r in test]
+    # Errors name the input and what is wrong.
+    only_train = [r for r in rooms if r["split"] == "train"]
+    (tmp_path / "t").mkdir()
+    (tmp_path / "t" / "scenes.json").write_text(json.dumps({**load_set(bedrooms), "scenes": only_train}))
+    p = hierrel("data", "mirror", tmp_path / "t", "--split", "test", "--out", tmp_path / "x", check=False)
+    assert p.returncode == 1 and str(tmp_path / "t") in p.stderr and "no rooms in split 'test'" in p.stderr
+    p = hierrel("data", "mirror", tmp_path / "none", "--out", tmp_path / "x", check=False)
+    assert p.returncode == 1 and "none" in p.stderr
+    assert not (tmp_path / "x").exists()
+
+
 def test_venv_has_torch_and_bpy():
     import torch
 

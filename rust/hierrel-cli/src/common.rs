@@ -149,3 +149,30 @@ impl BackboneChoice {
         Ok(Backbone::open(&self.backbone, self.weights.as_deref(), device)?)
     }
 }
+
+/// `--split` / `--reference-split`: which rooms of a data set a command reads.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SplitChoice {
+    /// Every non-test room (the paper's train + val).
+    Train,
+    /// The test rooms.
+    Test,
+    /// Every room.
+    All,
+}
+
+impl SplitChoice {
+    /// Whether a room of split `s` is chosen.
+    pub fn keeps(self, s: Option<hierrel_scene::Split>) -> bool {
+        match self {
+            Self::Train => s != Some(hierrel_scene::Split::Test),
+            Self::Test => s == Some(hierrel_scene::Split::Test),
+            Self::All => true,
+        }
+    }
+
+    /// The name the command line gives it.
+    pub fn name(self) -> String {
+        clap::ValueEnum::to_possible_value(&self).map(|v| v.get_name().to_string()).unwrap_or_default()
+    }
+}

@@ -1,7 +1,7 @@
-//! `hierrel data`: data sets (synthesise, import, export, statistics, the palette
-//! and the size table).
+//! `hierrel data`: data sets (synthesise, import, export, mirror, statistics, the
+//! palette and the size table).
 
-use crate::common::check_fraction;
+use crate::common::{check_fraction, SplitChoice};
 use anyhow::{bail, Result};
 use clap::Subcommand;
 use hierrel_data::{front, future, synth};
@@ -89,6 +89,24 @@ pub enum DataCmd {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Write a data set's rooms mirrored in x = 0 — x → −x, yaw → −yaw, the floor's
+    /// rings reversed, the doors mirrored, ids with the suffix `~mirrored` — into
+    /// <out>/scenes.json: the rooms the trainer's `data.mirrors` adds, to check that
+    /// mirror images are rooms of the data's distribution (runs/mirror-check/) or to
+    /// train on a mirrored set.
+    Mirror {
+        /// A data-set folder (scenes.json) or scene file(s).
+        dir: PathBuf,
+        /// Which rooms (their splits are kept).
+        #[arg(long, value_enum, default_value = "all")]
+        split: SplitChoice,
+        /// Each room followed by its mirror image (the training rooms of
+        /// `data.mirrors`) instead of the mirror images alone.
+        #[arg(long)]
+        with_originals: bool,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Write the class lists and the class colours of the renders as JSON (the
     /// Blender add-on and render script ship a copy, blender_addon/class_colors.json).
     Palette {
@@ -154,6 +172,7 @@ pub fn run(c: DataCmd) -> Result<()> {
         }
         DataCmd::ImportAtiss { dir, splits, target } => import_atiss(&dir, splits.as_deref(), &target),
         DataCmd::ExportAtiss { dir, out } => export_atiss(&dir, &out),
+        DataCmd::Mirror { dir, split, with_originals, out } => mirror(&dir, split, with_originals, &out),
         DataCmd::Palette { out } => palette(&out),
         DataCmd::SizeTable { future_csv, per_class, out } => size_table(&future_csv, per_class, &out),
     }
@@ -190,6 +209,38 @@ fn synth(
         set.scenes.len() as f64 / dt.max(1e-9),
         path.display()
     );
+    Ok(())
+}
+
+/// `data mirror`.
+fn mirror(dir: &Path, split: SplitChoice, with_originals: bool, out: &Path) -> Result<()> {
+    let rooms: Vec<_> = sio::load_scenes(dir)?.into_iter().filter(|s| split.keeps(s.split)).collect();
+    let Some(first) = rooms.first() else { bail!("{}: no rooms in split '{}'", dir.display(), split.name()) };
+    let (room, feature_source) = (first.room_type, first.feature_source.clone());
+    if let Some(s) = rooms.iter().find(|s| s.room_type != room) {
+        bail!(
+            "{}: room '{}' is a {}, the first room a {room}: a mirrored set holds one room type",
+            dir.display(),
+            s.id,
+            s.room_type
+        );
+    }
+    let n = rooms.len();
+    let scenes = match with_originals {
+        true => hierrel_data::dataset::with_mirrors(rooms, true),
+        false => rooms.iter().map(hierrel_data::dataset::mirror_x).collect(),
+    };
+    let provenance = format!(
+        "{} rooms of {} (split {}) mirrored in x = 0 by hierrel data mirror{}",
+        n,
+        dir.display(),
+        split.name(),
+        if with_originals { ", each after its original" } else { "" }
+    );
+    let set = hierrel_scene::SceneSet { room_type: room, feature_source, provenance, scenes };
+    let path = out.join(sio::SCENE_SET_FILE);
+    sio::save_scene_set(&path, &set)?;
+    println!("{} {room} rooms ({n} mirrored) -> {}", set.scenes.len(), path.display());
     Ok(())
 }
 

@@ -1,12 +1,11 @@
 //! `hierrel eval`: generated rooms scored against a reference set with every metric
 //! of the paper.
 
-use crate::common::{device, progress, set_threads, BackboneChoice};
+use crate::common::{device, progress, set_threads, BackboneChoice, SplitChoice};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use hierrel_eval::report::{self, EvalOptions};
 use hierrel_scene::io as sio;
-use hierrel_scene::Split;
 use std::path::PathBuf;
 
 /// The arguments of `hierrel eval`.
@@ -20,7 +19,7 @@ pub struct EvalArgs {
     reference: PathBuf,
     /// Which reference rooms.
     #[arg(long, value_enum, default_value = "train")]
-    reference_split: ReferenceSplit,
+    reference_split: SplitChoice,
     /// Report R_out (floor-conditioned generation).
     #[arg(long)]
     floor_conditioned: bool,
@@ -49,15 +48,6 @@ pub struct EvalArgs {
     no_cache: bool,
 }
 
-/// `eval --reference-split`: which of the reference data set's rooms to compare with.
-#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-enum ReferenceSplit {
-    /// Every non-test room (the paper's train + val).
-    Train,
-    Test,
-    All,
-}
-
 /// The settle step's displacement from `settle.json` beside the generated rooms.
 fn settle_summary(generated: &std::path::Path) -> Result<Option<hierrel_scene::settle::SettleSummary>> {
     let f = if generated.is_dir() {
@@ -79,17 +69,12 @@ fn settle_summary(generated: &std::path::Path) -> Result<Option<hierrel_scene::s
 pub fn run(a: EvalArgs) -> Result<()> {
     let generated = sio::load_scenes(&a.generated)?;
     let all_ref = hierrel_data::DataSource::Folder(a.reference.clone()).load()?.scenes;
-    let reference: Vec<_> = match a.reference_split {
-        ReferenceSplit::Train => all_ref.iter().filter(|s| s.split != Some(Split::Test)).cloned().collect(),
-        ReferenceSplit::Test => all_ref.iter().filter(|s| s.split == Some(Split::Test)).cloned().collect(),
-        ReferenceSplit::All => all_ref.clone(),
-    };
+    let reference: Vec<_> = all_ref.iter().filter(|s| a.reference_split.keeps(s.split)).cloned().collect();
     if generated.is_empty() {
         bail!("{}: no generated rooms", a.generated.display());
     }
     if reference.is_empty() {
-        let split = clap::ValueEnum::to_possible_value(&a.reference_split).map(|v| v.get_name().to_string());
-        bail!("{}: no reference rooms in split '{}'", a.reference.display(), split.unwrap_or_default());
+        bail!("{}: no reference rooms in split '{}'", a.reference.display(), a.reference_split.name());
     }
     let room = reference[0].room_type;
     if let Some(s) = generated.iter().find(|s| s.room_type != room) {
