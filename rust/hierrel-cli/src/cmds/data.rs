@@ -226,9 +226,10 @@ fn mirror(dir: &Path, split: SplitChoice, with_originals: bool, out: &Path) -> R
         );
     }
     let n = rooms.len();
-    let scenes = match with_originals {
-        true => hierrel_data::dataset::with_mirrors(rooms, true),
-        false => rooms.iter().map(hierrel_data::dataset::mirror_x).collect(),
+    let scenes = if with_originals {
+        hierrel_data::dataset::with_mirrors(rooms, true)
+    } else {
+        rooms.iter().map(hierrel_data::dataset::mirror_x).collect()
     };
     let provenance = format!(
         "{} rooms of {} (split {}) mirrored in x = 0 by hierrel data mirror{}",
@@ -248,7 +249,7 @@ fn mirror(dir: &Path, split: SplitChoice, with_originals: bool, out: &Path) -> R
 fn stats(dir: &Path, out: Option<&Path>) -> Result<()> {
     let scenes = sio::load_scenes(dir)?;
     let Some(room) = scenes.first().map(|s| s.room_type) else { bail!("{}: no rooms", dir.display()) };
-    let train: Vec<_> = scenes.iter().filter(|s| s.split != Some(Split::Test)).cloned().collect();
+    let train: Vec<_> = scenes.iter().filter(|s| SplitChoice::Train.keeps(s.split)).cloned().collect();
     let text = hierrel_data::stats::report(&train, room);
     print!("{text}");
     if let Some(o) = out {

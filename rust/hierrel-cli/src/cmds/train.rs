@@ -83,21 +83,13 @@ pub fn run(a: TrainArgs) -> Result<()> {
     );
     pb.set_position(tr.step);
     let mut rate = 0.0f64;
-    let mut skipped = 0u64;
     tr.run(|r| {
         rate = if rate == 0.0 { r.seconds } else { 0.95 * rate + 0.05 * r.seconds };
         pb.set_position(r.step);
         if r.skipped {
-            skipped += 1;
             pb.println(format!("step {}: loss {:.4} is a spike (train.skip_loss_spikes): not applied", r.step, r.loss));
         }
-        let skips = if skipped > 0 { format!(", {skipped} skipped") } else { String::new() };
-        pb.set_message(format!(
-            "loss {:.4} (diff {:.4}) {:.2} steps/s{skips}",
-            r.loss,
-            r.diffusion,
-            1.0 / rate.max(1e-9)
-        ));
+        pb.set_message(format!("loss {:.4} (diff {:.4}) {:.2} steps/s", r.loss, r.diffusion, 1.0 / rate.max(1e-9)));
     })?;
     pb.finish_and_clear();
     let last = hierrel_model::train::read_log(&dir.join(LOG_FILE))?;

@@ -75,10 +75,11 @@ pub(super) fn lines_up_to<T: serde::Serialize>(records: Vec<T>, step_of: impl Fn
         .collect()
 }
 
-/// Keeps only the log lines of steps up to `step` (atomically).
-pub(super) fn truncate_log(path: &Path, step: u64) -> Result<(), ModelError> {
-    atomic_write(path, log_up_to(path, step)?.as_bytes())?;
-    Ok(())
+/// Keeps only the log lines of steps up to `step` (atomically); returns those steps.
+pub(super) fn truncate_log(path: &Path, step: u64) -> Result<Vec<StepLog>, ModelError> {
+    let kept: Vec<StepLog> = read_log(path)?.into_iter().filter(|r| r.step <= step).collect();
+    atomic_write(path, lines_up_to(kept.clone(), |r| r.step, step).as_bytes())?;
+    Ok(kept)
 }
 
 /// Exponential moving average of `(step, value)` points (smoothing 0.98 per step).

@@ -348,12 +348,11 @@ impl Trainer {
         let val = dir.join(VALIDATION_FILE);
         let mut recent_losses = std::collections::VecDeque::with_capacity(SPIKE_WINDOW + 1);
         if has_ckpt {
-            truncate_log(&log, step)?;
+            let logged = truncate_log(&log, step)?;
+            recent_losses.extend(logged[logged.len().saturating_sub(SPIKE_WINDOW)..].iter().map(|r| r.loss));
             if val.exists() {
                 atomic_write(&val, validation_up_to(&val, step)?.as_bytes())?;
             }
-            let logged = read_log(&log)?;
-            recent_losses.extend(logged[logged.len().saturating_sub(SPIKE_WINDOW)..].iter().map(|r| r.loss));
         } else {
             for f in [&log, &val] {
                 if f.exists() {
