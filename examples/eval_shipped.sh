@@ -6,7 +6,8 @@
 # cycled. GUIDANCE=all scores the default sampling instead; FLOOR_CLAMP=false samples
 # floor models without the floor-support clamp (folders named <model>-noclamp-...),
 # WALL_SNAP=false without the wall snap (<model>-nosnap-...), FLOOR_SPLIT=train on the
-# floors the model trained on instead of the test floors (<model>-trainfloors-...).
+# floors the model trained on instead of the test floors (<model>-trainfloors-...),
+# AXIS_SNAP=0 without the axis snap (<model>-noaxis-...; AXIS_SNAP=D: yaws within D°).
 #   examples/eval_shipped.sh bedroom-floor bedroom-floor-baseline
 # A model may also be given as a folder (an older version checked out elsewhere).
 # Writes out/ship/<model folder name>-<guidance>-s<seed>/{metrics.json,metrics.md,...} (kept when
@@ -18,6 +19,7 @@ seeds=(${SEEDS:-1 2 3})
 clamp=${FLOOR_CLAMP:-true}
 snap=${WALL_SNAP:-true}
 split=${FLOOR_SPLIT:-test}
+axis=${AXIS_SNAP:-2}
 names=()
 for model in "${models[@]}"; do
   [ -d "$model" ] || model=assets/models/$model
@@ -33,6 +35,9 @@ for model in "${models[@]}"; do
     [ "$clamp" = true ] || name=$name-noclamp
     [ "$snap" = true ] || name=$name-nosnap
   fi
+  fl+=(--axis-snap "$axis")
+  [ "$axis" = 2 ] || name=$name-noaxis
+  [ "$axis" = 2 ] || [ "$axis" = 0 ] || name=${name%-noaxis}-axis$axis
   names+=("$name")
   for seed in "${seeds[@]}"; do
     paper_score "$model" "$seed" "out/ship/$name-$guidance-s$seed" "$data" "${fl[@]}" --guidance "$guidance" -- "${ev[@]}"

@@ -1,6 +1,7 @@
 """The `hierrel` Python package (pyo3): numpy views, errors, and living beside bpy."""
 
 import json
+import math
 import subprocess
 import sys
 
@@ -165,6 +166,16 @@ def test_generate_and_metrics_through_the_worker(tmp_path):
     eight = hierrel.generate(room="bedroom", count=8, seed=3, floor=src, guidance="none")
     cleared = hierrel.generate(room="bedroom", count=8, seed=3, floor=src, guidance="none", door_clamp=True)
     assert blocked(cleared) < blocked(eight), (blocked(cleared), blocked(eight))
+    # The axis snap (default 2°, raw samples too): no yaw is left a little off square;
+    # at 0 the network's own angles come back, some of them so.
+    def offs(rooms):
+        yaws = [o["yaw"] for r in rooms for o in json.loads(r.to_json())["objects"]]
+        return [abs(y - round(y / (math.pi / 2)) * (math.pi / 2)) for y in yaws]
+    assert not [d for d in offs(eight) if 1e-5 < d <= math.radians(2.0)], offs(eight)
+    own = hierrel.generate(room="bedroom", count=8, seed=3, floor=src, guidance="none", axis_snap=0)
+    assert [d for d in offs(own) if 1e-5 < d <= math.radians(2.0)], offs(own)
+    with pytest.raises(hierrel.HierrelError, match="axis_snap"):
+        hierrel.generate(room="bedroom", axis_snap=45)
     with pytest.raises(hierrel.HierrelError, match="no shipped model"):
         hierrel.generate(model="nope")
     # The full evaluation through the worker.

@@ -108,7 +108,19 @@ pub struct GuidanceConfig {
     /// the settle step). Off by default: it costs 3–7 % of FID (docs/results.md,
     /// "Doors").
     pub door_clamp: bool,
+    /// The axis snap (every model; default 2°, in raw sampling too; 0 turns it off):
+    /// each generated object whose yaw lies within this many degrees of a multiple of
+    /// 90° is turned square to it as the layout is decoded, before the settle step.
+    /// 93–99 % of the data's objects stand exactly square; the networks leave them
+    /// 0.3° off on the median and 2° at the 99th percentile, which the scene
+    /// classifier sees (a bedroom model's SCA 0.790 → 0.735) where people barely do.
+    /// The data's turned pieces (2–20°) are left as generated. Turning a box square
+    /// about its centre keeps it inside any axis-aligned rectangle that held it.
+    pub axis_snap_degrees: f64,
 }
+
+/// The default [`GuidanceConfig::axis_snap_degrees`].
+pub const DEFAULT_AXIS_SNAP_DEGREES: f64 = 2.0;
 
 impl Default for GuidanceConfig {
     fn default() -> Self {
@@ -125,6 +137,7 @@ impl Default for GuidanceConfig {
             floor_clamp: true,
             wall_snap: true,
             door_clamp: false,
+            axis_snap_degrees: DEFAULT_AXIS_SNAP_DEGREES,
         }
     }
 }
@@ -192,6 +205,12 @@ impl GuidanceConfig {
             return Err(format!(
                 "guidance.settle_options: expected max_iterations ≤ 1000 and margin_m in [0, 0.1] m, found {} and {}",
                 s.max_iterations, s.margin_m
+            ));
+        }
+        if !(self.axis_snap_degrees.is_finite() && (0.0..=10.0).contains(&self.axis_snap_degrees)) {
+            return Err(format!(
+                "guidance.axis_snap_degrees: expected 0 (off) to 10 degrees, found {}",
+                self.axis_snap_degrees
             ));
         }
         if !(s.snap_degrees.is_finite() && (0.0..=45.0).contains(&s.snap_degrees)) {

@@ -102,6 +102,10 @@ pub struct GuidanceOverrides {
     /// default off): pieces kept out of the doors' clearances where they fit beside them.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub door_clamp: Option<bool>,
+    /// The axis snap (default 2°, raw sampling included; 0: off): yaws within this
+    /// many degrees of a multiple of 90° turned square as the layout is decoded.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub axis_snap_degrees: Option<f64>,
 }
 
 impl GuidanceOverrides {
@@ -120,6 +124,7 @@ impl GuidanceOverrides {
             floor_clamp: self.floor_clamp.or(base.floor_clamp),
             wall_snap: self.wall_snap.or(base.wall_snap),
             door_clamp: self.door_clamp.or(base.door_clamp),
+            axis_snap_degrees: self.axis_snap_degrees.or(base.axis_snap_degrees),
         }
     }
 
@@ -159,6 +164,9 @@ impl GuidanceOverrides {
         }
         if let Some(v) = self.door_clamp {
             g.door_clamp = v;
+        }
+        if let Some(v) = self.axis_snap_degrees {
+            g.axis_snap_degrees = v;
         }
         g
     }
@@ -435,6 +443,15 @@ mod tests {
         assert!(!GuidanceConfig { floor_clamp: false, ..raw_doors }.clamps_doors());
         let off = GuidanceOverrides { door_clamp: Some(false), ..Default::default() }.apply(None);
         assert!(!off.clamps_doors());
+        // The axis snap: 2° unless asked otherwise, raw sampling included; checked.
+        assert_eq!(GuidanceConfig::none().axis_snap_degrees, 2.0);
+        let square = GuidanceOverrides { axis_snap_degrees: Some(0.0), ..Default::default() };
+        assert_eq!(square.apply(Some(&GuidanceConfig::none())).axis_snap_degrees, 0.0);
+        for bad in [-1.0, 11.0, f64::NAN] {
+            let g = GuidanceOverrides { axis_snap_degrees: Some(bad), ..Default::default() }.apply(None);
+            let e = g.validate(50, false).expect_err("bad axis snap");
+            assert!(e.contains("guidance.axis_snap_degrees") && e.contains("0 (off) to 10"), "{e}");
+        }
     }
 
     #[test]

@@ -193,7 +193,8 @@ pub fn evaluate(
         let cache = opts.feature_cache.as_ref().map(|dir| {
             let mut key = bb.name().into_bytes();
             for sc in reference {
-                key.extend(serde_json::to_vec(&(&sc.id, &sc.objects)).unwrap_or_default());
+                // The floor too: the render is centred on it.
+                key.extend(serde_json::to_vec(&(&sc.id, &sc.objects, &sc.floor)).unwrap_or_default());
             }
             dir.join(format!("features-{:016x}.npy", hierrel_scene::io::fnv1a64(&key)))
         });

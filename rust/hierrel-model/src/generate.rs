@@ -15,7 +15,10 @@
 //!
 //! By default sampling is guided and followed by the settle step ([`crate::guidance`],
 //! [`hierrel_scene::settle`]), so every room is physically valid whatever the network;
-//! [`GuidanceConfig::none`] gives the raw samples.
+//! [`GuidanceConfig::none`] gives the raw samples. The decoding keeps two rules in raw
+//! sampling too: the axis snap (yaws within 2° of a multiple of 90° turned square,
+//! [`snap_to_axes`]) and, for a room without a floor plan, a floor centred on the
+//! model's origin ([`centred_footprint_rectangle`]).
 
 use crate::diffusion::{room_seed, Ddim, Ddpm, Sampler};
 use crate::floor::{floor_mask, FloorEdges};
@@ -262,17 +265,33 @@ fn restore_given_order(objects: &mut [SceneObject], order: &[usize]) {
     }
 }
 
-/// The bounding rectangle of the objects' footprints (the floor of a room generated
-/// without a floor plan).
-pub fn footprint_rectangle(objects: &[SceneObject]) -> FloorPlan {
-    let pts: Vec<glam::DVec2> = objects.iter().flat_map(|o| o.footprint().corners()).collect();
-    let (lo, hi) = if pts.is_empty() {
-        (glam::DVec2::splat(-1.0), glam::DVec2::splat(1.0))
-    } else {
-        hierrel_scene::geometry::bounds(&pts)
-    };
-    let hi = hi.max(lo + glam::DVec2::splat(0.1));
-    FloorPlan::rectangle(lo, hi)
+/// The axis snap ([`GuidanceConfig::axis_snap_degrees`]): each object whose yaw lies
+/// within `degrees` of a multiple of 90° turned square to it (0: nothing changes).
+pub fn snap_to_axes(objects: &mut [SceneObject], degrees: f64) {
+    if degrees <= 0.0 {
+        return;
+    }
+    let tol = degrees.to_radians();
+    for o in objects {
+        let axis = hierrel_scene::geometry::nearest_axis_yaw(o.yaw as f64);
+        if hierrel_scene::geometry::wrap_angle(o.yaw as f64 - axis).abs() <= tol {
+            o.yaw = axis as f32;
+        }
+    }
+}
+
+/// The floor of a room generated without a floor plan: the smallest rectangle centred
+/// on the room's origin that holds every object's footprint. The model places objects
+/// in the frame it learnt, whose origin is the centre of the training floors' bounding
+/// boxes, so the room it imagines is centred there; a rectangle drawn tight round the
+/// objects instead would put the room's centre (where the FID-protocol render is
+/// centred) wherever the objects' own middle falls, a shift the data's renders never
+/// have (it cost a bedroom model 24 % of its FID and 0.03 of its SCA).
+pub fn centred_footprint_rectangle(objects: &[SceneObject]) -> FloorPlan {
+    let reach =
+        objects.iter().flat_map(|o| o.footprint().corners()).fold(glam::DVec2::splat(0.05), |r, p| r.max(p.abs()));
+    let reach = if reach.is_finite() { reach } else { glam::DVec2::ONE };
+    FloorPlan::rectangle(-reach, reach)
 }
 
 /// Generated rooms with what the settle step did to each (empty when it did not run).
@@ -465,6 +484,7 @@ pub fn generate_reported(
         let flat: Vec<f32> = Vec::<f32>::try_from(x.flatten(0, -1))?;
         for (i, row) in flat.chunks_exact((s * d) as usize).enumerate() {
             let mut objects = lay.decode(row, &model.card.bounds);
+            snap_to_axes(&mut objects, gcfg.axis_snap_degrees);
             // Given objects come back exactly as given (rearrangement: but where generated).
             match &task {
                 Task::Complete(given) => objects.iter_mut().zip(given).for_each(|(o, g)| *o = g.clone()),
@@ -511,7 +531,7 @@ pub fn generate_reported(
                 reports.push(settle(&mut scene, &fixed, &opts));
             }
             if !has_floor {
-                scene.floor = footprint_rectangle(&scene.objects);
+                scene.floor = centred_footprint_rectangle(&scene.objects);
             }
             out.push(scene);
         }
@@ -519,4 +539,44 @@ pub fn generate_reported(
         progress(start, req.count);
     }
     Ok(Generation { scenes: out, settle: reports })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_axis_snap_squares_near_axis_yaws_and_leaves_turned_ones() {
+        let deg = |d: f32| d.to_radians();
+        let yaws = [deg(0.3), deg(-1.9), deg(91.5), deg(179.2), deg(-178.5), deg(5.0), deg(30.0), deg(2.1)];
+        let mut objects: Vec<SceneObject> =
+            yaws.iter().map(|&y| SceneObject::on_floor("double_bed", 0.0, 0.0, [1.0, 0.5, 1.0], y)).collect();
+        let mut off = objects.clone();
+        snap_to_axes(&mut off, 0.0);
+        assert_eq!(off, objects, "0° leaves every yaw as generated");
+        snap_to_axes(&mut objects, 2.0);
+        let got: Vec<f32> = objects.iter().map(|o| o.yaw.to_degrees()).collect();
+        let want = [0.0, 0.0, 90.0, 180.0, 180.0, 5.0, 30.0, 2.1];
+        for (g, w) in got.iter().zip(want) {
+            assert!((g - w).abs() < 1e-3, "{got:?} vs {want:?}");
+        }
+    }
+
+    #[test]
+    fn a_floorless_room_gets_a_floor_centred_on_the_origin() {
+        // A bed against the +z side and a wardrobe at −x: the tight rectangle's centre
+        // is off the origin; the floor is centred on it and holds both.
+        let objects = vec![
+            SceneObject::on_floor("double_bed", 0.5, 1.2, [1.0, 0.5, 1.1], 0.0),
+            SceneObject::on_floor("wardrobe", -1.6, 0.0, [0.3, 1.0, 0.6], std::f32::consts::FRAC_PI_2),
+        ];
+        let floor = centred_footprint_rectangle(&objects);
+        let (lo, hi) = floor.bounds();
+        assert!((lo + hi).length() < 1e-6, "{lo} {hi}");
+        assert!((hi.x - 2.2).abs() < 1e-5 && (hi.y - 2.3).abs() < 1e-5, "{hi}");
+        assert!(objects.iter().all(|o| floor.inside_fraction(&o.footprint()) > 1.0 - 1e-5));
+        // No objects: a small square at the origin, still a valid floor.
+        let (lo, hi) = centred_footprint_rectangle(&[]).bounds();
+        assert!((lo + hi).length() < 1e-9 && hi.x > 0.0 && hi.y > 0.0);
+    }
 }

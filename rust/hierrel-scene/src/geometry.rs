@@ -99,6 +99,12 @@ pub fn wrap_angle(a: f64) -> f64 {
     a
 }
 
+/// The multiple of 90° nearest `yaw`, wrapped to (−π, π].
+pub fn nearest_axis_yaw(yaw: f64) -> f64 {
+    let q = std::f64::consts::FRAC_PI_2;
+    wrap_angle((yaw / q).round() * q)
+}
+
 /// Axis-aligned bounds `(min, max)` of a point set; `(+inf, -inf)` for an empty one.
 pub fn bounds(points: &[DVec2]) -> (DVec2, DVec2) {
     points

@@ -26,7 +26,7 @@
 //! nothing, so a room that cannot be resolved (more furniture than floor) is settled
 //! as far as it goes and reported, never looped on.
 
-use crate::geometry::{box_intersection_area, wrap_angle, OrientedBox};
+use crate::geometry::{box_intersection_area, nearest_axis_yaw, wrap_angle, OrientedBox};
 use crate::metrics::COLLISION_TOL;
 use crate::scene::{Scene, SceneObject};
 use glam::DVec2;
@@ -263,11 +263,6 @@ fn zone_pushes(zone: &OrientedBox, b: &OrientedBox, margin: f64) -> Vec<DVec2> {
         })
         .collect();
     near.into_iter().chain(far).collect()
-}
-
-fn nearest_axis_yaw(yaw: f64) -> f64 {
-    let q = std::f64::consts::FRAC_PI_2;
-    wrap_angle((yaw / q).round() * q)
 }
 
 fn shift(o: &mut SceneObject, t: DVec2) {

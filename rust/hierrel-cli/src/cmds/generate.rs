@@ -136,6 +136,11 @@ pub struct GuidanceArgs {
     /// doors' clearances where it fits beside them (else the settle step clears them).
     #[arg(long)]
     pub door_clamp: Option<bool>,
+    /// The axis snap, degrees (default 2, with --guidance none too; 0: off): each
+    /// object whose yaw is within this of a multiple of 90° is turned square to it
+    /// (the data stands 93–99 % of its objects exactly square).
+    #[arg(long, value_name = "DEGREES")]
+    pub axis_snap: Option<f64>,
 }
 
 impl GuidanceArgs {
@@ -154,6 +159,7 @@ impl GuidanceArgs {
             floor_clamp: self.floor_clamp,
             wall_snap: self.wall_snap,
             door_clamp: self.door_clamp,
+            axis_snap_degrees: self.axis_snap,
         }
     }
 }

@@ -83,6 +83,7 @@ def generate(
     floor_clamp: Optional[bool] = None,
     wall_snap: Optional[bool] = None,
     door_clamp: Optional[bool] = None,
+    axis_snap: Optional[float] = None,
     overwrite: bool = False,
 ) -> list[Scene]:
     """Generates rooms with a trained model (a folder or a shipped model's name;
@@ -113,7 +114,10 @@ def generate(
     onto it, at the data's gap; ``False`` leaves the network's distances);
     ``door_clamp`` the door clamp of floor-conditioned models (default off; on, every
     step keeps each piece below 2 m out of the doors' clearances where it fits beside
-    them, where by default the settle step clears them afterwards).
+    them, where by default the settle step clears them afterwards);
+    ``axis_snap`` the axis snap, degrees (every model; default 2, raw samples
+    included: each yaw within that of a multiple of 90° is turned square, as the
+    data stands 93-99 % of its objects; ``0`` leaves the network's angles).
     An ``out`` that holds rooms of an earlier run raises :class:`HierrelError` unless
     ``overwrite`` (then they are replaced). ``count`` and ``steps``, when given, must
     be whole numbers >= 1, else ValueError; the engine checks everything else and
@@ -123,7 +127,7 @@ def generate(
         if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
             raise ValueError(f"{name}: expected a whole number >= 1, found {v!r}")
     request: dict = {}
-    g = guidance_request(guidance, guidance_weight, settle, floor_clamp, wall_snap, door_clamp)
+    g = guidance_request(guidance, guidance_weight, settle, floor_clamp, wall_snap, door_clamp, axis_snap)
     if g:
         request["guidance"] = g
     if model is not None:
@@ -164,7 +168,7 @@ GUIDANCE_MODES = ("none", "collision", "floor", "all")
 
 def guidance_request(guidance: Optional[str], weight: Optional[float], settle: Optional[bool],
                      floor_clamp: Optional[bool] = None, wall_snap: Optional[bool] = None,
-                     door_clamp: Optional[bool] = None) -> dict:
+                     door_clamp: Optional[bool] = None, axis_snap: Optional[float] = None) -> dict:
     """The ``guidance`` part of a generation request (an absent key: the model card's
     setting); bad values raise :class:`HierrelError` before any process starts."""
     g: dict = {}
@@ -185,6 +189,11 @@ def guidance_request(guidance: Optional[str], weight: Optional[float], settle: O
         g["wall_snap"] = bool(wall_snap)
     if door_clamp is not None:
         g["door_clamp"] = bool(door_clamp)
+    if axis_snap is not None:
+        a = float(axis_snap)
+        if not (0.0 <= a <= 10.0):
+            raise HierrelError(f"axis_snap: expected 0 (off) to 10 degrees, found {axis_snap!r}")
+        g["axis_snap_degrees"] = a
     return g
 
 
