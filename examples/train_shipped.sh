@@ -4,11 +4,11 @@
 # Resumable: a killed run continues from its last checkpoint when this is rerun.
 # Order matters: a model with stages of its own (examples/configs/<name>-stage1.toml,
 # -stage2.toml, ...: the living-room pair has three since the night of 2026-12-25, the
-# dining-room pair one) continues from them, each stage from the one before
+# dining-room and bedroom pairs one) continues from them, each stage from the one before
 # (out/train/<name>-stage<k>), trained here first (not shipped); the others train from
 # scratch; and the floor-conditioned models warm-start from the packed unconditional ones
-# (the living floor pair from the 30 k-step pair it was trained from, kept in
-# runs/livingroom-uncond{,-baseline}-x0-30k). (The shared two-stage <room>-pretrain
+# (the living and bedroom floor pairs from the 30 k-step pairs they were trained from,
+# kept in runs/{livingroom,bedroom}-uncond{,-baseline}-x0-30k). (The shared two-stage <room>-pretrain
 # configurations serve examples/paper_ablation.sh only.)
 #   examples/train_shipped.sh                      # all twelve, in dependency order
 #   examples/train_shipped.sh bedroom-uncond ...   # some

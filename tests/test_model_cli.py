@@ -256,8 +256,9 @@ def test_shipped_models_load_and_generate(hierrel, tmp_path):
         for f in ("config.toml", "log.jsonl", "loss.png", "model.safetensors"):
             assert (ROOT / "assets" / "models" / n / f).exists(), (n, f)
     info = hierrel("model", "info", "bedroom-uncond").stdout
-    # The x0 bedroom pair (SNR-in-[1, 5] weights): the transformer denoiser, trained 30 k steps.
-    assert "2033918 parameters, preset transformer" in info and "trained: 30000 steps" in info and "x0-prediction" in info, info
+    # The x0 bedroom pair (SNR-in-[1, 5] weights): the transformer denoiser, 30 k steps and 10 k more.
+    assert "2033918 parameters, preset transformer" in info and "x0-prediction" in info, info
+    assert "trained: 10000 steps, 40000 in all (warm-started from bedroom-uncond (30000 steps))" in info, info
     # A warm-started model counts the steps of the models it began from (model.json's warm_starts).
     info = hierrel("model", "info", "bedroom-floor").stdout
     assert "trained: 8000 steps, 38000 in all (warm-started from bedroom-uncond (30000 steps))" in info, info
