@@ -549,7 +549,8 @@ fn guidance_and_settle_make_rooms_valid_and_none_is_raw() {
     let raw_req = Request { count: 6, seed: 3, sampler: ddim, guidance: GuidanceConfig::none(), ..Default::default() };
     let raw = generate_reported(&m, &raw_req, |_, _| {}).expect("raw");
     assert!(raw.settle.is_empty());
-    // `none` is exactly the plain sampler's output decoded.
+    // `none` is exactly the plain sampler's output decoded (and squared by the axis snap,
+    // which raw sampling keeps).
     let (s, dim) = (m.layout.slots as i64, m.layout.dim() as i64);
     let spec = SampleSpec {
         shape: vec![6, s, dim],
@@ -563,7 +564,9 @@ fn guidance_and_settle_make_rooms_valid_and_none_is_raw() {
     let x = sample(&m.schedule, &Ddim { steps: 8, eta: 1.0 }, &spec, |xt, t| m.forward(xt, t, None), |_, _| {});
     let flat: Vec<f32> = Vec::<f32>::try_from(x.flatten(0, -1)).expect("values");
     for (k, row) in flat.chunks_exact((s * dim) as usize).enumerate() {
-        assert_eq!(m.layout.decode(row, &m.card.bounds), raw.scenes[k].objects, "room {k}");
+        let mut decoded = m.layout.decode(row, &m.card.bounds);
+        hierrel_model::generate::snap_to_axes(&mut decoded, raw_req.guidance.axis_snap_degrees);
+        assert_eq!(decoded, raw.scenes[k].objects, "room {k}");
     }
     // The default (guidance + settle) leaves no collision, and is deterministic.
     let req = Request { guidance: GuidanceConfig::default(), ..raw_req.clone() };
