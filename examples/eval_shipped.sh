@@ -36,8 +36,7 @@ for model in "${models[@]}"; do
     [ "$snap" = true ] || name=$name-nosnap
   fi
   fl+=(--axis-snap "$axis")
-  [ "$axis" = 2 ] || name=$name-noaxis
-  [ "$axis" = 2 ] || [ "$axis" = 0 ] || name=${name%-noaxis}-axis$axis
+  case $axis in 2) ;; 0) name=$name-noaxis ;; *) name=$name-axis$axis ;; esac
   names+=("$name")
   for seed in "${seeds[@]}"; do
     paper_score "$model" "$seed" "out/ship/$name-$guidance-s$seed" "$data" "${fl[@]}" --guidance "$guidance" -- "${ev[@]}"

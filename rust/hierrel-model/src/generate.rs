@@ -271,10 +271,8 @@ pub fn snap_to_axes(objects: &mut [SceneObject], degrees: f64) {
     if degrees <= 0.0 {
         return;
     }
-    let tol = degrees.to_radians();
     for o in objects {
-        let axis = hierrel_scene::geometry::nearest_axis_yaw(o.yaw as f64);
-        if hierrel_scene::geometry::wrap_angle(o.yaw as f64 - axis).abs() <= tol {
+        if let Some(axis) = hierrel_scene::geometry::square_yaw_within(o.yaw as f64, degrees.to_radians()) {
             o.yaw = axis as f32;
         }
     }

@@ -99,10 +99,15 @@ pub fn wrap_angle(a: f64) -> f64 {
     a
 }
 
-/// The multiple of 90° nearest `yaw`, wrapped to (−π, π].
-pub fn nearest_axis_yaw(yaw: f64) -> f64 {
+/// The multiple of 90° nearest `yaw` (wrapped to (−π, π]) when `yaw` is off it by more
+/// than 1e-6 rad and at most `tol` rad: the square yaw a near-axis piece turns to
+/// (the axis snap, the settle step's snaps); `None` for a piece already square or
+/// turned further.
+pub fn square_yaw_within(yaw: f64, tol: f64) -> Option<f64> {
     let q = std::f64::consts::FRAC_PI_2;
-    wrap_angle((yaw / q).round() * q)
+    let axis = wrap_angle((yaw / q).round() * q);
+    let off = wrap_angle(yaw - axis).abs();
+    (off > 1e-6 && off <= tol).then_some(axis)
 }
 
 /// Axis-aligned bounds `(min, max)` of a point set; `(+inf, -inf)` for an empty one.

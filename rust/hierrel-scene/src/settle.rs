@@ -26,7 +26,7 @@
 //! nothing, so a room that cannot be resolved (more furniture than floor) is settled
 //! as far as it goes and reported, never looped on.
 
-use crate::geometry::{box_intersection_area, nearest_axis_yaw, wrap_angle, OrientedBox};
+use crate::geometry::{box_intersection_area, square_yaw_within, OrientedBox};
 use crate::metrics::COLLISION_TOL;
 use crate::scene::{Scene, SceneObject};
 use glam::DVec2;
@@ -299,12 +299,9 @@ pub fn settle(scene: &mut Scene, fixed: &[bool], opts: &SettleOptions) -> Settle
         // data's furniture stands square to the walls (94–99 % of the synthetic rooms'
         // objects), the network's drifts a few degrees.
         for i in (0..n).filter(|i| movable(*i)) {
-            let yaw = objs[i].yaw as f64;
-            let axis = nearest_axis_yaw(yaw);
-            let off = wrap_angle(yaw - axis).abs();
-            if off <= 1e-6 || off > snap_tol {
+            let Some(axis) = square_yaw_within(objs[i].yaw as f64, snap_tol) else {
                 continue;
-            }
+            };
             let before = ctx.energy(objs, i);
             let old = objs[i].yaw;
             objs[i].yaw = axis as f32;
@@ -346,9 +343,7 @@ pub fn settle(scene: &mut Scene, fixed: &[bool], opts: &SettleOptions) -> Settle
                     }
                 }
             }
-            let yaw = objs[i].yaw as f64;
-            let axis = nearest_axis_yaw(yaw);
-            if wrap_angle(yaw - axis).abs() > 1e-6 && wrap_angle(yaw - axis).abs() <= snap_tol {
+            if let Some(axis) = square_yaw_within(objs[i].yaw as f64, snap_tol) {
                 let more: Vec<Candidate> = cands
                     .iter()
                     .filter(|c| c.len() == 1)
